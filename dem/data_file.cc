@@ -1,0 +1,311 @@
+#include "dem/data_file.h"
+
+#include <zlib.h>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <unordered_map>
+#include <vector>
+
+#include "dem/errors.h"
+
+namespace dem {
+
+namespace {
+
+struct GzClose {
+  void operator()(gzFile_s* f) const { gzclose(f); }
+};
+
+// Line reader over gzip or plain text files.
+class LineReader {
+ public:
+  explicit LineReader(const std::string& path) : path_(path), file_(gzopen(path.c_str(), "rb")) {
+    if (!file_) throw InputError(path + ": cannot open data file");
+  }
+
+  // Reads the next line without its line ending; false at end of file.
+  bool next(std::string& line) {
+    line.clear();
+    std::array<char, 4096> buf;
+    bool got = false;
+    while (gzgets(file_.get(), buf.data(), static_cast<int>(buf.size())) != nullptr) {
+      got = true;
+      line.append(buf.data());
+      if (!line.empty() && line.back() == '\n') break;
+    }
+    if (line.empty() || line.back() != '\n') {
+      // End of file or a read error (e.g. a truncated gzip stream).
+      int err = Z_OK;
+      const char* msg = gzerror(file_.get(), &err);
+      if (err != Z_OK && err != Z_STREAM_END) {
+        std::string what = err == Z_ERRNO ? std::string("I/O error") : std::string(msg);
+        if (what.rfind(path_ + ": ", 0) == 0) what.erase(0, path_.size() + 2);  // zlib's prefix
+        throw InputError(path_ + ": read error after line " + std::to_string(line_no_) + ": " +
+                         what);
+      }
+    }
+    if (!got) return false;
+    while (!line.empty() && (line.back() == '\n' || line.back() == '\r')) line.pop_back();
+    ++line_no_;
+    return true;
+  }
+
+  int line_no() const { return line_no_; }
+
+ private:
+  std::string path_;
+  std::unique_ptr<gzFile_s, GzClose> file_;
+  int line_no_ = 0;
+};
+
+std::vector<std::string_view> split(std::string_view s) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < s.size()) {
+    while (i < s.size() && (s[i] == ' ' || s[i] == '\t' || s[i] == '\r')) ++i;
+    const std::size_t start = i;
+    while (i < s.size() && s[i] != ' ' && s[i] != '\t' && s[i] != '\r') ++i;
+    if (i > start) out.push_back(s.substr(start, i - start));
+  }
+  return out;
+}
+
+// Text before a '#' comment, without surrounding blanks.
+std::string_view strip(std::string_view s) {
+  const std::size_t hash = s.find('#');
+  if (hash != std::string_view::npos) s = s.substr(0, hash);
+  const std::size_t b = s.find_first_not_of(" \t\r");
+  if (b == std::string_view::npos) return {};
+  const std::size_t e = s.find_last_not_of(" \t\r");
+  return s.substr(b, e - b + 1);
+}
+
+bool parse(std::string_view t, double& v) {
+  const char* first = t.data();
+  const char* last = first + t.size();
+  if (first != last && *first == '+') ++first;
+  const auto r = std::from_chars(first, last, v);
+  return r.ec == std::errc() && r.ptr == last && std::isfinite(v);
+}
+
+bool parse(std::string_view t, std::int64_t& v) {
+  const char* first = t.data();
+  const char* last = first + t.size();
+  if (first != last && *first == '+') ++first;
+  const auto r = std::from_chars(first, last, v);
+  return r.ec == std::errc() && r.ptr == last;
+}
+
+bool looks_numeric(std::string_view t) {
+  if (t.empty()) return false;
+  const char c = t[0];
+  return (c >= '0' && c <= '9') || c == '-' || c == '+' || c == '.';
+}
+
+// Sections of other atom styles and force fields, '|'-separated; their lines are skipped.
+constexpr std::string_view kOtherSections =
+    "|Masses|Ellipsoids|Lines|Triangles|Bodies|Bonds|Angles|Dihedrals|Impropers|Pair Coeffs"
+    "|PairIJ Coeffs|Bond Coeffs|Angle Coeffs|Dihedral Coeffs|Improper Coeffs|BondBond Coeffs"
+    "|BondAngle Coeffs|MiddleBondTorsion Coeffs|EndBondTorsion Coeffs|AngleTorsion Coeffs"
+    "|AngleAngleTorsion Coeffs|AngleAngle Coeffs|";
+
+bool is_other_section(std::string_view name) {
+  if (name.find('|') != std::string_view::npos) return false;
+  const std::size_t pos = kOtherSections.find(name);
+  return pos != std::string_view::npos && kOtherSections[pos - 1] == '|' &&
+         kOtherSections[pos + name.size()] == '|';
+}
+
+std::string quote(std::string_view t) {
+  std::string s(t.substr(0, 60));
+  if (t.size() > 60) s += "...";
+  return "'" + s + "'";
+}
+
+struct PendingVelocity {
+  std::int64_t id;
+  Vec3 v, w;
+  int line;
+};
+
+enum class Section { kHeader, kAtoms, kVelocities, kOther };
+
+}  // namespace
+
+DataFileContents read_lammps_data(const std::string& path, int material_of_type1) {
+  LineReader reader(path);
+  DataFileContents out;
+  auto at = [&](int line) { return path + ": line " + std::to_string(line) + ": "; };
+
+  std::string raw;
+  if (!reader.next(raw)) throw InputError(path + ": data file is empty");  // title line
+
+  std::int64_t n_atoms = -1;
+  Section section = Section::kHeader;
+  int atoms_section_line = 0;
+  bool seen_velocities = false;
+  std::int64_t atom_lines = 0;
+  std::unordered_map<std::int64_t, int> line_of_id;  // id -> line of its Atoms entry
+  std::vector<PendingVelocity> velocities;
+
+  static constexpr const char* kAtomFields[] = {"id", "type", "diameter", "density", "x",
+                                                "y",  "z",    "ix",       "iy",      "iz"};
+
+  while (reader.next(raw)) {
+    const int line = reader.line_no();
+    const std::string_view text = strip(raw);
+    if (text.empty()) continue;
+    const auto f = split(text);
+
+    if (!looks_numeric(f[0])) {
+      // A section keyword.
+      if (text == "Atoms") {
+        if (atoms_section_line != 0) throw InputError(at(line) + "second Atoms section");
+        if (n_atoms < 0)
+          throw InputError(at(line) + "Atoms section reached but the header has no 'atoms' count");
+        atoms_section_line = line;
+        section = Section::kAtoms;
+        const auto expected = static_cast<std::size_t>(std::min<std::int64_t>(n_atoms, 1 << 26));
+        out.particles.reserve(expected);
+        line_of_id.reserve(expected);
+      } else if (text == "Velocities") {
+        if (seen_velocities) throw InputError(at(line) + "second Velocities section");
+        seen_velocities = true;
+        section = Section::kVelocities;
+      } else if (is_other_section(text)) {
+        section = Section::kOther;
+      } else {
+        throw InputError(at(line) + "unexpected line " + quote(text) +
+                         " (neither numbers nor a known section name)");
+      }
+      continue;
+    }
+
+    switch (section) {
+      case Section::kHeader: {
+        auto number = [&](std::size_t k) {
+          double v = 0.0;
+          if (!parse(f[k], v))
+            throw InputError(at(line) + "non-numeric value " + quote(f[k]) + " in header");
+          return v;
+        };
+        if (f.size() == 2 && f[1] == "atoms") {
+          if (!parse(f[0], n_atoms) || n_atoms < 0)
+            throw InputError(at(line) + "invalid atom count " + quote(f[0]));
+        } else if (f.size() == 3 && f[1] == "atom" && f[2] == "types") {
+          std::int64_t nt = 0;
+          if (!parse(f[0], nt) || nt < 1 || nt > 1000000)
+            throw InputError(at(line) + "invalid atom type count " + quote(f[0]));
+          out.n_atom_types = static_cast<int>(nt);
+        } else if (f.size() == 4 && f[2].size() == 3 && f[3].size() == 3 &&
+                   f[2].substr(1) == "lo" && f[3].substr(1) == "hi" && f[2][0] == f[3][0] &&
+                   (f[2][0] == 'x' || f[2][0] == 'y' || f[2][0] == 'z')) {
+          const double lo = number(0), hi = number(1);
+          if (!(hi > lo))
+            throw InputError(at(line) + std::string(1, f[3][0]) + "hi must exceed " +
+                             std::string(1, f[2][0]) + "lo");
+          const char axis = f[2][0];
+          (axis == 'x' ? out.box_lo.x : axis == 'y' ? out.box_lo.y : out.box_lo.z) = lo;
+          (axis == 'x' ? out.box_hi.x : axis == 'y' ? out.box_hi.y : out.box_hi.z) = hi;
+        }
+        // Other header lines (bonds, tilt factors, extra per-atom counts) do not matter here.
+        break;
+      }
+      case Section::kAtoms: {
+        ++atom_lines;
+        if (f.size() != 7 && f.size() != 10)
+          throw InputError(at(line) + "Atoms line has " + std::to_string(f.size()) +
+                           " fields, expected 7 or 10 (id type diameter density x y z "
+                           "[ix iy iz])");
+        std::int64_t id = 0, type = 0;
+        std::array<double, 5> d{};  // diameter density x y z
+        auto bad = [&](std::size_t k) {
+          return InputError(at(line) + "non-numeric value " + quote(f[k]) + " in field " +
+                            std::to_string(k + 1) + " (" + kAtomFields[k] + ") of Atoms line");
+        };
+        if (!parse(f[0], id)) throw bad(0);
+        if (!parse(f[1], type)) throw bad(1);
+        for (std::size_t k = 0; k < 5; ++k)
+          if (!parse(f[k + 2], d[k])) throw bad(k + 2);
+        for (std::size_t k = 7; k < f.size(); ++k) {
+          std::int64_t image = 0;
+          if (!parse(f[k], image)) throw bad(k);
+        }
+        if (type < 1 || (out.n_atom_types > 0 && type > out.n_atom_types))
+          throw InputError(at(line) + "atom type " + std::to_string(type) + " outside 1.." +
+                           std::to_string(out.n_atom_types));
+        if (!(d[0] > 0.0))
+          throw InputError(at(line) + "non-positive diameter " + std::string(f[2]) + " for atom " +
+                           std::to_string(id));
+        if (!(d[1] > 0.0))
+          throw InputError(at(line) + "non-positive density " + std::string(f[3]) + " for atom " +
+                           std::to_string(id));
+        const auto [it, inserted] = line_of_id.try_emplace(id, line);
+        if (!inserted)
+          throw InputError(at(line) + "duplicate atom id " + std::to_string(id) +
+                           " (first on line " + std::to_string(it->second) + ")");
+        out.particles.add(id, {d[2], d[3], d[4]}, 0.5 * d[0], d[1],
+                          static_cast<int>(type - 1) + material_of_type1);
+        break;
+      }
+      case Section::kVelocities: {
+        if (f.size() != 7)
+          throw InputError(at(line) + "Velocities line has " + std::to_string(f.size()) +
+                           " fields, expected 7 (id vx vy vz wx wy wz)");
+        PendingVelocity pv{0, {}, {}, line};
+        std::array<double, 6> d{};
+        if (!parse(f[0], pv.id))
+          throw InputError(at(line) + "non-numeric atom id " + quote(f[0]) + " in Velocities line");
+        for (std::size_t k = 0; k < 6; ++k)
+          if (!parse(f[k + 1], d[k]))
+            throw InputError(at(line) + "non-numeric value " + quote(f[k + 1]) + " in field " +
+                             std::to_string(k + 2) + " of Velocities line");
+        pv.v = {d[0], d[1], d[2]};
+        pv.w = {d[3], d[4], d[5]};
+        velocities.push_back(pv);
+        break;
+      }
+      case Section::kOther:
+        break;
+    }
+  }
+
+  if (n_atoms < 0) throw InputError(path + ": header has no 'atoms' count");
+  if (atoms_section_line == 0 && n_atoms > 0)
+    throw InputError(path + ": header declares " + std::to_string(n_atoms) +
+                     " atoms but the file has no Atoms section");
+  if (atom_lines != n_atoms)
+    throw InputError(path + ": header declares " + std::to_string(n_atoms) +
+                     " atoms but the Atoms section holds " + std::to_string(atom_lines) +
+                     " lines (section starts on line " + std::to_string(atoms_section_line) + ")");
+
+  // Velocities are matched by id; atoms without an entry keep zero velocity.
+  std::unordered_map<std::int64_t, std::size_t> index_of_id;
+  index_of_id.reserve(out.particles.size());
+  for (std::size_t i = 0; i < out.particles.size(); ++i) index_of_id[out.particles.id[i]] = i;
+  std::unordered_map<std::int64_t, int> velocity_line;
+  velocity_line.reserve(velocities.size());
+  for (const auto& pv : velocities) {
+    const auto it = index_of_id.find(pv.id);
+    if (it == index_of_id.end())
+      throw InputError(at(pv.line) + "Velocities line for unknown atom id " +
+                       std::to_string(pv.id));
+    const auto [vt, inserted] = velocity_line.try_emplace(pv.id, pv.line);
+    if (!inserted)
+      throw InputError(at(pv.line) + "duplicate Velocities entry for atom id " +
+                       std::to_string(pv.id) + " (first on line " + std::to_string(vt->second) +
+                       ")");
+    out.particles.set_velocity(it->second, pv.v);
+    out.particles.set_omega(it->second, pv.w);
+  }
+  return out;
+}
+
+}  // namespace dem

@@ -1,0 +1,99 @@
+#include "dem/material.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "dem/errors.h"
+
+namespace dem {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+void check_range(const std::string& mat, const char* what, double v, double lo, double hi,
+                 bool lo_open) {
+  const bool ok = (lo_open ? v > lo : v >= lo) && v <= hi;
+  if (!ok) {
+    std::ostringstream s;
+    s << "material '" << mat << "': " << what << " = " << v << " is outside the allowed range "
+      << (lo_open ? "(" : "[") << lo << ", " << hi << "]";
+    throw InputError(s.str());
+  }
+}
+
+// Harmonic mean, the mixing rule for restitution and friction of unlike materials.
+double harmonic(double a, double b) { return (a + b) > 0.0 ? 2.0 * a * b / (a + b) : 0.0; }
+}  // namespace
+
+double hertz_damping_factor(double e) {
+  if (e >= 1.0) return 0.0;
+  const double le = std::log(e);
+  const double beta = le / std::sqrt(le * le + kPi * kPi);  // beta = ln e / sqrt(ln^2 e + pi^2)
+  return -2.0 * std::sqrt(5.0 / 6.0) * beta;
+}
+
+int MaterialTable::add(const Material& m) {
+  // E = +infinity marks a rigid body: its compliance terms vanish from E* and G*.
+  if (!std::isinf(m.youngs_modulus))
+    check_range(m.name, "Young's modulus (Pa)", m.youngs_modulus, 0.0, 1e15, true);
+  check_range(m.name, "Poisson's ratio", m.poisson_ratio, -1.0, 0.5, true);
+  check_range(m.name, "density (kg/m3)", m.density, 0.0, 1e6, false);
+  check_range(m.name, "restitution", m.restitution, 0.0, 1.0, true);
+  check_range(m.name, "friction", m.friction, 0.0, 1e3, false);
+  check_range(m.name, "rolling friction", m.rolling_friction, 0.0, 1e3, false);
+  materials_.push_back(m);
+  n_ = static_cast<int>(materials_.size());
+  std::vector<std::optional<PairProperties>> o(n_ * n_);
+  for (int i = 0; i < n_ - 1; ++i)
+    for (int j = 0; j < n_ - 1; ++j) o[i * n_ + j] = overrides_[i * (n_ - 1) + j];
+  overrides_ = std::move(o);
+  return n_ - 1;
+}
+
+void MaterialTable::set_pair(int i, int j, const PairProperties& p) {
+  if (i < 0 || j < 0 || i >= n_ || j >= n_) throw InputError("material pair index out of range");
+  const std::string name = materials_[i].name + "/" + materials_[j].name;
+  check_range(name, "restitution", p.restitution, 0.0, 1.0, true);
+  check_range(name, "friction", p.friction, 0.0, 1e3, false);
+  check_range(name, "rolling friction", p.rolling_friction, 0.0, 1e3, false);
+  overrides_[i * n_ + j] = p;
+  overrides_[j * n_ + i] = p;
+}
+
+int MaterialTable::find(const std::string& name) const {
+  for (int i = 0; i < n_; ++i)
+    if (materials_[i].name == name) return i;
+  return -1;
+}
+
+void MaterialTable::finalize() {
+  coeff_.assign(n_ * n_, PairCoefficients{});
+  for (int i = 0; i < n_; ++i) {
+    for (int j = 0; j < n_; ++j) {
+      const Material& a = materials_[i];
+      const Material& b = materials_[j];
+      PairCoefficients& c = coeff_[i * n_ + j];
+      // 1/E* = (1-nu_i^2)/E_i + (1-nu_j^2)/E_j
+      c.e_star = 1.0 / ((1.0 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus +
+                        (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus);
+      // 1/G* = 2(2-nu_i)(1+nu_i)/E_i + 2(2-nu_j)(1+nu_j)/E_j
+      c.g_star = 1.0 / (2.0 * (2.0 - a.poisson_ratio) * (1.0 + a.poisson_ratio) / a.youngs_modulus +
+                        2.0 * (2.0 - b.poisson_ratio) * (1.0 + b.poisson_ratio) / b.youngs_modulus);
+      PairProperties p;
+      if (overrides_[i * n_ + j]) {
+        p = *overrides_[i * n_ + j];
+      } else {
+        p.restitution = i == j ? a.restitution : harmonic(a.restitution, b.restitution);
+        p.friction = i == j ? a.friction : harmonic(a.friction, b.friction);
+        p.rolling_friction =
+            i == j ? a.rolling_friction : harmonic(a.rolling_friction, b.rolling_friction);
+      }
+      c.restitution = p.restitution;
+      c.damping = hertz_damping_factor(p.restitution);
+      c.friction = p.friction;
+      c.rolling_friction = p.rolling_friction;
+    }
+  }
+}
+
+}  // namespace dem

@@ -1,0 +1,83 @@
+#pragma once
+// Linked cells plus a Verlet list with a skin. The list is a half list in CSR form: for owned
+// particle i, neighbours j > i (owned or ghost). Contact history is stored beside the list
+// (history_size doubles per pair) and carried across rebuilds and re-sorts.
+#include <cstdint>
+#include <vector>
+
+#include "dem/particles.h"
+#include "dem/vec3.h"
+
+namespace dem {
+
+// Uniform grid of cubic cells over the bounding box of all particles.
+class CellGrid {
+ public:
+  // Bins particles [0, p.size()) into cells of edge >= min_cell_size.
+  void build(const ParticleData& p, double min_cell_size);
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  int nz() const { return nz_; }
+  double cell_size() const { return h_; }
+  Vec3 origin() const { return lo_; }
+  // Cell of a point (clamped to the grid).
+  std::uint32_t cell_of(double x, double y, double z) const;
+  std::uint32_t cell_index(int ix, int iy, int iz) const {
+    return static_cast<std::uint32_t>((iz * ny_ + iy) * nx_ + ix);
+  }
+  void cell_coords(std::uint32_t c, int& ix, int& iy, int& iz) const {
+    ix = static_cast<int>(c % nx_);
+    iy = static_cast<int>((c / nx_) % ny_);
+    iz = static_cast<int>(c / (static_cast<std::uint32_t>(nx_) * ny_));
+  }
+  // Particles of cell c: items()[start()[c] .. start()[c+1]).
+  const std::vector<std::uint32_t>& start() const { return start_; }
+  const std::vector<std::uint32_t>& items() const { return items_; }
+
+ private:
+  Vec3 lo_;
+  double h_ = 1.0;
+  int nx_ = 1, ny_ = 1, nz_ = 1;
+  std::vector<std::uint32_t> start_, items_;
+};
+
+class NeighborList {
+ public:
+  NeighborList(double skin, int history_size);
+
+  double skin() const { return skin_; }
+  int history_size() const { return hsize_; }
+
+  // True if some particle moved more than half the skin (minus extra_displacement, the largest
+  // wall motion since the last build) since the last build.
+  bool needs_rebuild(const ParticleData& p, double extra_displacement = 0.0) const;
+
+  // Order of owned particles by cell (new index k holds old particle order[k]).
+  std::vector<std::uint32_t> sort_order(const ParticleData& p) const;
+
+  // Rebuilds the list. If the owned particles were permuted since the previous build,
+  // new_to_old gives the permutation so that history follows the particles.
+  void build(const ParticleData& p, const std::vector<std::uint32_t>* new_to_old = nullptr);
+
+  std::size_t n_pairs() const { return neighbors_.size(); }
+  std::size_t n_builds() const { return n_builds_; }
+  const std::vector<std::uint32_t>& offsets() const { return offsets_; }
+  const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
+  std::vector<double>& history() { return history_; }
+  const std::vector<double>& history() const { return history_; }
+  const CellGrid& grid() const { return grid_; }
+  // Largest particle radius at the last build.
+  double max_radius() const { return r_max_; }
+
+ private:
+  double skin_;
+  int hsize_;
+  CellGrid grid_;
+  std::vector<std::uint32_t> offsets_, neighbors_;
+  std::vector<double> history_;
+  std::vector<double> x0_, y0_, z0_;  // positions at the last build
+  double r_max_ = 0.0;
+  std::size_t n_builds_ = 0;
+};
+
+}  // namespace dem

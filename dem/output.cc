@@ -1,0 +1,260 @@
+#include "dem/output.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iomanip>
+
+#include "dem/errors.h"
+
+namespace dem {
+
+namespace fs = std::filesystem;
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+std::string numbered(const std::string& stem, std::size_t k, const char* ext) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%s_%06zu.%s", stem.c_str(), k, ext);
+  return buf;
+}
+}  // namespace
+
+void prepare_output_folder(const std::string& folder, bool overwrite) {
+  std::error_code ec;
+  if (fs::exists(folder, ec)) {
+    if (!fs::is_directory(folder, ec))
+      throw InputError("Output/folder = '" + folder + "' exists and is not a folder");
+    if (!fs::is_empty(folder, ec) && !overwrite)
+      throw InputError("Output/folder = '" + folder +
+                       "' is not empty; choose another folder or set 'overwrite = true' in "
+                       "subsection Output");
+  } else {
+    fs::create_directories(folder, ec);
+    if (ec) throw InputError("Output/folder = '" + folder + "': cannot create: " + ec.message());
+  }
+}
+
+TriangleMesh wall_surface(const Wall& w, const Vec3& lo, const Vec3& hi) {
+  if (const auto* m = dynamic_cast<const MeshWall*>(&w)) return m->mesh();
+  std::vector<std::array<Vec3, 3>> soup;
+  if (const auto* pl = dynamic_cast<const PlaneWall*>(&w)) {
+    const Vec3 n = pl->normal();
+    const Vec3 a = std::fabs(n.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+    const Vec3 t1 = cross(n, a) / norm(cross(n, a)), t2 = cross(n, t1);
+    const Vec3 mid = (lo + hi) * 0.5;
+    const Vec3 centre = mid - n * dot(mid - pl->point(), n);  // projection onto the plane
+    const double half = 0.5 * norm(hi - lo) + 1e-3;
+    constexpr int kCells = 16;
+    const double hcell = 2.0 * half / kCells;
+    for (int i = 0; i < kCells; ++i)
+      for (int j = 0; j < kCells; ++j) {
+        const Vec3 o = centre + t1 * (-half + i * hcell) + t2 * (-half + j * hcell);
+        const Vec3 p0 = o, p1 = o + t1 * hcell, p2 = o + t1 * hcell + t2 * hcell, p3 = o + t2 * hcell;
+        soup.push_back({p0, p1, p2});
+        soup.push_back({p0, p2, p3});
+      }
+  } else if (const auto* cy = dynamic_cast<const CylinderWall*>(&w)) {
+    constexpr int kSeg = 64, kRings = 8;
+    const double z0 = lo.z, z1 = hi.z;
+    const Vec3 ax = cy->axis_point();
+    const double r = cy->radius();
+    for (int k = 0; k < kSeg; ++k) {
+      const double a0 = 2 * kPi * k / kSeg, a1 = 2 * kPi * (k + 1) / kSeg;
+      for (int l = 0; l < kRings; ++l) {
+        const double za = z0 + (z1 - z0) * l / kRings, zb = z0 + (z1 - z0) * (l + 1) / kRings;
+        const Vec3 p0{ax.x + r * std::cos(a0), ax.y + r * std::sin(a0), za};
+        const Vec3 p1{ax.x + r * std::cos(a1), ax.y + r * std::sin(a1), za};
+        const Vec3 p2{ax.x + r * std::cos(a1), ax.y + r * std::sin(a1), zb};
+        const Vec3 p3{ax.x + r * std::cos(a0), ax.y + r * std::sin(a0), zb};
+        soup.push_back({p0, p2, p1});
+        soup.push_back({p0, p3, p2});
+      }
+    }
+  }
+  return TriangleMesh::from_soup(soup, 1e-12);
+}
+
+DemOutput::DemOutput(const std::string& folder, const OutputParameters& params)
+    : folder_(folder),
+      params_(params),
+      particles_pvd_(folder + "/particles.pvd"),
+      contacts_pvd_(folder + "/contacts.pvd"),
+      walls_pvd_(folder + "/walls.pvd"),
+      scene_pvd_(folder + "/scene.pvd") {
+  fs::create_directories(folder + "/vtk");
+}
+
+bool DemOutput::frame_due(double t) const {
+  return params_.vtk_interval > 0.0 && t >= next_frame_ - 1e-12 * std::max(1.0, t);
+}
+
+void DemOutput::before_step(Simulation& sim) {
+  // The force computation of the coming step produces the state written after it.
+  if (params_.write_contacts && frame_due(sim.time() + sim.dt())) sim.request_contact_records();
+}
+
+void DemOutput::after_step(Simulation& sim, bool force) {
+  const double t = sim.time();
+  if (force || params_.csv_interval <= 0.0 || t >= next_row_ - 1e-12 * std::max(1.0, t)) {
+    write_csv_row(sim);
+    while (params_.csv_interval > 0.0 && next_row_ <= t + 1e-12 * std::max(1.0, t))
+      next_row_ += params_.csv_interval;
+  }
+  if (force || frame_due(t)) {
+    write_frame(sim);
+    while (params_.vtk_interval > 0.0 && next_frame_ <= t + 1e-12 * std::max(1.0, t))
+      next_frame_ += params_.vtk_interval;
+  }
+}
+
+void DemOutput::write_csv_row(const Simulation& sim) {
+  if (!csv_) {
+    std::vector<std::string> cols = {"step", "time_s", "kinetic_energy_J", "contacts",
+                                     "wall_contacts", "coordination_number"};
+    for (std::size_t k = 0; k < sim.n_walls(); ++k) {
+      const std::string& n = sim.wall(k).name();
+      for (const char* c : {"_fx_N", "_fy_N", "_fz_N"}) cols.push_back(n + c);
+    }
+    csv_ = std::make_unique<CsvWriter>(folder_ + "/timeseries.csv", cols);
+  }
+  std::vector<double> row = {static_cast<double>(sim.step_count()), sim.time(),
+                             sim.particles().kinetic_energy(),
+                             static_cast<double>(sim.statistics().pair_contacts),
+                             static_cast<double>(sim.statistics().wall_contacts),
+                             sim.coordination_number()};
+  for (std::size_t k = 0; k < sim.n_walls(); ++k) {
+    const Vec3 f = sim.wall(k).force();
+    row.insert(row.end(), {f.x, f.y, f.z});
+  }
+  csv_->row(row);
+  if (sim.step_count() % 64 == 0) csv_->flush();
+}
+
+void DemOutput::write_frame(Simulation& sim) {
+  const ParticleData& p = sim.particles();
+  const double t = sim.time();
+  if (!extent_set_) {
+    // The picture of plane and cylinder walls covers the particles' initial extent.
+    extent_lo_ = {1e300, 1e300, 1e300};
+    extent_hi_ = {-1e300, -1e300, -1e300};
+    for (std::size_t i = 0; i < p.n_owned(); ++i) {
+      extent_lo_ = {std::min(extent_lo_.x, p.x[i]), std::min(extent_lo_.y, p.y[i]), std::min(extent_lo_.z, p.z[i])};
+      extent_hi_ = {std::max(extent_hi_.x, p.x[i]), std::max(extent_hi_.y, p.y[i]), std::max(extent_hi_.z, p.z[i])};
+    }
+    if (p.n_owned() == 0) extent_lo_ = extent_hi_ = Vec3{};
+    extent_lo_.z = std::min(extent_lo_.z, 0.0);
+    extent_set_ = true;
+  }
+  const std::string pf = "vtk/" + numbered("particles", frame_, "vtu");
+  write_particles_vtu(folder_ + "/" + pf, p);
+  particles_pvd_.add(t, pf);
+  scene_pvd_.add(t, pf, 0);
+  int part = 1;
+  if (params_.write_contacts) {
+    std::vector<ContactForceRecord> recs;
+    const auto& all = sim.contact_records();
+    double mean = 0.0;
+    std::size_t n_pairs = 0;
+    for (const auto& r : all)
+      if (r.wall < 0) { mean += norm(r.normal_force); ++n_pairs; }
+    mean = n_pairs ? mean / n_pairs : 0.0;
+    for (const auto& r : all)
+      if (r.wall < 0 && (!params_.contacts_above_mean_only || norm(r.normal_force) > mean))
+        recs.push_back(r);
+    const std::string cf = "vtk/" + numbered("contacts", frame_, "vtp");
+    write_contacts_vtp(folder_ + "/" + cf, recs);
+    contacts_pvd_.add(t, cf);
+    scene_pvd_.add(t, cf, part++);
+  }
+  for (std::size_t k = 0; k < sim.n_walls(); ++k) {
+    const Wall& w = sim.wall(k);
+    const TriangleMesh surf = wall_surface(w, extent_lo_, extent_hi_);
+    std::vector<Vec3> tf;
+    if (const auto* m = dynamic_cast<const MeshWall*>(&w)) {
+      tf = m->triangle_forces();
+    } else if (!sim.contact_records().empty()) {
+      // Primitive walls: each recorded contact's load goes to the nearest drawn triangle.
+      tf.assign(surf.n_triangles(), Vec3{});
+      std::vector<Vec3> centroid(surf.n_triangles());
+      for (std::size_t t2 = 0; t2 < surf.n_triangles(); ++t2)
+        centroid[t2] = (surf.vertex(t2, 0) + surf.vertex(t2, 1) + surf.vertex(t2, 2)) / 3.0;
+      for (const auto& r : sim.contact_records()) {
+        if (r.wall != static_cast<int>(k)) continue;
+        std::size_t best = 0;
+        double bd = 1e300;
+        for (std::size_t t2 = 0; t2 < centroid.size(); ++t2) {
+          const double d = norm2(centroid[t2] - r.b);
+          if (d < bd) { bd = d; best = t2; }
+        }
+        tf[best] -= r.normal_force + r.tangential_force;
+      }
+    }
+    std::string safe = w.name();
+    std::replace_if(safe.begin(), safe.end(), [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); }, '_');
+    const std::string wf = "vtk/" + numbered("wall_" + safe, frame_, "vtp");
+    write_mesh_vtp(folder_ + "/" + wf, surf, tf);
+    walls_pvd_.add(t, wf, static_cast<int>(k));
+    scene_pvd_.add(t, wf, part++);
+  }
+  if (csv_) csv_->flush();
+  ++frame_;
+}
+
+ProgressReporter::ProgressReporter(std::ostream& out, double interval_s, double end_time)
+    : out_(out), interval_(interval_s), end_time_(end_time) {}
+
+void ProgressReporter::update(double sim_time, std::size_t step) {
+  const auto now = std::chrono::steady_clock::now();
+  if (!started_) {
+    start_ = last_ = now;
+    start_step_ = step;
+    started_ = true;
+    return;
+  }
+  if (interval_ <= 0.0 || std::chrono::duration<double>(now - last_).count() < interval_) return;
+  last_ = now;
+  const double wall = std::chrono::duration<double>(now - start_).count();
+  const double rate = (step - start_step_) / std::max(wall, 1e-9);
+  const double frac = end_time_ > 0.0 ? std::min(1.0, sim_time / end_time_) : 1.0;
+  const double eta = frac > 0.0 ? wall * (1.0 - frac) / frac : 0.0;
+  const long s = std::lround(eta);
+  out_ << std::fixed << std::setprecision(1) << std::setw(6) << 100.0 * frac << " %  t = "
+       << std::setprecision(5) << sim_time << " s  step " << step << "  "
+       << std::setprecision(0) << rate << " steps/s  ETA " << s / 3600 << ":" << std::setw(2)
+       << std::setfill('0') << (s / 60) % 60 << ":" << std::setw(2) << s % 60
+       << std::setfill(' ') << std::endl;
+  out_.unsetf(std::ios::floatfield);
+}
+
+void ProgressReporter::finish(double sim_time, std::size_t step) {
+  const double wall =
+      started_ ? std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() : 0.0;
+  out_ << "done: t = " << sim_time << " s, " << step << " steps in " << std::setprecision(3)
+       << wall << " s" << std::endl;
+}
+
+void run_until(Simulation& sim, double end_time, DemOutput* out, ProgressReporter* progress,
+               std::size_t check_interval) {
+  if (out && sim.step_count() == 0) {
+    sim.setup();
+    out->after_step(sim, true);
+  }
+  const double eps = 1e-9 * sim.dt();
+  while (sim.time() + 0.5 * sim.dt() < end_time + eps) {
+    const bool last = sim.time() + 1.5 * sim.dt() >= end_time + eps;
+    if (out) {
+      out->before_step(sim);
+      if (last) sim.request_contact_records();
+    }
+    sim.step();
+    if (out) out->after_step(sim, last);
+    if (progress) progress->update(sim.time(), sim.step_count());
+    if (check_interval && sim.step_count() % check_interval == 0) sim.check_state();
+  }
+  sim.check_state();
+}
+
+}  // namespace dem

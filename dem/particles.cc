@@ -1,0 +1,102 @@
+#include "dem/particles.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace dem {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+template <typename T>
+void permute_array(std::vector<T>& a, const std::vector<std::uint32_t>& new_to_old,
+                   std::vector<T>& scratch) {
+  scratch.resize(new_to_old.size());
+  for (std::size_t k = 0; k < new_to_old.size(); ++k) scratch[k] = a[new_to_old[k]];
+  std::copy(scratch.begin(), scratch.end(), a.begin());
+}
+}  // namespace
+
+std::size_t ParticleData::add(std::int64_t pid, const Vec3& pos, double r, double density,
+                              int mat, const Vec3& vel, const Vec3& w) {
+  if (!(r > 0.0)) throw std::invalid_argument("particle radius must be positive");
+  if (!(density > 0.0)) throw std::invalid_argument("particle density must be positive");
+  if (n_ghost() != 0) throw std::logic_error("ParticleData::add after ghosts were created");
+  const double m = density * 4.0 / 3.0 * kPi * r * r * r;  // sphere mass
+  const double inertia = 0.4 * m * r * r;                  // I = 2/5 m r^2 (solid sphere)
+  x.push_back(pos.x); y.push_back(pos.y); z.push_back(pos.z);
+  vx.push_back(vel.x); vy.push_back(vel.y); vz.push_back(vel.z);
+  wx.push_back(w.x); wy.push_back(w.y); wz.push_back(w.z);
+  fx.push_back(0); fy.push_back(0); fz.push_back(0);
+  tx.push_back(0); ty.push_back(0); tz.push_back(0);
+  radius.push_back(r);
+  mass.push_back(m);
+  inv_mass.push_back(1.0 / m);
+  inv_inertia.push_back(1.0 / inertia);
+  material.push_back(mat);
+  id.push_back(pid);
+  fixed.push_back(0);
+  ++n_owned_;
+  return n_owned_ - 1;
+}
+
+void ParticleData::reserve(std::size_t n) {
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    a->reserve(n);
+  material.reserve(n);
+  id.reserve(n);
+  fixed.reserve(n);
+}
+
+void ParticleData::clear() {
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    a->clear();
+  material.clear();
+  id.clear();
+  fixed.clear();
+  n_owned_ = 0;
+}
+
+void ParticleData::permute(const std::vector<std::uint32_t>& new_to_old) {
+  if (new_to_old.size() != n_owned_)
+    throw std::logic_error("ParticleData::permute: permutation size differs from owned count");
+  std::vector<double> sd;
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    permute_array(*a, new_to_old, sd);
+  std::vector<int> si;
+  permute_array(material, new_to_old, si);
+  std::vector<std::int64_t> sl;
+  permute_array(id, new_to_old, sl);
+  std::vector<std::uint8_t> su;
+  permute_array(fixed, new_to_old, su);
+}
+
+void ParticleData::zero_forces() {
+  std::fill(fx.begin(), fx.end(), 0.0);
+  std::fill(fy.begin(), fy.end(), 0.0);
+  std::fill(fz.begin(), fz.end(), 0.0);
+  std::fill(tx.begin(), tx.end(), 0.0);
+  std::fill(ty.begin(), ty.end(), 0.0);
+  std::fill(tz.begin(), tz.end(), 0.0);
+}
+
+double ParticleData::kinetic_energy() const {
+  double e = 0.0;
+  for (std::size_t i = 0; i < n_owned_; ++i) {
+    const double v2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+    const double w2 = wx[i] * wx[i] + wy[i] * wy[i] + wz[i] * wz[i];
+    e += 0.5 * mass[i] * v2 + 0.5 * w2 / inv_inertia[i];  // E = m v^2/2 + I w^2/2
+  }
+  return e;
+}
+
+double ParticleData::total_mass() const {
+  double m = 0.0;
+  for (std::size_t i = 0; i < n_owned_; ++i) m += mass[i];
+  return m;
+}
+
+}  // namespace dem

@@ -1,0 +1,60 @@
+#pragma once
+// Sphere state as a structure of arrays. Owned particles occupy [0, n_owned), ghost copies
+// (from neighbouring ranks, when distributed) follow in [n_owned, size()). A single-rank
+// run has no ghosts.
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "dem/vec3.h"
+
+namespace dem {
+
+class ParticleData {
+ public:
+  // Positions, velocities, angular velocities, forces and torques, one array per component.
+  std::vector<double> x, y, z;
+  std::vector<double> vx, vy, vz;
+  std::vector<double> wx, wy, wz;
+  std::vector<double> fx, fy, fz;
+  std::vector<double> tx, ty, tz;
+  std::vector<double> radius, mass, inv_mass, inv_inertia;
+  std::vector<int> material;
+  std::vector<std::int64_t> id;
+  // 1 when the particle is frozen (moves only with a prescribed velocity, e.g. glued balls).
+  std::vector<std::uint8_t> fixed;
+
+  std::size_t size() const { return x.size(); }
+  std::size_t n_owned() const { return n_owned_; }
+  std::size_t n_ghost() const { return size() - n_owned_; }
+
+  // Appends an owned particle (before any ghosts exist); density in kg/m3. Returns its index.
+  std::size_t add(std::int64_t pid, const Vec3& pos, double r, double density, int mat,
+                  const Vec3& vel = {}, const Vec3& omega = {});
+  void reserve(std::size_t n);
+  void clear();
+
+  Vec3 position(std::size_t i) const { return {x[i], y[i], z[i]}; }
+  Vec3 velocity(std::size_t i) const { return {vx[i], vy[i], vz[i]}; }
+  Vec3 omega(std::size_t i) const { return {wx[i], wy[i], wz[i]}; }
+  Vec3 force(std::size_t i) const { return {fx[i], fy[i], fz[i]}; }
+  Vec3 torque(std::size_t i) const { return {tx[i], ty[i], tz[i]}; }
+  void set_position(std::size_t i, const Vec3& p) { x[i] = p.x; y[i] = p.y; z[i] = p.z; }
+  void set_velocity(std::size_t i, const Vec3& v) { vx[i] = v.x; vy[i] = v.y; vz[i] = v.z; }
+  void set_omega(std::size_t i, const Vec3& w) { wx[i] = w.x; wy[i] = w.y; wz[i] = w.z; }
+
+  // Reorders owned particles: new index k holds old particle new_to_old[k].
+  void permute(const std::vector<std::uint32_t>& new_to_old);
+
+  // Zeroes forces and torques on [0, size()).
+  void zero_forces();
+
+  // Total translational + rotational kinetic energy of owned particles (J).
+  double kinetic_energy() const;
+  double total_mass() const;
+
+ private:
+  std::size_t n_owned_ = 0;
+};
+
+}  // namespace dem

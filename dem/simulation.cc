@@ -1,0 +1,224 @@
+#include "dem/simulation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include "dem/errors.h"
+
+namespace dem {
+
+double default_skin(const ParticleData& p) {
+  double r = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) r = std::max(r, p.radius[i]);
+  return 0.3 * r;
+}
+
+Simulation::Simulation(ParticleData particles, MaterialTable materials,
+                       const SimulationSettings& s)
+    : p_(std::move(particles)),
+      materials_(std::move(materials)),
+      settings_(s),
+      nlist_(s.skin > 0.0 ? s.skin : std::max(default_skin(p_), 1e-12), s.contact.history_size()) {
+  if (!(settings_.dt > 0.0)) throw InputError("time step must be positive");
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    if (p_.material[i] < 0 || p_.material[i] >= materials_.size())
+      throw InputError("particle " + std::to_string(p_.id[i]) + " has an unknown material index");
+  materials_.finalize();
+}
+
+std::size_t Simulation::add_wall(std::unique_ptr<Wall> w) {
+  if (w->material() < 0 || w->material() >= materials_.size())
+    throw InputError("wall '" + w->name() + "' has an unknown material index");
+  walls_.push_back(std::move(w));
+  force_rebuild_ = true;
+  return walls_.size() - 1;
+}
+
+void Simulation::rebuild_lists() {
+  const bool sort = settings_.sort_interval > 0 &&
+                    (nlist_.n_builds() == 0 ||
+                     step_ - last_sort_step_ >= static_cast<std::size_t>(settings_.sort_interval));
+  std::vector<std::uint32_t> order;
+  if (sort && p_.n_ghost() == 0 && p_.n_owned() > 1) {
+    order = nlist_.sort_order(p_);
+    p_.permute(order);
+    last_sort_step_ = step_;
+  }
+  const std::vector<std::uint32_t>* perm = order.empty() ? nullptr : &order;
+  nlist_.build(p_, perm);
+  for (auto& w : walls_) w->rebuild(p_, nlist_.skin(), nlist_.history_size(), perm);
+  force_rebuild_ = false;
+}
+
+template <bool kRolling, bool kRecord>
+void Simulation::pair_forces() {
+  const auto& off = nlist_.offsets();
+  const auto& nb = nlist_.neighbors();
+  double* hist = nlist_.history().data();
+  const int hs = nlist_.history_size();
+  const double dt = settings_.dt;
+  const RollingModel rolling = settings_.contact.rolling;
+  double* __restrict x = p_.x.data();
+  double* __restrict y = p_.y.data();
+  double* __restrict z = p_.z.data();
+  const double* __restrict vx = p_.vx.data();
+  const double* __restrict vy = p_.vy.data();
+  const double* __restrict vz = p_.vz.data();
+  const double* __restrict wx = p_.wx.data();
+  const double* __restrict wy = p_.wy.data();
+  const double* __restrict wz = p_.wz.data();
+  double* __restrict fx = p_.fx.data();
+  double* __restrict fy = p_.fy.data();
+  double* __restrict fz = p_.fz.data();
+  double* __restrict tx = p_.tx.data();
+  double* __restrict ty = p_.ty.data();
+  double* __restrict tz = p_.tz.data();
+  const double* __restrict rad = p_.radius.data();
+  const double* __restrict mass = p_.mass.data();
+  const int* __restrict mat = p_.material.data();
+  std::size_t contacts = 0;
+  const std::size_t n = p_.n_owned();
+  for (std::size_t i = 0; i < n; ++i) {  // owned range; j runs over owned and ghosts
+    const double xi = x[i], yi = y[i], zi = z[i], ri = rad[i], mi = mass[i];
+    const int mati = mat[i];
+    double fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
+    for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
+      const std::uint32_t j = nb[k];
+      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
+      const double rsq = dx * dx + dy * dy + dz * dz;
+      const double rsum = ri + rad[j];
+      double* h = hist + static_cast<std::size_t>(k) * hs;
+      if (rsq >= rsum * rsum) {
+        if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0 || (kRolling && (h[3] != 0.0 || h[4] != 0.0 || h[5] != 0.0)))
+          for (int c = 0; c < hs; ++c) h[c] = 0.0;
+        continue;
+      }
+      ++contacts;
+      const double dist = std::sqrt(rsq);
+      const double inv = 1.0 / dist;
+      const Vec3 nrm{dx * inv, dy * inv, dz * inv};  // from j to i
+      const double overlap = rsum - dist;
+      const double rj = rad[j], mj = mass[j];
+      const double r_eff = ri * rj / rsum;        // 1/R* = 1/R_i + 1/R_j
+      const double m_eff = mi * mj / (mi + mj);   // 1/m* = 1/m_i + 1/m_j
+      // Surface velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
+      const Vec3 wsum{ri * wx[i] + rj * wx[j], ri * wy[i] + rj * wy[j], ri * wz[i] + rj * wz[j]};
+      const Vec3 v_rel = Vec3{vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]} - cross(wsum, nrm);
+      const PairCoefficients& pc = materials_.pair(mati, mat[j]);
+      const ContactForce f = hertz_mindlin(pc, r_eff, m_eff, overlap, nrm, v_rel, dt, h);
+      const Vec3 ft = f.tangential;
+      const double Fx = f.normal.x + ft.x, Fy = f.normal.y + ft.y, Fz = f.normal.z + ft.z;
+      fxi += Fx; fyi += Fy; fzi += Fz;
+      fx[j] -= Fx; fy[j] -= Fy; fz[j] -= Fz;
+      // Torque on i: (-r_i n) x F_t; on j: (r_j n) x (-F_t) = -r_j n x F_t.
+      const Vec3 nxf = cross(nrm, ft);
+      txi -= ri * nxf.x; tyi -= ri * nxf.y; tzi -= ri * nxf.z;
+      tx[j] -= rj * nxf.x; ty[j] -= rj * nxf.y; tz[j] -= rj * nxf.z;
+      if constexpr (kRolling) {
+        if (pc.rolling_friction > 0.0) {
+          const Vec3 wrel{wx[i] - wx[j], wy[i] - wy[j], wz[i] - wz[j]};
+          const Vec3 m = rolling_torque(rolling, pc.rolling_friction, r_eff, f.kn,
+                                        norm(f.normal), nrm, wrel, dt, h + 3);
+          txi += m.x; tyi += m.y; tzi += m.z;
+          tx[j] -= m.x; ty[j] -= m.y; tz[j] -= m.z;
+        }
+      }
+      if constexpr (kRecord)
+        records_.push_back({Vec3{xi, yi, zi}, Vec3{x[j], y[j], z[j]}, f.normal, ft, -1});
+    }
+    fx[i] += fxi; fy[i] += fyi; fz[i] += fzi;
+    tx[i] += txi; ty[i] += tyi; tz[i] += tzi;
+  }
+  stats_.pair_contacts = contacts;
+}
+
+void Simulation::compute_forces() {
+  p_.zero_forces();
+  const std::size_t n = p_.n_owned();
+  const Vec3 g = settings_.gravity;
+  for (std::size_t i = 0; i < n; ++i) {  // owned range
+    p_.fx[i] = p_.mass[i] * g.x;
+    p_.fy[i] = p_.mass[i] * g.y;
+    p_.fz[i] = p_.mass[i] * g.z;
+  }
+  const bool record = record_next_;
+  records_.clear();
+  const bool rolling = settings_.contact.rolling != RollingModel::none;
+  if (rolling) {
+    if (record) pair_forces<true, true>(); else pair_forces<true, false>();
+  } else {
+    if (record) pair_forces<false, true>(); else pair_forces<false, false>();
+  }
+  ForceContext ctx{p_, materials_, settings_.contact, settings_.dt, record ? &records_ : nullptr, 0};
+  for (std::size_t k = 0; k < walls_.size(); ++k) {
+    ctx.wall_index = static_cast<int>(k);
+    walls_[k]->reset_load();
+    walls_[k]->compute(ctx);
+  }
+  stats_.wall_contacts = ctx.n_contacts;
+  record_next_ = false;
+}
+
+void Simulation::setup() {
+  rebuild_lists();
+  compute_forces();
+  initialised_ = true;
+}
+
+void Simulation::step() {
+  if (!initialised_) setup();
+  const double dt = settings_.dt;
+  const double half = 0.5 * dt;
+  const std::size_t n = p_.n_owned();
+  // First half kick and drift (owned range).
+  for (std::size_t i = 0; i < n; ++i) {
+    if (p_.fixed[i]) {
+      p_.x[i] += dt * p_.vx[i]; p_.y[i] += dt * p_.vy[i]; p_.z[i] += dt * p_.vz[i];
+      continue;
+    }
+    const double im = p_.inv_mass[i] * half, ii = p_.inv_inertia[i] * half;
+    p_.vx[i] += im * p_.fx[i]; p_.vy[i] += im * p_.fy[i]; p_.vz[i] += im * p_.fz[i];
+    p_.wx[i] += ii * p_.tx[i]; p_.wy[i] += ii * p_.ty[i]; p_.wz[i] += ii * p_.tz[i];
+    p_.x[i] += dt * p_.vx[i]; p_.y[i] += dt * p_.vy[i]; p_.z[i] += dt * p_.vz[i];
+  }
+  double wall_motion = 0.0;
+  for (auto& w : walls_) {
+    w->advance(dt);
+    wall_motion = std::max(wall_motion, w->displacement_since_rebuild());
+  }
+  time_ += dt;
+  ++step_;
+  if (force_rebuild_ || nlist_.needs_rebuild(p_, wall_motion)) rebuild_lists();
+  compute_forces();
+  // Second half kick (owned range).
+  for (std::size_t i = 0; i < n; ++i) {
+    if (p_.fixed[i]) continue;
+    const double im = p_.inv_mass[i] * half, ii = p_.inv_inertia[i] * half;
+    p_.vx[i] += im * p_.fx[i]; p_.vy[i] += im * p_.fy[i]; p_.vz[i] += im * p_.fz[i];
+    p_.wx[i] += ii * p_.tx[i]; p_.wy[i] += ii * p_.ty[i]; p_.wz[i] += ii * p_.tz[i];
+  }
+}
+
+void Simulation::run(std::size_t n_steps) {
+  for (std::size_t s = 0; s < n_steps; ++s) step();
+}
+
+double Simulation::coordination_number() const {
+  return p_.n_owned() > 0 ? 2.0 * static_cast<double>(stats_.pair_contacts) / p_.n_owned() : 0.0;
+}
+
+void Simulation::check_state() const {
+  for (std::size_t i = 0; i < p_.n_owned(); ++i) {
+    const double s = p_.x[i] + p_.y[i] + p_.z[i] + p_.vx[i] + p_.vy[i] + p_.vz[i] + p_.wx[i] +
+                     p_.wy[i] + p_.wz[i];
+    if (!std::isfinite(s)) {
+      std::ostringstream m;
+      m << "non-finite state of particle id " << p_.id[i] << " at step " << step_ << " (t = "
+        << time_ << " s): the time step is likely too large or an overlap was huge";
+      throw SimulationError(m.str());
+    }
+  }
+}
+
+}  // namespace dem

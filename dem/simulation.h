@@ -1,0 +1,92 @@
+#pragma once
+// The DEM time stepper: velocity Verlet for translation and rotation, gravity, particle and
+// wall contacts, neighbour list upkeep with periodic re-sorting by cell.
+#include <memory>
+#include <vector>
+
+#include "dem/contact_law.h"
+#include "dem/contact_record.h"
+#include "dem/material.h"
+#include "dem/neighbor_list.h"
+#include "dem/particles.h"
+#include "dem/walls.h"
+
+namespace dem {
+
+struct SimulationSettings {
+  double dt = 0.0;                  // time step (s), chosen with choose_time_step
+  Vec3 gravity{0.0, 0.0, -9.81};    // (m/s2)
+  double skin = 0.0;                // Verlet skin (m); 0 picks 0.3 x the largest radius
+  int sort_interval = 1000;         // re-sort particles by cell at the first build after
+                                    // this many steps (0: never)
+  ContactOptions contact;
+};
+
+struct StepStatistics {
+  std::size_t pair_contacts = 0;  // particle-particle contacts
+  std::size_t wall_contacts = 0;  // particle-wall contacts
+};
+
+class Simulation {
+ public:
+  Simulation(ParticleData particles, MaterialTable materials, const SimulationSettings& s);
+
+  ParticleData& particles() { return p_; }
+  const ParticleData& particles() const { return p_; }
+  const MaterialTable& materials() const { return materials_; }
+  const SimulationSettings& settings() const { return settings_; }
+  const NeighborList& neighbor_list() const { return nlist_; }
+
+  // Adds a wall and returns its index.
+  std::size_t add_wall(std::unique_ptr<Wall> w);
+  Wall& wall(std::size_t k) { return *walls_.at(k); }
+  const Wall& wall(std::size_t k) const { return *walls_.at(k); }
+  std::size_t n_walls() const { return walls_.size(); }
+
+  // Computes the initial forces; called by the first step() if not called before.
+  void setup();
+  // One velocity-Verlet step.
+  void step();
+  void run(std::size_t n_steps);
+
+  double time() const { return time_; }
+  std::size_t step_count() const { return step_; }
+  double dt() const { return settings_.dt; }
+
+  const StepStatistics& statistics() const { return stats_; }
+  // Mean coordination number 2 C / N over owned particles (C: particle-particle contacts).
+  double coordination_number() const;
+
+  // Asks the next force computation to record every contact (for force-network output).
+  void request_contact_records() { record_next_ = true; }
+  const std::vector<ContactForceRecord>& contact_records() const { return records_; }
+
+  // Forces the next step to rebuild the neighbour list (e.g. after particles were added).
+  void invalidate_neighbor_list() { force_rebuild_ = true; }
+  // Checks for NaN or infinite state; throws SimulationError naming the particle.
+  void check_state() const;
+
+ private:
+  void rebuild_lists();
+  void compute_forces();
+  template <bool kRolling, bool kRecord>
+  void pair_forces();
+
+  ParticleData p_;
+  MaterialTable materials_;
+  SimulationSettings settings_;
+  NeighborList nlist_;
+  std::vector<std::unique_ptr<Wall>> walls_;
+  std::vector<ContactForceRecord> records_;
+  StepStatistics stats_;
+  double time_ = 0.0;
+  std::size_t step_ = 0;
+  std::size_t last_sort_step_ = 0;
+  bool initialised_ = false;
+  bool record_next_ = false;
+  bool force_rebuild_ = true;
+};
+
+double default_skin(const ParticleData& p);
+
+}  // namespace dem

@@ -1,0 +1,444 @@
+#include "dem/walls.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "dem/errors.h"
+
+namespace dem {
+
+namespace {
+
+// Contact of particle i with a wall: applies force and torque to the particle and returns
+// the force on the particle (the wall takes its negative at c).
+Vec3 wall_contact(ForceContext& ctx, int wall_material, std::size_t i, double overlap,
+                  const Vec3& n, const Vec3& c, const Vec3& wall_velocity, double* hist) {
+  ParticleData& p = ctx.particles;
+  const double r = p.radius[i];
+  const PairCoefficients& pc = ctx.materials.pair(p.material[i], wall_material);
+  const Vec3 w = p.omega(i);
+  const Vec3 arm = n * (-r);  // centre to contact point
+  const Vec3 v_rel = p.velocity(i) + cross(w, arm) - wall_velocity;
+  // Wall: R_j, m_j -> infinity, so R* = r_i and m* = m_i.
+  const ContactForce f = hertz_mindlin(pc, r, p.mass[i], overlap, n, v_rel, ctx.dt, hist);
+  const Vec3 ftot = f.normal + f.tangential;
+  Vec3 torque = cross(arm, f.tangential);
+  if (ctx.options.rolling != RollingModel::none && pc.rolling_friction > 0.0)
+    torque += rolling_torque(ctx.options.rolling, pc.rolling_friction, r, f.kn, norm(f.normal),
+                             n, w, ctx.dt, hist + 3);
+  p.fx[i] += ftot.x; p.fy[i] += ftot.y; p.fz[i] += ftot.z;
+  p.tx[i] += torque.x; p.ty[i] += torque.y; p.tz[i] += torque.z;
+  if (ctx.records) ctx.records->push_back({p.position(i), c, f.normal, f.tangential, ctx.wall_index});
+  ++ctx.n_contacts;
+  return ftot;
+}
+
+inline bool nonzero(const double* h, int n) {
+  for (int k = 0; k < n; ++k)
+    if (h[k] != 0.0) return true;
+  return false;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------
+void PrimitiveWall::rebuild(const ParticleData& p, double, int history_size,
+                            const std::vector<std::uint32_t>* new_to_old) {
+  const std::size_t n = p.n_owned();
+  if (new_to_old && history_.size() == n * hsize_ && hsize_ == history_size) {
+    std::vector<double> h(n * hsize_);
+    for (std::size_t k = 0; k < n; ++k)
+      for (int c = 0; c < hsize_; ++c) h[k * hsize_ + c] = history_[(*new_to_old)[k] * hsize_ + c];
+    history_ = std::move(h);
+  } else if (history_.size() != n * history_size) {
+    hsize_ = history_size;
+    history_.assign(n * hsize_, 0.0);
+  }
+  moved_ = 0.0;
+}
+
+void PrimitiveWall::apply_contact(ForceContext& ctx, std::size_t i, double overlap,
+                                  const Vec3& n, const Vec3& c, const Vec3& wall_velocity) {
+  const Vec3 f = wall_contact(ctx, material(), i, overlap, n, c, wall_velocity,
+                              &history_[i * hsize_]);
+  add_load(c, -f);
+}
+
+void PrimitiveWall::clear_history(std::size_t i) {
+  double* h = &history_[i * hsize_];
+  if (nonzero(h, hsize_))
+    for (int k = 0; k < hsize_; ++k) h[k] = 0.0;
+}
+
+// ---------------------------------------------------------------------------------------
+PlaneWall::PlaneWall(std::string name, int material, const Vec3& point, const Vec3& normal)
+    : PrimitiveWall(std::move(name), material), point_(point) {
+  const double l = norm(normal);
+  if (!(l > 0.0)) throw InputError("plane wall '" + this->name() + "': normal must be non-zero");
+  normal_ = normal / l;
+}
+
+void PlaneWall::translate(const Vec3& d) {
+  point_ += d;
+  moved_ += norm(d);
+}
+
+void PlaneWall::compute(ForceContext& ctx) {
+  ParticleData& p = ctx.particles;
+  const std::size_t n = p.n_owned();  // owned range
+  for (std::size_t i = 0; i < n; ++i) {
+    const double d = (p.x[i] - point_.x) * normal_.x + (p.y[i] - point_.y) * normal_.y +
+                     (p.z[i] - point_.z) * normal_.z;
+    const double r = p.radius[i];
+    if (d >= r || p.fixed[i]) {
+      clear_history(i);
+      continue;
+    }
+    const Vec3 c = p.position(i) - normal_ * d;
+    apply_contact(ctx, i, r - d, normal_, c, velocity());
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+CylinderWall::CylinderWall(std::string name, int material, double cx, double cy, double radius,
+                           double z_min, double z_max)
+    : PrimitiveWall(std::move(name), material),
+      cx_(cx), cy_(cy), radius_(radius), z_min_(z_min), z_max_(z_max) {
+  if (!(radius > 0.0))
+    throw InputError("cylinder wall '" + this->name() + "': radius must be positive");
+}
+
+void CylinderWall::translate(const Vec3& d) {
+  cx_ += d.x; cy_ += d.y; z_min_ += d.z; z_max_ += d.z;
+  moved_ += norm(d);
+}
+
+void CylinderWall::compute(ForceContext& ctx) {
+  ParticleData& p = ctx.particles;
+  const std::size_t n = p.n_owned();  // owned range
+  const double inner2 = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = p.x[i] - cx_, dy = p.y[i] - cy_;
+    const double r = p.radius[i];
+    const double rho2 = dx * dx + dy * dy;
+    const double lim = radius_ - r;  // no contact while rho < R - r
+    if ((lim > 0.0 && rho2 <= lim * lim) || p.fixed[i] || p.z[i] < z_min_ || p.z[i] > z_max_ ||
+        rho2 <= inner2) {
+      clear_history(i);
+      continue;
+    }
+    const double rho = std::sqrt(rho2);
+    const double gap = radius_ - rho;
+    const Vec3 n{-dx / rho, -dy / rho, 0.0};  // from the wall towards the axis
+    const Vec3 c{cx_ + dx / rho * radius_, cy_ + dy / rho * radius_, p.z[i]};
+    apply_contact(ctx, i, r - gap, n, c, velocity());
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c,
+                               int& region, Vec3& bary) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  if (d1 <= 0.0 && d2 <= 0.0) { region = 1; bary = {1, 0, 0}; return a; }
+  const Vec3 bp = p - b;
+  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0.0 && d4 <= d3) { region = 2; bary = {0, 1, 0}; return b; }
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) {
+    const double v = d1 / (d1 - d3);
+    region = 4; bary = {1 - v, v, 0};
+    return a + ab * v;
+  }
+  const Vec3 cp = p - c;
+  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0.0 && d5 <= d6) { region = 3; bary = {0, 0, 1}; return c; }
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) {
+    const double w = d2 / (d2 - d6);
+    region = 6; bary = {1 - w, 0, w};
+    return a + ac * w;
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    region = 5; bary = {0, 1 - w, w};
+    return b + (c - b) * w;
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  const double v = vb * denom, w = vc * denom;
+  region = 0; bary = {1 - v - w, v, w};
+  return a + ab * v + ac * w;
+}
+
+namespace {
+// Vertex indices of the feature of triangle t named by region (count 1 or 2; 0 for face).
+int feature_vertices(const std::array<std::uint32_t, 3>& t, int region, std::uint32_t out[2]) {
+  switch (region) {
+    case 1: case 2: case 3: out[0] = t[region - 1]; return 1;
+    case 4: out[0] = t[0]; out[1] = t[1]; return 2;
+    case 5: out[0] = t[1]; out[1] = t[2]; return 2;
+    case 6: out[0] = t[2]; out[1] = t[0]; return 2;
+    default: return 0;
+  }
+}
+bool has_vertex(const std::array<std::uint32_t, 3>& t, std::uint32_t v) {
+  return t[0] == v || t[1] == v || t[2] == v;
+}
+}  // namespace
+
+MeshWall::MeshWall(std::string name, int material, TriangleMesh mesh)
+    : Wall(std::move(name), material), mesh_(std::move(mesh)) {
+  if (mesh_.n_triangles() == 0)
+    throw InputError("mesh wall '" + this->name() + "': mesh has no triangles");
+  tri_force_.assign(mesh_.n_triangles(), Vec3{});
+}
+
+void MeshWall::translate(const Vec3& d) {
+  mesh_.translate(d);
+}
+
+void MeshWall::set_vertices(const std::vector<Vec3>& positions,
+                            const std::vector<Vec3>& velocities) {
+  if (positions.size() != mesh_.vertices.size() || velocities.size() != mesh_.vertices.size())
+    throw std::invalid_argument("MeshWall::set_vertices: size differs from the mesh");
+  mesh_.vertices = positions;
+  vertex_velocity_ = velocities;
+}
+
+void MeshWall::advance(double dt) {
+  if (vertex_velocity_.empty()) {
+    translate(velocity() * dt);
+  } else {
+    for (std::size_t v = 0; v < mesh_.vertices.size(); ++v) mesh_.vertices[v] += vertex_velocity_[v] * dt;
+  }
+}
+
+double MeshWall::displacement_since_rebuild() const {
+  if (vertex_at_rebuild_.size() != mesh_.vertices.size()) return std::numeric_limits<double>::max();
+  double m2 = 0.0;
+  for (std::size_t v = 0; v < mesh_.vertices.size(); ++v)
+    m2 = std::max(m2, norm2(mesh_.vertices[v] - vertex_at_rebuild_[v]));
+  return std::sqrt(m2);
+}
+
+std::size_t MeshWall::memory_bytes() const {
+  return cand_offset_.capacity() * 4 + cand_tri_.capacity() * 4 + cand_hist_.capacity() * 8 +
+         cand_active_.capacity() + mesh_.vertices.capacity() * 24 + mesh_.triangles.capacity() * 12 +
+         tri_force_.capacity() * 24 + vertex_at_rebuild_.capacity() * 24;
+}
+
+void MeshWall::reset_load() {
+  Wall::reset_load();
+  std::fill(tri_force_.begin(), tri_force_.end(), Vec3{});
+}
+
+void MeshWall::rebuild(const ParticleData& p, double skin, int history_size,
+                       const std::vector<std::uint32_t>* new_to_old) {
+  const std::size_t n = p.n_owned();
+  double r_max = 0.0;
+  for (std::size_t i = 0; i < n; ++i) r_max = std::max(r_max, p.radius[i]);
+  const double reach = r_max + skin;
+
+  // Bin triangles (bounding boxes grown by the reach) into a grid over the particles' box.
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (std::size_t i = 0; i < n; ++i) {
+    lo.x = std::min(lo.x, p.x[i]); hi.x = std::max(hi.x, p.x[i]);
+    lo.y = std::min(lo.y, p.y[i]); hi.y = std::max(hi.y, p.y[i]);
+    lo.z = std::min(lo.z, p.z[i]); hi.z = std::max(hi.z, p.z[i]);
+  }
+  std::vector<std::uint32_t> offset(n + 1, 0), tris;
+  std::vector<double> hist;
+  std::vector<std::uint8_t> active;
+  if (n > 0) {
+    double h = std::max(2.0 * reach, 1e-12);
+    int nx, ny, nz;
+    const double max_cells = 8.0 * static_cast<double>(n) + 27.0;
+    for (;;) {
+      nx = static_cast<int>(std::floor((hi.x - lo.x) / h)) + 1;
+      ny = static_cast<int>(std::floor((hi.y - lo.y) / h)) + 1;
+      nz = static_cast<int>(std::floor((hi.z - lo.z) / h)) + 1;
+      if (static_cast<double>(nx) * ny * nz <= max_cells) break;
+      h *= 1.26;
+    }
+    const std::size_t nc = static_cast<std::size_t>(nx) * ny * nz;
+    auto cell_range = [&](double a, double b, double o, int nmax, int& i0, int& i1) {
+      i0 = static_cast<int>(std::floor((a - o) / h));
+      i1 = static_cast<int>(std::floor((b - o) / h));
+      i0 = std::max(i0, 0);
+      i1 = std::min(i1, nmax - 1);
+      return i0 <= i1;
+    };
+    std::vector<std::uint32_t> cstart(nc + 1, 0);
+    std::vector<std::uint32_t> citems;
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<std::uint32_t> fill;
+      if (pass == 1) {
+        for (std::size_t c = 0; c < nc; ++c) cstart[c + 1] += cstart[c];
+        citems.resize(cstart[nc]);
+        fill.assign(cstart.begin(), cstart.end() - 1);
+      }
+      for (std::size_t t = 0; t < mesh_.n_triangles(); ++t) {
+        Vec3 a = mesh_.vertex(t, 0), b = mesh_.vertex(t, 1), c = mesh_.vertex(t, 2);
+        const double x0 = std::min({a.x, b.x, c.x}) - reach, x1 = std::max({a.x, b.x, c.x}) + reach;
+        const double y0 = std::min({a.y, b.y, c.y}) - reach, y1 = std::max({a.y, b.y, c.y}) + reach;
+        const double z0 = std::min({a.z, b.z, c.z}) - reach, z1 = std::max({a.z, b.z, c.z}) + reach;
+        int ix0, ix1, iy0, iy1, iz0, iz1;
+        if (!cell_range(x0, x1, lo.x, nx, ix0, ix1) || !cell_range(y0, y1, lo.y, ny, iy0, iy1) ||
+            !cell_range(z0, z1, lo.z, nz, iz0, iz1))
+          continue;
+        for (int iz = iz0; iz <= iz1; ++iz)
+          for (int iy = iy0; iy <= iy1; ++iy)
+            for (int ix = ix0; ix <= ix1; ++ix) {
+              const std::size_t cidx = (static_cast<std::size_t>(iz) * ny + iy) * nx + ix;
+              if (pass == 0) ++cstart[cidx + 1];
+              else citems[fill[cidx]++] = static_cast<std::uint32_t>(t);
+            }
+      }
+    }
+    for (std::size_t i = 0; i < n; ++i) {  // owned range
+      const Vec3 x = p.position(i);
+      const int ix = std::clamp(static_cast<int>((x.x - lo.x) / h), 0, nx - 1);
+      const int iy = std::clamp(static_cast<int>((x.y - lo.y) / h), 0, ny - 1);
+      const int iz = std::clamp(static_cast<int>((x.z - lo.z) / h), 0, nz - 1);
+      const std::size_t cidx = (static_cast<std::size_t>(iz) * ny + iy) * nx + ix;
+      const double lim = p.radius[i] + skin;
+      const std::size_t first = tris.size();
+      for (std::uint32_t k = cstart[cidx]; k < cstart[cidx + 1]; ++k) {
+        const std::uint32_t t = citems[k];
+        int region;
+        Vec3 bary;
+        const Vec3 q = closest_point_on_triangle(x, mesh_.vertex(t, 0), mesh_.vertex(t, 1),
+                                                 mesh_.vertex(t, 2), region, bary);
+        if (norm2(x - q) < lim * lim) tris.push_back(t);
+      }
+      std::sort(tris.begin() + first, tris.end());
+      offset[i + 1] = static_cast<std::uint32_t>(tris.size());
+    }
+  }
+  hist.assign(tris.size() * history_size, 0.0);
+  active.assign(tris.size(), 0);
+  // Carry history over from the previous candidates of the same particle and triangle.
+  if (rebuilt_once_ && history_size == hsize_) {
+    const std::size_t n_old = cand_offset_.empty() ? 0 : cand_offset_.size() - 1;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t oi = new_to_old ? (*new_to_old)[i] : i;
+      if (oi >= n_old) continue;
+      const auto beg = cand_tri_.begin() + cand_offset_[oi];
+      const auto end = cand_tri_.begin() + cand_offset_[oi + 1];
+      for (std::uint32_t k = offset[i]; k < offset[i + 1]; ++k) {
+        const auto it = std::lower_bound(beg, end, tris[k]);
+        if (it == end || *it != tris[k]) continue;
+        const std::size_t ok = static_cast<std::size_t>(it - cand_tri_.begin());
+        active[k] = cand_active_[ok];
+        for (int c = 0; c < history_size; ++c) hist[k * history_size + c] = cand_hist_[ok * hsize_ + c];
+      }
+    }
+  }
+  hsize_ = history_size;
+  cand_offset_ = std::move(offset);
+  cand_tri_ = std::move(tris);
+  cand_hist_ = std::move(hist);
+  cand_active_ = std::move(active);
+  vertex_at_rebuild_ = mesh_.vertices;
+  rebuilt_once_ = true;
+}
+
+void MeshWall::compute(ForceContext& ctx) {
+  ParticleData& p = ctx.particles;
+  const std::size_t n = std::min(p.n_owned(), cand_offset_.empty() ? 0 : cand_offset_.size() - 1);
+  struct Hit {
+    std::uint32_t k;  // candidate slot
+    int region;
+    double d2;
+    Vec3 q, bary;
+  };
+  constexpr int kMaxHits = 16;
+  Hit hits[kMaxHits];
+  for (std::size_t i = 0; i < n; ++i) {  // owned range
+    const std::uint32_t k0 = cand_offset_[i], k1 = cand_offset_[i + 1];
+    if (k0 == k1) continue;
+    const Vec3 x = p.position(i);
+    const double r = p.radius[i];
+    int nh = 0;
+    if (!p.fixed[i]) {
+      for (std::uint32_t k = k0; k < k1; ++k) {
+        const std::uint32_t t = cand_tri_[k];
+        Hit h;
+        h.k = k;
+        h.q = closest_point_on_triangle(x, mesh_.vertex(t, 0), mesh_.vertex(t, 1),
+                                        mesh_.vertex(t, 2), h.region, h.bary);
+        h.d2 = norm2(x - h.q);
+        if (h.d2 >= r * r || nh == kMaxHits) continue;
+        // Insert sorted by distance (nearest first); ties broken by candidate order.
+        int pos = nh++;
+        while (pos > 0 && hits[pos - 1].d2 > h.d2) {
+          hits[pos] = hits[pos - 1];
+          --pos;
+        }
+        hits[pos] = h;
+      }
+    }
+    // Keep a hit unless its edge/vertex belongs to a triangle already accepted; accepted
+    // hits are compacted to the front of `hits`.
+    int na = 0;
+    for (int a = 0; a < nh; ++a) {
+      std::uint32_t fv[2] = {0, 0};
+      const auto& tri = mesh_.triangles[cand_tri_[hits[a].k]];
+      const int nf = feature_vertices(tri, hits[a].region, fv);
+      bool shadowed = false;
+      for (int b = 0; b < na && nf > 0 && !shadowed; ++b) {
+        const auto& other = mesh_.triangles[cand_tri_[hits[b].k]];
+        shadowed = has_vertex(other, fv[0]) && (nf == 1 || has_vertex(other, fv[1]));
+      }
+      if (!shadowed) hits[na++] = hits[a];
+    }
+    // Slots active last step but not in contact now: their history may pass to a new
+    // contact of the same particle (a sphere rolling from one triangle onto the next).
+    for (int a = 0; a < na; ++a) {
+      const std::uint32_t k = hits[a].k;
+      if (cand_active_[k]) continue;
+      for (std::uint32_t kk = k0; kk < k1; ++kk) {
+        if (!cand_active_[kk] || kk == k) continue;
+        bool still = false;
+        for (int b = 0; b < na; ++b) still = still || hits[b].k == kk;
+        if (still) continue;
+        for (int c = 0; c < hsize_; ++c) {
+          cand_hist_[k * hsize_ + c] = cand_hist_[kk * hsize_ + c];
+          cand_hist_[kk * hsize_ + c] = 0.0;
+        }
+        cand_active_[kk] = 0;
+        break;
+      }
+      cand_active_[k] = 2;  // mark as in contact this step
+    }
+    for (int a = 0; a < na; ++a) cand_active_[hits[a].k] = 2;
+    // Clear slots no longer in contact; then mark this step's contacts as active.
+    for (std::uint32_t k = k0; k < k1; ++k) {
+      if (cand_active_[k] == 2) {
+        cand_active_[k] = 1;
+      } else if (cand_active_[k] == 1 || nonzero(&cand_hist_[k * hsize_], hsize_)) {
+        cand_active_[k] = 0;
+        for (int c = 0; c < hsize_; ++c) cand_hist_[k * hsize_ + c] = 0.0;
+      }
+    }
+    for (int a = 0; a < na; ++a) {
+      const Hit& h = hits[a];
+      const std::uint32_t t = cand_tri_[h.k];
+      const double d = std::sqrt(h.d2);
+      const Vec3 nrm = d > 0.0 ? (x - h.q) / d : mesh_.normal(t);
+      Vec3 vw = velocity();
+      if (!vertex_velocity_.empty()) {
+        const auto& tri = mesh_.triangles[t];
+        vw = vertex_velocity_[tri[0]] * h.bary.x + vertex_velocity_[tri[1]] * h.bary.y +
+             vertex_velocity_[tri[2]] * h.bary.z;
+      }
+      const Vec3 f = wall_contact(ctx, material(), i, r - d, nrm, h.q, vw, &cand_hist_[h.k * hsize_]);
+      add_load(h.q, -f);
+      tri_force_[t] -= f;
+    }
+  }
+}
+
+}  // namespace dem

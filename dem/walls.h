@@ -1,0 +1,162 @@
+#pragma once
+// Walls: infinite plane, inner cylinder and triangle mesh. Each wall has a material, may move
+// with a prescribed velocity, and accumulates the force and torque the particles exert on it.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dem/contact_law.h"
+#include "dem/contact_record.h"
+#include "dem/material.h"
+#include "dem/particles.h"
+#include "dem/triangle_mesh.h"
+
+namespace dem {
+
+// What a wall needs to compute its contacts in one step.
+struct ForceContext {
+  ParticleData& particles;
+  const MaterialTable& materials;
+  ContactOptions options;
+  double dt = 0.0;
+  std::vector<ContactForceRecord>* records = nullptr;  // filled when not null
+  std::size_t n_contacts = 0;                          // wall contacts counted this step
+  int wall_index = -1;                                 // wall being computed, for records
+};
+
+class Wall {
+ public:
+  Wall(std::string name, int material) : name_(std::move(name)), material_(material) {}
+  virtual ~Wall() = default;
+
+  const std::string& name() const { return name_; }
+  int material() const { return material_; }
+
+  void set_velocity(const Vec3& v) { velocity_ = v; }
+  Vec3 velocity() const { return velocity_; }
+  // Moves the wall by its prescribed velocity over dt.
+  virtual void advance(double dt) { translate(velocity_ * dt); }
+  virtual void translate(const Vec3& d) = 0;
+
+  // Load exerted by the particles on the wall in the last force computation (N, N m);
+  // the torque is taken about torque_reference().
+  Vec3 force() const { return force_; }
+  Vec3 torque() const { return torque_; }
+  Vec3 torque_reference() const { return torque_ref_; }
+  void set_torque_reference(const Vec3& r) { torque_ref_ = r; }
+  virtual void reset_load() { force_ = torque_ = Vec3{}; }
+
+  // Adds contact forces on particles [0, n_owned) and the reaction on this wall.
+  virtual void compute(ForceContext& ctx) = 0;
+  // Called after each neighbour-list build; new_to_old is set when particles were re-sorted.
+  virtual void rebuild(const ParticleData& p, double skin, int history_size,
+                       const std::vector<std::uint32_t>* new_to_old) = 0;
+  // Largest displacement of a wall point since the last rebuild (m).
+  virtual double displacement_since_rebuild() const { return moved_; }
+  virtual std::size_t memory_bytes() const = 0;
+
+ protected:
+  void add_load(const Vec3& point, const Vec3& force_on_wall) {
+    force_ += force_on_wall;
+    torque_ += cross(point - torque_ref_, force_on_wall);
+  }
+  // Accumulated |translation| since the last rebuild, for list validity.
+  double moved_ = 0.0;
+
+ private:
+  std::string name_;
+  int material_;
+  Vec3 velocity_;
+  Vec3 force_, torque_, torque_ref_;
+};
+
+// Walls with at most one contact per particle (plane, cylinder) keep one history slot per
+// particle, permuted with the particles.
+class PrimitiveWall : public Wall {
+ public:
+  using Wall::Wall;
+  void rebuild(const ParticleData& p, double skin, int history_size,
+               const std::vector<std::uint32_t>* new_to_old) override;
+  std::size_t memory_bytes() const override { return history_.capacity() * sizeof(double); }
+
+ protected:
+  // Applies the contact of particle i with overlap > 0, outward normal n (wall to particle),
+  // contact point c and wall velocity at c; updates history slot i.
+  void apply_contact(ForceContext& ctx, std::size_t i, double overlap, const Vec3& n,
+                     const Vec3& c, const Vec3& wall_velocity);
+  void clear_history(std::size_t i);
+  std::vector<double> history_;
+  int hsize_ = 3;
+};
+
+// Infinite plane through `point` with unit `normal` pointing to the particle side.
+class PlaneWall : public PrimitiveWall {
+ public:
+  PlaneWall(std::string name, int material, const Vec3& point, const Vec3& normal);
+  void translate(const Vec3& d) override;
+  void compute(ForceContext& ctx) override;
+  Vec3 point() const { return point_; }
+  Vec3 normal() const { return normal_; }
+
+ private:
+  Vec3 point_, normal_;
+};
+
+// Inner surface of a cylinder with axis parallel to z through (cx, cy); particles inside.
+// Optionally limited to z in [z_min, z_max]. The contact is treated as with a flat wall
+// (R* = particle radius), as LIGGGHTS' zcylinder primitive does.
+class CylinderWall : public PrimitiveWall {
+ public:
+  CylinderWall(std::string name, int material, double cx, double cy, double radius,
+               double z_min = -1e300, double z_max = 1e300);
+  void translate(const Vec3& d) override;
+  void compute(ForceContext& ctx) override;
+  double radius() const { return radius_; }
+  Vec3 axis_point() const { return {cx_, cy_, 0.0}; }
+
+ private:
+  double cx_, cy_, radius_, z_min_, z_max_;
+};
+
+// Triangle mesh wall. Contacts with faces, edges and vertices are resolved so that a
+// sphere touching several triangles at one feature (a shared edge or vertex) feels one
+// contact: contacts are taken nearest first, and an edge or vertex contact is dropped when
+// that feature belongs to a triangle already in contact.
+class MeshWall : public Wall {
+ public:
+  MeshWall(std::string name, int material, TriangleMesh mesh);
+  const TriangleMesh& mesh() const { return mesh_; }
+  void translate(const Vec3& d) override;
+  // Sets vertex positions and velocities (e.g. from a deforming FE surface).
+  void set_vertices(const std::vector<Vec3>& positions, const std::vector<Vec3>& velocities);
+  void advance(double dt) override;
+  void compute(ForceContext& ctx) override;
+  void rebuild(const ParticleData& p, double skin, int history_size,
+               const std::vector<std::uint32_t>* new_to_old) override;
+  double displacement_since_rebuild() const override;
+  std::size_t memory_bytes() const override;
+  void reset_load() override;
+  // Force exerted by the particles on each triangle in the last force computation (N).
+  const std::vector<Vec3>& triangle_forces() const { return tri_force_; }
+  std::size_t n_candidates() const { return cand_tri_.size(); }
+
+ private:
+  TriangleMesh mesh_;
+  std::vector<Vec3> vertex_velocity_;  // empty: all vertices move with velocity()
+  std::vector<Vec3> vertex_at_rebuild_;
+  std::vector<Vec3> tri_force_;
+  // Candidate triangles per owned particle (CSR), with contact history per candidate.
+  std::vector<std::uint32_t> cand_offset_, cand_tri_;
+  std::vector<double> cand_hist_;
+  std::vector<std::uint8_t> cand_active_;
+  int hsize_ = 3;
+  bool rebuilt_once_ = false;
+};
+
+// Closest point on triangle (a, b, c) to p (Ericson, Real-Time Collision Detection, 5.1.5).
+// region: 0 face, 1..3 vertex a/b/c, 4 edge ab, 5 edge bc, 6 edge ca. bary: weights of a, b, c.
+Vec3 closest_point_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c,
+                               int& region, Vec3& bary);
+
+}  // namespace dem

@@ -1,0 +1,5 @@
+# Throughput benchmark on the shared 29,298-sphere packing (no deal.II: keeps its memory
+# footprint that of the DEM core).
+add_executable(dem_benchmark throughput.cc)
+target_compile_options(dem_benchmark PRIVATE ${GB_WARNINGS} ${GB_FAST_FLAGS})
+target_link_libraries(dem_benchmark PRIVATE dem)

@@ -1,0 +1,135 @@
+// settle: pours a random cloud of spheres into a cylinder and lets it settle under gravity.
+//   settle [file.prm]          run (built-in defaults without a file)
+//   settle --print-parameters  print the full parameter reference
+#include <deal.II/base/parameter_handler.h>
+#include <deal.II/base/patterns.h>
+
+#include <iostream>
+#include <sstream>
+
+#include "dem/errors.h"
+#include "dem/output.h"
+#include "dem/parameters.h"
+#include "dem/pour.h"
+#include "dem/time_step.h"
+
+namespace {
+
+void declare(dealii::ParameterHandler& prm) {
+  dem::TimeParameters::declare_parameters(prm);
+  dem::OutputParameters::declare_parameters(prm);
+  dem::Material grain{"particle", 54.6e9, 0.3, 7780, 0.6, 0.0963, 0.0};
+  dem::Material wall{"wall", 54.6e9, 0.3, 7780, 0.6, 0.0963, 0.0};
+  dem::MaterialParameters::declare_parameters(prm, "particle", grain);
+  dem::MaterialParameters::declare_parameters(prm, "wall", wall);
+  prm.enter_subsection("Particles");
+  prm.declare_entry("number", "3000", dealii::Patterns::Integer(1, 100000000),
+                    "Number of spheres, equal numbers of each diameter.");
+  prm.declare_entry("diameters", "1.19e-3, 1.59e-3, 1.98e-3",
+                    dealii::Patterns::List(dealii::Patterns::Double(1e-7, 10.0), 1, 100, ","),
+                    "Sphere diameters (m).");
+  prm.declare_entry("seed", "1", dealii::Patterns::Integer(0), "Random seed of the cloud.");
+  prm.leave_subsection();
+  prm.enter_subsection("Container");
+  prm.declare_entry("radius", "0.03175", dealii::Patterns::Double(1e-6, 100.0),
+                    "Inner radius of the cylinder (m).");
+  prm.declare_entry("cloud bottom", "0.005", dealii::Patterns::Double(0.0, 100.0),
+                    "Height of the bottom of the initial cloud above the floor (m).");
+  prm.declare_entry("cloud solid fraction", "0.2", dealii::Patterns::Double(0.01, 0.5),
+                    "Solid fraction of the initial cloud; sets its height (-).");
+  prm.leave_subsection();
+}
+
+std::vector<double> parse_list(const std::string& s) {
+  std::vector<double> v;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) v.push_back(std::stod(item));
+  return v;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  dealii::ParameterHandler prm;
+  declare(prm);
+  std::string prm_file;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--print-parameters") {
+      dem::print_parameter_reference(prm, std::cout);
+      return 0;
+    }
+    if (arg == "--help" || arg == "-h") {
+      std::cout << "usage: settle [file.prm] | --print-parameters\n";
+      return 0;
+    }
+    prm_file = arg;
+  }
+  try {
+    if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
+    dem::TimeParameters time;
+    time.parse_parameters(prm);
+    dem::OutputParameters output;
+    output.parse_parameters(prm);
+    dem::MaterialTable materials;
+    const dem::Material grain = dem::MaterialParameters::parse_parameters(prm, "particle");
+    const int m_grain = materials.add(grain);
+    const int m_wall = materials.add(dem::MaterialParameters::parse_parameters(prm, "wall"));
+
+    dem::CloudSpec cloud;
+    prm.enter_subsection("Particles");
+    cloud.count = prm.get_integer("number");
+    for (double d : parse_list(prm.get("diameters"))) cloud.radii.push_back(0.5 * d);
+    cloud.seed = prm.get_integer("seed");
+    prm.leave_subsection();
+    prm.enter_subsection("Container");
+    cloud.cylinder_radius = prm.get_double("radius");
+    cloud.z_min = prm.get_double("cloud bottom");
+    const double fraction = prm.get_double("cloud solid fraction");
+    prm.leave_subsection();
+    cloud.density = grain.density;
+    cloud.material = m_grain;
+    cloud.gap = 0.05 * *std::min_element(cloud.radii.begin(), cloud.radii.end());
+    cloud.z_max = cloud.z_min + dem::cloud_height_for(cloud, fraction);
+
+    dem::prepare_output_folder(output.folder, output.overwrite);
+    dem::write_resolved_parameters(prm, output.folder + "/parameters.prm");
+
+    dem::ParticleData particles = dem::random_cloud_in_cylinder(cloud);
+    dem::SimulationSettings settings;
+    const double dt_r = dem::rayleigh_time_step(particles, materials);
+    settings.dt = dem::choose_time_step(time.time_step, time.safety_factor, dt_r, "Time/time step");
+    settings.gravity = time.gravity;
+    settings.skin = time.skin;
+    settings.sort_interval = time.sort_interval;
+    settings.contact.rolling = time.rolling;
+    dem::Simulation sim(std::move(particles), std::move(materials), settings);
+    sim.add_wall(std::make_unique<dem::PlaneWall>("floor", m_wall, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
+    sim.add_wall(std::make_unique<dem::CylinderWall>("cylinder", m_wall, 0.0, 0.0, cloud.cylinder_radius));
+
+    std::cout << "settle: " << sim.particles().n_owned() << " spheres, cloud height "
+              << cloud.z_max - cloud.z_min << " m, dt = " << settings.dt << " s (Rayleigh "
+              << dt_r << " s), " << std::llround(time.end_time / settings.dt)
+              << " steps, output in " << output.folder << std::endl;
+    dem::DemOutput out(output.folder, output);
+    dem::ProgressReporter progress(std::cout, output.progress_interval, time.end_time);
+    dem::run_until(sim, time.end_time, &out, &progress);
+    progress.finish(sim.time(), sim.step_count());
+    const dem::Vec3 f = sim.wall(0).force();
+    std::cout << "floor force " << -f.z << " N against weight "
+              << sim.particles().total_mass() * -time.gravity.z << " N; kinetic energy "
+              << sim.particles().kinetic_energy() << " J; " << out.n_frames()
+              << " frames in " << output.folder << "/scene.pvd" << std::endl;
+  } catch (const dem::InputError& e) {
+    std::cerr << "settle: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const dem::SimulationError& e) {
+    std::cerr << "settle: simulation failed: " << e.what() << std::endl;
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << "settle: error: " << e.what() << std::endl;
+    return 1;
+  }
+  return 0;
+}
