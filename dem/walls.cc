@@ -183,6 +183,16 @@ int feature_vertices(const std::array<std::uint32_t, 3>& t, int region, std::uin
     default: return 0;
   }
 }
+// Region from barycentric weights, treating weights below tol as zero, so that a point on a
+// shared edge is classified as on that edge whichever triangle reports it.
+int region_from_bary(const Vec3& b, int region) {
+  constexpr double kTol = 1e-9;
+  const bool za = b.x <= kTol, zb = b.y <= kTol, zc = b.z <= kTol;
+  const int zeros = za + zb + zc;
+  if (zeros >= 2) return !za ? 1 : (!zb ? 2 : 3);
+  if (zeros == 1) return za ? 5 : (zb ? 6 : 4);
+  return region;
+}
 bool has_vertex(const std::array<std::uint32_t, 3>& t, std::uint32_t v) {
   return t[0] == v || t[1] == v || t[2] == v;
 }
@@ -371,6 +381,7 @@ void MeshWall::compute(ForceContext& ctx) {
                                         mesh_.vertex(t, 2), h.region, h.bary);
         h.d2 = norm2(x - h.q);
         if (h.d2 >= r * r || nh == kMaxHits) continue;
+        h.region = region_from_bary(h.bary, h.region);
         // Insert sorted by distance (nearest first); ties broken by candidate order.
         int pos = nh++;
         while (pos > 0 && hits[pos - 1].d2 > h.d2) {

@@ -197,9 +197,11 @@ double contact_vx(const ParticleData& q, std::size_t i, double nz) {
 }  // namespace
 
 // Test 6: a spinning sphere hits a plane; in gross sliding the contact tangential velocity
-// drops by 3.5 mu (1 + e) V_n.
+// drops by 3.5 mu (1 + e) V_n. Al oxide with e = 0.98 as in Chung & Ooi: at low e the viscous
+// normal force turns tensile just before separation, and the friction limit mu |F_n| then
+// adds impulse that the rigid-body relation does not contain (see docs/validation.md).
 TEST(ChungOoi, Test6SpinningSphereOnPlane) {
-  const double e = 0.5, mu = 0.092, r = 2.5e-3, vn = 1.0;
+  const double e = 0.98, mu = 0.092, r = 2.5e-3, vn = 1.0;
   const Material m = make_material("Al oxide", 380e9, 0.23, 4000, e, mu);
   for (double w0 : {-2000.0, -4000.0, 3000.0}) {
     Simulation sim = sphere_on_plane(m, m, r, 1e-9, {0.5, 0, -vn}, {0, w0, 0});
@@ -208,12 +210,23 @@ TEST(ChungOoi, Test6SpinningSphereOnPlane) {
     const double after = contact_vx(sim.particles(), 0, 1.0);
     const double expected = 3.5 * mu * (1 + e) * vn;
     EXPECT_NEAR(std::fabs(before - after), expected, 0.02 * expected) << "w0 = " << w0;
+    EXPECT_NEAR(sim.particles().vz[0] / vn, e, 0.02 * e);
   }
 }
 
-// Tests 7 and 8: oblique impacts of equal and of unequal spheres in gross sliding.
+namespace {
+// Velocity of sphere b's surface relative to sphere a's at their contact, n from a to b.
+Vec3 contact_velocity(const ParticleData& q, std::size_t a, std::size_t b, const Vec3& n) {
+  const Vec3 vb = q.velocity(b) + cross(q.omega(b), n * (-q.radius[b]));
+  const Vec3 va = q.velocity(a) + cross(q.omega(a), n * q.radius[a]);
+  return vb - va;
+}
+}  // namespace
+
+// Tests 7 and 8: oblique impacts of equal and of unequal spheres in gross sliding. Velocities
+// are resolved in the contact frame before and after, as the normal turns during contact.
 TEST(ChungOoi, Test7And8SphereSphereGrossSliding) {
-  const double e = 0.5, mu = 0.092;
+  const double e = 0.98, mu = 0.092;
   struct Case { double r1, r2, rho2; };
   for (const Case c : {Case{2.5e-3, 2.5e-3, 4000}, Case{2.5e-3, 5e-3, 2000}, Case{1e-3, 4e-3, 8000}}) {
     MaterialTable mt;
@@ -221,21 +234,27 @@ TEST(ChungOoi, Test7And8SphereSphereGrossSliding) {
     mt.add(make_material("b", 380e9, 0.23, c.rho2, e, mu));
     ParticleData p;
     const double gap = 1e-7;
-    // Sphere 0 below, sphere 1 above; normal along z; sliding in x.
-    p.add(0, {0, 0, -c.r1 - gap}, c.r1, 4000, 0, {2.0, 0, 0.5});
-    p.add(1, {0, 0, c.r2 + gap}, c.r2, c.rho2, 1, {-2.0, 0, -0.5});
+    // Sphere 0 below, sphere 1 above; normal along z; sliding in x; sphere 1 spins.
+    p.add(0, {0, 0, -c.r1 - gap}, c.r1, 4000, 0, {0.5, 0, 0.5});
+    p.add(1, {0, 0, c.r2 + gap}, c.r2, c.rho2, 1, {-0.5, 0, -0.5}, {0, 100, 0});
     Simulation sim(std::move(p), std::move(mt), no_gravity(1e-9));
     auto& q = sim.particles();
-    // Relative tangential contact velocity: sphere 1 (normal -z at its contact) minus sphere 0.
-    auto rel = [&] { return contact_vx(q, 1, 1.0) - contact_vx(q, 0, -1.0); };
-    const double before = rel();
-    run_impact(sim, [&] { return c.r1 + c.r2 - (q.z[1] - q.z[0]); }, [&] { return std::fabs(q.fz[1]); },
-               200000);
-    const double vn_rel = 1.0;
-    const double expected = 3.5 * mu * (1 + e) * vn_rel;
-    EXPECT_NEAR(std::fabs(rel() - before), expected, 0.02 * expected) << c.r1 << " " << c.r2;
-    const double e_measured = (q.vz[1] - q.vz[0]) / vn_rel;
-    EXPECT_NEAR(e_measured, e, 0.02 * e);
+    auto normal = [&] { return (q.position(1) - q.position(0)) / norm(q.position(1) - q.position(0)); };
+    auto split = [&](double& vn_out) {
+      const Vec3 n = normal();
+      const Vec3 v = contact_velocity(q, 0, 1, n);
+      vn_out = dot(v, n);
+      return norm(v - n * vn_out);
+    };
+    double vn0, vn1;
+    const double vt0 = split(vn0);
+    run_impact(sim, [&] { return c.r1 + c.r2 - norm(q.position(1) - q.position(0)); },
+               [&] { return std::fabs(q.fz[1]); }, 200000);
+    const double vt1 = split(vn1);
+    const double expected = 3.5 * mu * (1 + e) * std::fabs(vn0);
+    EXPECT_GT(vt0, 1.5 * expected) << "not in gross sliding";
+    EXPECT_NEAR(vt0 - vt1, expected, 0.02 * expected) << c.r1 << " " << c.r2;
+    EXPECT_NEAR(-vn1 / vn0, e, 0.02 * e);
   }
 }
 

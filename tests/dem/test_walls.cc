@@ -171,7 +171,7 @@ TEST(Walls, SettledBedWeightOnFloor) {
   std::uniform_real_distribution<double> u(-1, 1), rr(1.6e-3, 2.4e-3);
   const double rc = 12e-3;
   int id = 0;
-  for (int layer = 0; layer < 30 && id < 300; ++layer)
+  for (int layer = 0; layer < 60 && id < 300; ++layer)
     for (int k = 0; k < 40 && id < 300; ++k) {
       const double x = u(rng) * (rc - 2.5e-3), y = u(rng) * (rc - 2.5e-3);
       if (x * x + y * y > (rc - 2.5e-3) * (rc - 2.5e-3)) continue;
