@@ -70,6 +70,13 @@ bool NeighborList::needs_rebuild(const ParticleData& p, double extra_displacemen
   return dmax2 > lim2;
 }
 
+bool NeighborList::needs_rebuild(double max_displacement2, std::size_t n_owned,
+                                 double extra_displacement) const {
+  if (!has_reference(n_owned)) return true;
+  const double lim = 0.5 * skin_ - extra_displacement;
+  return lim <= 0.0 || max_displacement2 > lim * lim;
+}
+
 std::vector<std::uint32_t> NeighborList::sort_order(const ParticleData& p) const {
   double r_max = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) r_max = std::max(r_max, p.radius[i]);
@@ -92,6 +99,7 @@ void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>
   std::vector<std::uint32_t> offsets(n_own + 1, 0);
   std::vector<std::uint32_t> nbrs;
   nbrs.reserve(neighbors_.size() + neighbors_.size() / 8 + 16);
+  std::size_t longest = 0;
   const auto& cstart = grid_.start();
   const auto& citems = grid_.items();
   for (std::size_t i = 0; i < n_own; ++i) {  // owned range
@@ -121,12 +129,14 @@ void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>
     }
     std::sort(nbrs.begin() + first, nbrs.end());
     offsets[i + 1] = static_cast<std::uint32_t>(nbrs.size());
+    longest = std::max(longest, nbrs.size() - first);
   }
 
   // Carry history over: a pair (a, b) of new indices was (oa, ob) before. The old half list
   // stores it under min(oa, ob); the stored history is that of the lower index relative to
   // the higher one, so it changes sign when the order flips.
   std::vector<double> hist(nbrs.size() * hsize_, 0.0);
+  std::vector<std::uint8_t> touch(nbrs.size(), 0);
   if (!history_.empty() && n_builds_ > 0) {
     auto old_index = [&](std::uint32_t k) -> std::uint32_t {
       return (new_to_old && k < n_own) ? (*new_to_old)[k] : k;
@@ -145,12 +155,15 @@ void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>
         const double* src = &history_[static_cast<std::size_t>(it - neighbors_.begin()) * hsize_];
         const double sign = (oa < ob) ? 1.0 : -1.0;
         for (int h = 0; h < hsize_; ++h) hist[k * hsize_ + h] = sign * src[h];
+        touch[k] = touching_[static_cast<std::size_t>(it - neighbors_.begin())];
       }
     }
   }
   offsets_ = std::move(offsets);
   neighbors_ = std::move(nbrs);
   history_ = std::move(hist);
+  touching_ = std::move(touch);
+  max_neighbors_ = longest;
 
   x0_.assign(p.x.begin(), p.x.begin() + n_own);
   y0_.assign(p.y.begin(), p.y.begin() + n_own);

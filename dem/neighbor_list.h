@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "dem/particles.h"
+#include "dem/soa_array.h"
 #include "dem/vec3.h"
 
 namespace dem {
@@ -51,6 +52,15 @@ class NeighborList {
   // True if some particle moved more than half the skin (minus extra_displacement, the largest
   // wall motion since the last build) since the last build.
   bool needs_rebuild(const ParticleData& p, double extra_displacement = 0.0) const;
+  // The same test for a largest squared particle displacement computed by the caller
+  // (the integrator computes it while drifting).
+  bool needs_rebuild(double max_displacement2, std::size_t n_owned,
+                     double extra_displacement) const;
+  // Positions at the last build (owned range).
+  const double* x_at_build() const { return x0_.data(); }
+  const double* y_at_build() const { return y0_.data(); }
+  const double* z_at_build() const { return z0_.data(); }
+  bool has_reference(std::size_t n_owned) const { return n_builds_ > 0 && x0_.size() == n_owned; }
 
   // Order of owned particles by cell (new index k holds old particle order[k]).
   std::vector<std::uint32_t> sort_order(const ParticleData& p) const;
@@ -61,9 +71,13 @@ class NeighborList {
 
   std::size_t n_pairs() const { return neighbors_.size(); }
   std::size_t n_builds() const { return n_builds_; }
+  // Longest neighbour list of one particle at the last build.
+  std::size_t max_neighbors() const { return max_neighbors_; }
   const std::vector<std::uint32_t>& offsets() const { return offsets_; }
   const std::vector<std::uint32_t>& neighbors() const { return neighbors_; }
   std::vector<double>& history() { return history_; }
+  // 1 where the pair was in contact at the last force computation (history is live).
+  std::vector<std::uint8_t>& touching() { return touching_; }
   const std::vector<double>& history() const { return history_; }
   const CellGrid& grid() const { return grid_; }
   // Largest particle radius at the last build.
@@ -75,9 +89,11 @@ class NeighborList {
   CellGrid grid_;
   std::vector<std::uint32_t> offsets_, neighbors_;
   std::vector<double> history_;
-  std::vector<double> x0_, y0_, z0_;  // positions at the last build
+  std::vector<std::uint8_t> touching_;
+  SoaArray<double> x0_{22}, y0_{23}, z0_{24};  // positions at the last build
   double r_max_ = 0.0;
   std::size_t n_builds_ = 0;
+  std::size_t max_neighbors_ = 0;
 };
 
 }  // namespace dem

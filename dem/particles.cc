@@ -9,7 +9,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 template <typename T>
-void permute_array(std::vector<T>& a, const std::vector<std::uint32_t>& new_to_old,
+void permute_array(SoaArray<T>& a, const std::vector<std::uint32_t>& new_to_old,
                    std::vector<T>& scratch) {
   scratch.resize(new_to_old.size());
   for (std::size_t k = 0; k < new_to_old.size(); ++k) scratch[k] = a[new_to_old[k]];

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "dem/soa_array.h"
 #include "dem/vec3.h"
 
 namespace dem {
@@ -13,16 +14,17 @@ namespace dem {
 class ParticleData {
  public:
   // Positions, velocities, angular velocities, forces and torques, one array per component.
-  std::vector<double> x, y, z;
-  std::vector<double> vx, vy, vz;
-  std::vector<double> wx, wy, wz;
-  std::vector<double> fx, fy, fz;
-  std::vector<double> tx, ty, tz;
-  std::vector<double> radius, mass, inv_mass, inv_inertia;
-  std::vector<int> material;
-  std::vector<std::int64_t> id;
+  // Each array has its own slot (page offset), see soa_array.h.
+  SoaArray<double> x{0}, y{1}, z{2};
+  SoaArray<double> vx{3}, vy{4}, vz{5};
+  SoaArray<double> wx{6}, wy{7}, wz{8};
+  SoaArray<double> fx{9}, fy{10}, fz{11};
+  SoaArray<double> tx{12}, ty{13}, tz{14};
+  SoaArray<double> radius{15}, mass{16}, inv_mass{17}, inv_inertia{18};
+  SoaArray<int> material{19};
+  SoaArray<std::int64_t> id{20};
   // 1 when the particle is frozen (moves only with a prescribed velocity, e.g. glued balls).
-  std::vector<std::uint8_t> fixed;
+  SoaArray<std::uint8_t> fixed{21};
 
   std::size_t size() const { return x.size(); }
   std::size_t n_owned() const { return n_owned_; }

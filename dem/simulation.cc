@@ -56,6 +56,7 @@ void Simulation::pair_forces() {
   const auto& off = nlist_.offsets();
   const auto& nb = nlist_.neighbors();
   double* hist = nlist_.history().data();
+  std::uint8_t* __restrict touch = nlist_.touching().data();
   const int hs = nlist_.history_size();
   const double dt = settings_.dt;
   const RollingModel rolling = settings_.contact.rolling;
@@ -79,22 +80,38 @@ void Simulation::pair_forces() {
   const int* __restrict mat = p_.material.data();
   std::size_t contacts = 0;
   const std::size_t n = p_.n_owned();
+  hit_buffer_.resize(nlist_.max_neighbors() + 1);
+  std::uint32_t* __restrict hits = hit_buffer_.data();
   for (std::size_t i = 0; i < n; ++i) {  // owned range; j runs over owned and ghosts
     const double xi = x[i], yi = y[i], zi = z[i], ri = rad[i], mi = mass[i];
     const int mati = mat[i];
     double fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
+    // Pass 1: find the touching neighbours (a tight loop over the Verlet list); clear the
+    // history of pairs that came apart.
+    std::uint32_t n_hit = 0;
     for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
       const std::uint32_t j = nb[k];
       const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
+      const double rsum = ri + rad[j];
+      const bool hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+      hits[n_hit] = k;
+      n_hit += hit;
+      if (!hit && touch[k]) {
+        double* h = hist + static_cast<std::size_t>(k) * hs;
+        for (int c = 0; c < hs; ++c) h[c] = 0.0;
+        touch[k] = 0;
+      }
+    }
+    contacts += n_hit;
+    // Pass 2: contact forces.
+    for (std::uint32_t m = 0; m < n_hit; ++m) {
+      const std::uint32_t k = hits[m];
+      const std::uint32_t j = nb[k];
+      touch[k] = 1;
+      double* h = hist + static_cast<std::size_t>(k) * hs;
+      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
       const double rsq = dx * dx + dy * dy + dz * dz;
       const double rsum = ri + rad[j];
-      double* h = hist + static_cast<std::size_t>(k) * hs;
-      if (rsq >= rsum * rsum) {
-        if (h[0] != 0.0 || h[1] != 0.0 || h[2] != 0.0 || (kRolling && (h[3] != 0.0 || h[4] != 0.0 || h[5] != 0.0)))
-          for (int c = 0; c < hs; ++c) h[c] = 0.0;
-        continue;
-      }
-      ++contacts;
       const double dist = std::sqrt(rsq);
       const double inv = 1.0 / dist;
       const Vec3 nrm{dx * inv, dy * inv, dz * inv};  // from j to i
@@ -134,13 +151,20 @@ void Simulation::pair_forces() {
 }
 
 void Simulation::compute_forces() {
-  p_.zero_forces();
   const std::size_t n = p_.n_owned();
   const Vec3 g = settings_.gravity;
-  for (std::size_t i = 0; i < n; ++i) {  // owned range
-    p_.fx[i] = p_.mass[i] * g.x;
-    p_.fy[i] = p_.mass[i] * g.y;
-    p_.fz[i] = p_.mass[i] * g.z;
+  {
+    double* __restrict fx = p_.fx.data(); double* __restrict fy = p_.fy.data();
+    double* __restrict fz = p_.fz.data(); double* __restrict tx = p_.tx.data();
+    double* __restrict ty = p_.ty.data(); double* __restrict tz = p_.tz.data();
+    const double* __restrict m = p_.mass.data();
+    for (std::size_t i = 0; i < n; ++i) {  // owned range: gravity, torques cleared
+      fx[i] = m[i] * g.x; fy[i] = m[i] * g.y; fz[i] = m[i] * g.z;
+      tx[i] = 0.0; ty[i] = 0.0; tz[i] = 0.0;
+    }
+    for (std::size_t i = n; i < p_.size(); ++i) {  // ghost range: cleared
+      fx[i] = fy[i] = fz[i] = tx[i] = ty[i] = tz[i] = 0.0;
+    }
   }
   const bool record = record_next_;
   records_.clear();
@@ -166,22 +190,53 @@ void Simulation::setup() {
   initialised_ = true;
 }
 
-void Simulation::step() {
-  if (!initialised_) setup();
-  const double dt = settings_.dt;
+namespace {
+// Velocity-Verlet passes over the owned range [0, n). `kicks` half kicks v += dt/2 F/m,
+// w += dt/2 T/I (two: the end of one step and the start of the next, in one pass), then,
+// if `move`, the drift x += dt v, returning the largest squared displacement since the
+// neighbour list was built. Fixed particles keep their velocities.
+template <int kKicks, bool kMove>
+double integrate(ParticleData& p, std::size_t n, double dt, const NeighborList& nl) {
   const double half = 0.5 * dt;
-  const std::size_t n = p_.n_owned();
-  // First half kick and drift (owned range).
+  double* __restrict x = p.x.data(); double* __restrict y = p.y.data();
+  double* __restrict z = p.z.data();
+  double* __restrict vx = p.vx.data(); double* __restrict vy = p.vy.data();
+  double* __restrict vz = p.vz.data(); double* __restrict wx = p.wx.data();
+  double* __restrict wy = p.wy.data(); double* __restrict wz = p.wz.data();
+  const double* __restrict fx = p.fx.data(); const double* __restrict fy = p.fy.data();
+  const double* __restrict fz = p.fz.data(); const double* __restrict tx = p.tx.data();
+  const double* __restrict ty = p.ty.data(); const double* __restrict tz = p.tz.data();
+  const double* __restrict im = p.inv_mass.data();
+  const double* __restrict ii = p.inv_inertia.data();
+  const std::uint8_t* __restrict fixed = p.fixed.data();
+  const bool ref = kMove && nl.has_reference(n);
+  const double* __restrict x0 = nl.x_at_build();
+  const double* __restrict y0 = nl.y_at_build();
+  const double* __restrict z0 = nl.z_at_build();
+  double dmax2 = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (p_.fixed[i]) {
-      p_.x[i] += dt * p_.vx[i]; p_.y[i] += dt * p_.vy[i]; p_.z[i] += dt * p_.vz[i];
-      continue;
+    const double mobile = fixed[i] ? 0.0 : half;
+    const double a = im[i] * mobile, b = ii[i] * mobile;
+    double ux = vx[i], uy = vy[i], uz = vz[i];
+    for (int k = 0; k < kKicks; ++k) {
+      ux += a * fx[i]; uy += a * fy[i]; uz += a * fz[i];
+      wx[i] += b * tx[i]; wy[i] += b * ty[i]; wz[i] += b * tz[i];
     }
-    const double im = p_.inv_mass[i] * half, ii = p_.inv_inertia[i] * half;
-    p_.vx[i] += im * p_.fx[i]; p_.vy[i] += im * p_.fy[i]; p_.vz[i] += im * p_.fz[i];
-    p_.wx[i] += ii * p_.tx[i]; p_.wy[i] += ii * p_.ty[i]; p_.wz[i] += ii * p_.tz[i];
-    p_.x[i] += dt * p_.vx[i]; p_.y[i] += dt * p_.vy[i]; p_.z[i] += dt * p_.vz[i];
+    vx[i] = ux; vy[i] = uy; vz[i] = uz;
+    if constexpr (kMove) {
+      x[i] += dt * ux; y[i] += dt * uy; z[i] += dt * uz;
+      if (ref) {
+        const double dx = x[i] - x0[i], dy = y[i] - y0[i], dz = z[i] - z0[i];
+        dmax2 = std::max(dmax2, dx * dx + dy * dy + dz * dz);
+      }
+    }
   }
+  return dmax2;
+}
+}  // namespace
+
+void Simulation::finish_step(double max_displacement2) {
+  const double dt = settings_.dt;
   double wall_motion = 0.0;
   for (auto& w : walls_) {
     w->advance(dt);
@@ -189,19 +244,23 @@ void Simulation::step() {
   }
   time_ += dt;
   ++step_;
-  if (force_rebuild_ || nlist_.needs_rebuild(p_, wall_motion)) rebuild_lists();
+  if (force_rebuild_ || nlist_.needs_rebuild(max_displacement2, p_.n_owned(), wall_motion))
+    rebuild_lists();
   compute_forces();
-  // Second half kick (owned range).
-  for (std::size_t i = 0; i < n; ++i) {
-    if (p_.fixed[i]) continue;
-    const double im = p_.inv_mass[i] * half, ii = p_.inv_inertia[i] * half;
-    p_.vx[i] += im * p_.fx[i]; p_.vy[i] += im * p_.fy[i]; p_.vz[i] += im * p_.fz[i];
-    p_.wx[i] += ii * p_.tx[i]; p_.wy[i] += ii * p_.ty[i]; p_.wz[i] += ii * p_.tz[i];
-  }
 }
 
+void Simulation::step() { run(1); }
+
 void Simulation::run(std::size_t n_steps) {
-  for (std::size_t s = 0; s < n_steps; ++s) step();
+  if (n_steps == 0) return;
+  if (!initialised_) setup();
+  const double dt = settings_.dt;
+  const std::size_t n = p_.n_owned();
+  // Velocity Verlet; the closing half kick of one step and the opening half kick and drift
+  // of the next run as one pass over the particles (the same operations in the same order).
+  finish_step(integrate<1, true>(p_, n, dt, nlist_));
+  for (std::size_t s = 1; s < n_steps; ++s) finish_step(integrate<2, true>(p_, n, dt, nlist_));
+  integrate<1, false>(p_, n, dt, nlist_);
 }
 
 double Simulation::coordination_number() const {

@@ -47,6 +47,7 @@ class Simulation {
   void setup();
   // One velocity-Verlet step.
   void step();
+  // n_steps steps; state afterwards is identical to n_steps calls of step().
   void run(std::size_t n_steps);
 
   double time() const { return time_; }
@@ -68,6 +69,7 @@ class Simulation {
 
  private:
   void rebuild_lists();
+  void finish_step(double max_displacement2);
   void compute_forces();
   template <bool kRolling, bool kRecord>
   void pair_forces();
@@ -78,6 +80,7 @@ class Simulation {
   NeighborList nlist_;
   std::vector<std::unique_ptr<Wall>> walls_;
   std::vector<ContactForceRecord> records_;
+  std::vector<std::uint32_t> hit_buffer_;  // touching neighbours of one particle
   StepStatistics stats_;
   double time_ = 0.0;
   std::size_t step_ = 0;

@@ -173,8 +173,8 @@ void write_particles_vtu(const std::string& path, const ParticleData& p) {
   xml += "    <Piece NumberOfPoints=\"" + std::to_string(n) + "\" NumberOfCells=\"" +
          std::to_string(n) + "\">\n";
 
-  auto interleave = [n](const std::vector<double>& a, const std::vector<double>& b,
-                        const std::vector<double>& c) {
+  auto interleave = [n](const SoaArray<double>& a, const SoaArray<double>& b,
+                        const SoaArray<double>& c) {
     std::vector<double> v(3 * n);
     for (std::size_t i = 0; i < n; ++i) {
       v[3 * i] = a[i];

@@ -16,6 +16,15 @@
 #include "dem/simulation.h"
 #include "dem/time_step.h"
 
+namespace {
+double translational_ke(const dem::ParticleData& p) {
+  double e = 0.0;
+  for (std::size_t i = 0; i < p.n_owned(); ++i)
+    e += 0.5 * p.mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+  return e;
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   std::string data;
   long steps = 4000, warmup = 1000, sort = 1000;
@@ -56,7 +65,10 @@ int main(int argc, char** argv) {
     sim.add_wall(std::make_unique<dem::CylinderWall>("zcylinder", 0, 0.0, 0.0, 0.03175));
 
     const auto t0 = std::chrono::steady_clock::now();
+    std::cout << "translational KE at step 0: " << translational_ke(sim.particles()) << " J\n";
     sim.run(static_cast<std::size_t>(warmup));
+    std::cout << "translational KE at step " << warmup << ": " << translational_ke(sim.particles())
+              << " J\n";
     const auto t1 = std::chrono::steady_clock::now();
     const std::size_t builds0 = sim.neighbor_list().n_builds();
     sim.run(static_cast<std::size_t>(steps));
@@ -78,7 +90,8 @@ int main(int argc, char** argv) {
               << "list builds (timed)  " << sim.neighbor_list().n_builds() - builds0 << "\n"
               << "contacts             " << sim.statistics().pair_contacts << " pair, "
               << sim.statistics().wall_contacts << " wall\n"
-              << "kinetic energy       " << sim.particles().kinetic_energy() << " J\n";
+              << "kinetic energy       " << sim.particles().kinetic_energy() << " J (translational "
+              << translational_ke(sim.particles()) << " J, as LIGGGHTS' compute ke)\n";
   } catch (const std::exception& e) {
     std::cerr << "dem_benchmark: error: " << e.what() << std::endl;
     return 1;
