@@ -12,6 +12,7 @@
 #include "dem/parameters.h"
 #include "dem/pour.h"
 #include "dem/time_step.h"
+#include "dem/triangle_mesh.h"
 
 namespace {
 
@@ -37,6 +38,11 @@ void declare(dealii::ParameterHandler& prm) {
                     "Height of the bottom of the initial cloud above the floor (m).");
   prm.declare_entry("cloud solid fraction", "0.2", dealii::Patterns::Double(0.01, 0.5),
                     "Solid fraction of the initial cloud; sets its height (-).");
+  prm.declare_entry("floor mesh", "", dealii::Patterns::Anything(),
+                    "Optional STL file (ASCII or binary) used as the floor instead of the "
+                    "plane z = 0; a relative path is taken from the .prm file's folder.");
+  prm.declare_entry("floor mesh scale", "1", dealii::Patterns::Double(1e-9, 1e9),
+                    "Factor from STL units to metres (1e-3 for files in mm).");
   prm.leave_subsection();
 }
 
@@ -87,25 +93,39 @@ int main(int argc, char** argv) {
     cloud.cylinder_radius = prm.get_double("radius");
     cloud.z_min = prm.get_double("cloud bottom");
     const double fraction = prm.get_double("cloud solid fraction");
+    std::string floor_mesh = prm.get("floor mesh");
+    const double floor_scale = prm.get_double("floor mesh scale");
     prm.leave_subsection();
+    // Read the STL before anything is written, so that a bad file stops the run at once.
+    std::unique_ptr<dem::TriangleMesh> floor;
+    if (!floor_mesh.empty()) {
+      if (floor_mesh.front() != '/' && !prm_file.empty()) {
+        const auto slash = prm_file.find_last_of('/');
+        if (slash != std::string::npos) floor_mesh = prm_file.substr(0, slash + 1) + floor_mesh;
+      }
+      floor = std::make_unique<dem::TriangleMesh>(dem::read_stl(floor_mesh, floor_scale));
+    }
     cloud.density = grain.density;
     cloud.material = m_grain;
     cloud.gap = 0.05 * *std::min_element(cloud.radii.begin(), cloud.radii.end());
     cloud.z_max = cloud.z_min + dem::cloud_height_for(cloud, fraction);
 
-    dem::prepare_output_folder(output.folder, output.overwrite);
-    dem::write_resolved_parameters(prm, output.folder + "/parameters.prm");
-
     dem::ParticleData particles = dem::random_cloud_in_cylinder(cloud);
     dem::SimulationSettings settings;
     const double dt_r = dem::rayleigh_time_step(particles, materials);
     settings.dt = dem::choose_time_step(time.time_step, time.safety_factor, dt_r, "Time/time step");
+    // Everything is checked: only now is the output folder touched.
+    dem::prepare_output_folder(output.folder, output.overwrite);
+    dem::write_resolved_parameters(prm, output.folder + "/parameters.prm");
     settings.gravity = time.gravity;
     settings.skin = time.skin;
     settings.sort_interval = time.sort_interval;
     settings.contact.rolling = time.rolling;
     dem::Simulation sim(std::move(particles), std::move(materials), settings);
-    sim.add_wall(std::make_unique<dem::PlaneWall>("floor", m_wall, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
+    if (floor)
+      sim.add_wall(std::make_unique<dem::MeshWall>("floor", m_wall, std::move(*floor)));
+    else
+      sim.add_wall(std::make_unique<dem::PlaneWall>("floor", m_wall, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
     sim.add_wall(std::make_unique<dem::CylinderWall>("cylinder", m_wall, 0.0, 0.0, cloud.cylinder_radius));
 
     std::cout << "settle: " << sim.particles().n_owned() << " spheres, cloud height "
