@@ -43,7 +43,7 @@ inline bool nonzero(const double* h, int n) {
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
-void PrimitiveWall::rebuild(const ParticleData& p, double, int history_size,
+void PrimitiveWall::rebuild(const ParticleData& p, double skin, int history_size,
                             const std::vector<std::uint32_t>* new_to_old) {
   const std::size_t n = p.n_owned();
   if (new_to_old && history_.size() == n * hsize_ && hsize_ == history_size) {
@@ -54,6 +54,15 @@ void PrimitiveWall::rebuild(const ParticleData& p, double, int history_size,
   } else if (history_.size() != n * history_size) {
     hsize_ = history_size;
     history_.assign(n * hsize_, 0.0);
+  }
+  // Between rebuilds particles move less than skin/2 minus the wall's motion, so a particle
+  // whose surface is farther than the skin cannot touch the wall before the next rebuild.
+  near_.clear();
+  for (std::size_t i = 0; i < n; ++i) {  // owned range
+    if (surface_distance(p.position(i)) < p.radius[i] + skin)
+      near_.push_back(static_cast<std::uint32_t>(i));
+    else
+      clear_history(i);
   }
   moved_ = 0.0;
 }
@@ -86,8 +95,7 @@ void PlaneWall::translate(const Vec3& d) {
 
 void PlaneWall::compute(ForceContext& ctx) {
   ParticleData& p = ctx.particles;
-  const std::size_t n = p.n_owned();  // owned range
-  for (std::size_t i = 0; i < n; ++i) {
+  for (const std::uint32_t i : near_) {  // owned particles within reach
     const double d = (p.x[i] - point_.x) * normal_.x + (p.y[i] - point_.y) * normal_.y +
                      (p.z[i] - point_.z) * normal_.z;
     const double r = p.radius[i];
@@ -114,11 +122,15 @@ void CylinderWall::translate(const Vec3& d) {
   moved_ += norm(d);
 }
 
+double CylinderWall::surface_distance(const Vec3& x) const {
+  // Radial distance only: a particle may enter the z range between rebuilds.
+  return radius_ - std::hypot(x.x - cx_, x.y - cy_);
+}
+
 void CylinderWall::compute(ForceContext& ctx) {
   ParticleData& p = ctx.particles;
-  const std::size_t n = p.n_owned();  // owned range
   const double inner2 = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (const std::uint32_t i : near_) {  // owned particles within reach
     const double dx = p.x[i] - cx_, dy = p.y[i] - cy_;
     const double r = p.radius[i];
     const double rho2 = dx * dx + dy * dy;

@@ -72,13 +72,18 @@ class Wall {
 };
 
 // Walls with at most one contact per particle (plane, cylinder) keep one history slot per
-// particle, permuted with the particles.
+// particle, permuted with the particles, and a list of the particles within reach (their
+// surface within the skin of the wall at the last rebuild); only those are tested.
 class PrimitiveWall : public Wall {
  public:
   using Wall::Wall;
   void rebuild(const ParticleData& p, double skin, int history_size,
                const std::vector<std::uint32_t>* new_to_old) override;
-  std::size_t memory_bytes() const override { return history_.capacity() * sizeof(double); }
+  std::size_t memory_bytes() const override {
+    return history_.capacity() * sizeof(double) + near_.capacity() * sizeof(std::uint32_t);
+  }
+  // Distance from point x to the wall surface, positive on the particle side (m).
+  virtual double surface_distance(const Vec3& x) const = 0;
 
  protected:
   // Applies the contact of particle i with overlap > 0, outward normal n (wall to particle),
@@ -87,6 +92,7 @@ class PrimitiveWall : public Wall {
                      const Vec3& c, const Vec3& wall_velocity);
   void clear_history(std::size_t i);
   std::vector<double> history_;
+  std::vector<std::uint32_t> near_;  // particles within reach, ascending
   int hsize_ = 3;
 };
 
@@ -96,6 +102,7 @@ class PlaneWall : public PrimitiveWall {
   PlaneWall(std::string name, int material, const Vec3& point, const Vec3& normal);
   void translate(const Vec3& d) override;
   void compute(ForceContext& ctx) override;
+  double surface_distance(const Vec3& x) const override { return dot(x - point_, normal_); }
   Vec3 point() const { return point_; }
   Vec3 normal() const { return normal_; }
 
@@ -112,6 +119,8 @@ class CylinderWall : public PrimitiveWall {
                double z_min = -1e300, double z_max = 1e300);
   void translate(const Vec3& d) override;
   void compute(ForceContext& ctx) override;
+  // Radial distance to the surface (the z range is checked in compute).
+  double surface_distance(const Vec3& x) const override;
   double radius() const { return radius_; }
   Vec3 axis_point() const { return {cx_, cy_, 0.0}; }
 

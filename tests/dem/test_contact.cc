@@ -280,3 +280,33 @@ TEST(TimeStep, RayleighStepAndRefusal) {
     EXPECT_NE(std::string(err.what()).find("Rayleigh"), std::string::npos);
   }
 }
+
+// Rolling resistance: a sphere rolling on a plane under a resisting torque mu_r R |F_n|
+// decelerates at a = 5/7 mu_r g (rolling without slip, I = 2/5 m R^2).
+TEST(RollingResistance, RollingSphereDeceleratesAtFiveSeventhsMuRG) {
+  for (RollingModel model : {RollingModel::constant_torque, RollingModel::epsd}) {
+    Material m = make_material("steel", 200e9, 0.3, 7800, 0.5, 0.5);
+    m.rolling_friction = 0.05;
+    MaterialTable mt;
+    mt.add(m);
+    const double r = 1e-3, v0 = 0.05;
+    const double mass = 7800 * 4.0 / 3.0 * kPi * r * r * r;
+    const double e_star = 200e9 / (2 * (1 - 0.09));
+    const double delta = std::pow(3 * mass * 9.81 / (4 * e_star * std::sqrt(r)), 2.0 / 3.0);
+    ParticleData p;
+    p.add(0, {0, 0, r - delta}, r, 7800, 0, {v0, 0, 0}, {0, v0 / r, 0});
+    SimulationSettings s;
+    s.dt = 1e-7;
+    s.skin = 1e-4;
+    s.contact.rolling = model;
+    Simulation sim(std::move(p), std::move(mt), s);
+    sim.add_wall(std::make_unique<PlaneWall>("floor", 0, Vec3{0, 0, 0}, Vec3{0, 0, 1}));
+    sim.run(20000);  // let the rolling spring load up (EPSD)
+    const double v1 = sim.particles().vx[0], t1 = sim.time();
+    sim.run(50000);
+    const double a = (sim.particles().vx[0] - v1) / (sim.time() - t1);
+    const double expected = -5.0 / 7.0 * 0.05 * 9.81;
+    EXPECT_NEAR(a, expected, 0.02 * std::fabs(expected)) << static_cast<int>(model);
+    EXPECT_GT(sim.particles().vx[0], 0.0);
+  }
+}
