@@ -18,6 +18,14 @@ namespace Patterns = dealii::Patterns;
 namespace {
 
 
+// Shortest faithful text of a default value (std::to_string prints 0.096300).
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << v;
+  return s.str();
+}
+
 Vec3 parse_vec(const std::string& text, const std::string& entry) {
   std::istringstream s(text);
   Vec3 v;
@@ -75,17 +83,17 @@ void TimeParameters::parse_parameters(ParameterHandler& prm) {
 void MaterialParameters::declare_parameters(ParameterHandler& prm, const std::string& name,
                                             const Material& d) {
   prm.enter_subsection("Material " + name);
-  prm.declare_entry("Young's modulus", std::to_string(d.youngs_modulus),
+  prm.declare_entry("Young's modulus", fmt(d.youngs_modulus),
                     Patterns::Double(1e3, 1e13), "Young's modulus E (Pa).");
-  prm.declare_entry("Poisson's ratio", std::to_string(d.poisson_ratio),
+  prm.declare_entry("Poisson's ratio", fmt(d.poisson_ratio),
                     Patterns::Double(-0.99, 0.5), "Poisson's ratio nu (-).");
-  prm.declare_entry("density", std::to_string(d.density), Patterns::Double(0.0, 1e5),
+  prm.declare_entry("density", fmt(d.density), Patterns::Double(0.0, 1e5),
                     "Density (kg/m3); ignored for walls.");
-  prm.declare_entry("restitution", std::to_string(d.restitution), Patterns::Double(0.01, 1.0),
+  prm.declare_entry("restitution", fmt(d.restitution), Patterns::Double(0.01, 1.0),
                     "Coefficient of restitution e (-); pairs mix by harmonic mean.");
-  prm.declare_entry("friction", std::to_string(d.friction), Patterns::Double(0.0, 10.0),
+  prm.declare_entry("friction", fmt(d.friction), Patterns::Double(0.0, 10.0),
                     "Sliding friction coefficient mu (tangent, -); pairs mix by harmonic mean.");
-  prm.declare_entry("rolling friction", std::to_string(d.rolling_friction),
+  prm.declare_entry("rolling friction", fmt(d.rolling_friction),
                     Patterns::Double(0.0, 10.0),
                     "Rolling resistance coefficient mu_r (-), used when a rolling model is on.");
   prm.leave_subsection();

@@ -92,6 +92,9 @@ int main(int argc, char** argv) {
               << sim.statistics().wall_contacts << " wall\n"
               << "kinetic energy       " << sim.particles().kinetic_energy() << " J (translational "
               << translational_ke(sim.particles()) << " J, as LIGGGHTS' compute ke)\n";
+  } catch (const dem::InputError& e) {
+    std::cerr << "dem_benchmark: error: " << e.what() << std::endl;
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "dem_benchmark: error: " << e.what() << std::endl;
     return 1;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "dem/errors.h"
@@ -106,6 +107,8 @@ TEST(ChungOoi, Test1SphereSphereNormalImpact) {
     EXPECT_NEAR(rec.max_overlap, c.dmax, 0.01 * c.dmax) << c.m.name;
     EXPECT_NEAR(rec.max_force, c.fmax, 0.01 * c.fmax) << c.m.name;
     EXPECT_NEAR(rec.contact_time, c.tc, 0.01 * c.tc) << c.m.name;
+    std::printf("[ measured ] test 1 %s: delta_max %.2f um, F_max %.4g kN, t_c %.2f us\n",
+                c.m.name.c_str(), rec.max_overlap * 1e6, rec.max_force * 1e-3, rec.contact_time * 1e6);
   }
 }
 
@@ -123,6 +126,8 @@ TEST(ChungOoi, Test2SpherePlaneNormalImpact) {
     EXPECT_NEAR(rec.max_overlap, c.dmax, 0.01 * c.dmax) << c.m.name;
     EXPECT_NEAR(rec.max_force, c.fmax, 0.01 * c.fmax) << c.m.name;
     EXPECT_NEAR(rec.contact_time, c.tc, 0.01 * c.tc) << c.m.name;
+    std::printf("[ measured ] test 2 %s: delta_max %.2f um, F_max %.4g kN, t_c %.1f us\n",
+                c.m.name.c_str(), rec.max_overlap * 1e6, rec.max_force * 1e-3, rec.contact_time * 1e6);
   }
 }
 
@@ -134,6 +139,7 @@ TEST(ChungOoi, Test3RestitutionReproduced) {
     plane_impact(sim, 100000);
     const double e_measured = sim.particles().vz[0] / 3.9;
     EXPECT_NEAR(e_measured, e, 0.01 * e) << "input e = " << e;
+    std::printf("[ measured ] test 3 e_in %.1f: e_out %.5f\n", e, e_measured);
   }
 }
 
@@ -164,6 +170,8 @@ TEST(HertzMindlin, EnergyConservedWithUnitRestitution) {
   EXPECT_TRUE(touched);
   EXPECT_LT(worst, 1e-3);
   EXPECT_NEAR(sim.particles().kinetic_energy(), e0, 1e-3 * e0);
+  std::printf("[ measured ] e = 1: largest |E - E0|/E0 during contact %.2e, after %.2e\n", worst,
+              std::fabs(sim.particles().kinetic_energy() - e0) / e0);
 }
 
 // Test 4: oblique impact, gross sliding above tan(theta) = 3.5 mu (1 + e).
@@ -181,6 +189,8 @@ TEST(ChungOoi, Test4ObliqueImpactGrossSliding) {
     EXPECT_NEAR(std::fabs(q.wy[0]), omega_expected, 0.02 * omega_expected) << theta_deg;
     EXPECT_NEAR(q.vx[0] / vt, et_expected, 0.02 * et_expected) << theta_deg;
     EXPECT_NEAR(q.vz[0] / vn, e, 0.02 * e) << theta_deg;
+    std::printf("[ measured ] test 4 %.0f deg: |w'| %.1f (rigid-body %.1f) rad/s, e_t %.4f (%.4f)\n",
+                theta_deg, std::fabs(q.wy[0]), omega_expected, q.vx[0] / vt, et_expected);
     if (theta_deg == 50.0) {
       EXPECT_NEAR(std::fabs(q.wy[0]), 456.6, 0.02 * 456.6);
       EXPECT_NEAR(q.vx[0] / vt, 0.847, 0.02 * 0.847);
@@ -211,6 +221,8 @@ TEST(ChungOoi, Test6SpinningSphereOnPlane) {
     const double expected = 3.5 * mu * (1 + e) * vn;
     EXPECT_NEAR(std::fabs(before - after), expected, 0.02 * expected) << "w0 = " << w0;
     EXPECT_NEAR(sim.particles().vz[0] / vn, e, 0.02 * e);
+    std::printf("[ measured ] test 6 w0 %.0f: drop of contact velocity %.4f (3.5 mu (1+e) V_n = %.4f) m/s\n",
+                w0, std::fabs(before - after), expected);
   }
 }
 
@@ -254,6 +266,8 @@ TEST(ChungOoi, Test7And8SphereSphereGrossSliding) {
     const double expected = 3.5 * mu * (1 + e) * std::fabs(vn0);
     EXPECT_GT(vt0, 1.5 * expected) << "not in gross sliding";
     EXPECT_NEAR(vt0 - vt1, expected, 0.02 * expected) << c.r1 << " " << c.r2;
+    std::printf("[ measured ] tests 7/8 R %.1f/%.1f mm: drop %.4f (%.4f) m/s, e %.4f\n", c.r1 * 1e3,
+                c.r2 * 1e3, vt0 - vt1, expected, -vn1 / vn0);
     EXPECT_NEAR(-vn1 / vn0, e, 0.02 * e);
   }
 }
@@ -307,6 +321,8 @@ TEST(RollingResistance, RollingSphereDeceleratesAtFiveSeventhsMuRG) {
     const double a = (sim.particles().vx[0] - v1) / (sim.time() - t1);
     const double expected = -5.0 / 7.0 * 0.05 * 9.81;
     EXPECT_NEAR(a, expected, 0.02 * std::fabs(expected)) << static_cast<int>(model);
+    std::printf("[ measured ] rolling model %d: a = %.5f m/s2 (5/7 mu_r g = %.5f)\n",
+                static_cast<int>(model), a, expected);
     EXPECT_GT(sim.particles().vx[0], 0.0);
   }
 }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "dem/simulation.h"
@@ -76,6 +77,8 @@ TEST(MeshWall, RollingAcrossEdgesMatchesPlane) {
     ASSERT_EQ(mesh.statistics().wall_contacts, 1u) << "step " << s;
   }
   EXPECT_LT(worst_rel, 1e-9);
+  std::printf("[ measured ] mesh vs plane: |dF_n|/F_n <= %.2e, |F_n - mg|/mg <= %.2e, |F_t|/mg <= %.2e\n",
+              worst_rel, worst_impulse, worst_ft);
   EXPECT_LT(worst_impulse, 1e-3);
   EXPECT_LT(worst_ft, 1e-3);
   EXPECT_GT(mesh.particles().x[0] - start.x, 1.5e-3);
@@ -189,13 +192,15 @@ TEST(Walls, SettledBedWeightOnFloor) {
   const std::size_t n = sim.particles().n_owned();
   ASSERT_GE(n, 250u);
   double ke = 1.0;
-  for (int block = 0; block < 400; ++block) {
+  for (int block = 0; block < 2000; ++block) {
     sim.run(500);
     ke = sim.particles().kinetic_energy();
-    if (block > 20 && ke < 1e-12 * n) break;
+    if (block > 20 && ke < 1e-15 * n) break;
   }
-  EXPECT_LT(ke, 1e-12 * n) << "bed did not settle";
+  EXPECT_LT(ke, 1e-15 * n) << "bed did not settle";
   EXPECT_NEAR(-sim.wall(0).force().z, weight, 1e-3 * weight);
+  std::printf("[ measured ] settled bed of %zu: floor force / weight - 1 = %.2e\n", n,
+              -sim.wall(0).force().z / weight - 1.0);
   EXPECT_NEAR(sim.wall(1).force().z, 0.0, 1e-6 * weight);
   for (std::size_t i = 0; i < n; ++i) ASSERT_GT(sim.particles().z[i], 0.0);
 }
