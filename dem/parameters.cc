@@ -5,7 +5,7 @@
 #include <deal.II/base/patterns.h>
 
 #include <fstream>
-#include <regex>
+#include <cctype>
 #include <sstream>
 
 #include "dem/errors.h"
@@ -37,10 +37,14 @@ Vec3 parse_vec(const std::string& text, const std::string& entry) {
 
 // Collapses a deal.II exception text into one line.
 std::string one_line(const std::string& text) {
-  std::string s = std::regex_replace(text, std::regex("[\\s]+"), " ");
-  const auto b = s.find_first_not_of(' ');
-  const auto e = s.find_last_not_of(' ');
-  return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
+  std::string s;
+  for (const char c : text) {
+    const bool space = std::isspace(static_cast<unsigned char>(c));
+    if (space && (s.empty() || s.back() == ' ')) continue;
+    s += space ? ' ' : c;
+  }
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
 }
 
 }  // namespace

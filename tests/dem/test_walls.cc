@@ -167,8 +167,10 @@ TEST(Walls, SettledBedWeightOnFloor) {
   grain.friction = 0.4;
   Material wall = grain;
   wall.name = "wall";
-  const int mg = mt.add(grain), mw = mt.add(wall);
-  mt.set_pair(mg, mw, PairProperties{0.2, 0.0, 0.0});
+  Material side = grain;
+  side.name = "side";
+  const int mg = mt.add(grain), mw = mt.add(wall), ms = mt.add(side);
+  mt.set_pair(mg, ms, PairProperties{0.2, 0.0, 0.0});  // frictionless cylinder
   ParticleData p;
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1, 1), rr(1.6e-3, 2.4e-3);
@@ -188,13 +190,22 @@ TEST(Walls, SettledBedWeightOnFloor) {
   s.dt = choose_time_step(0.0, 0.2, rayleigh_time_step(p, mt), "time step");
   Simulation sim(std::move(p), std::move(mt), s);
   sim.add_wall(std::make_unique<PlaneWall>("floor", mw, Vec3{0, 0, 0}, Vec3{0, 0, 1}));
-  sim.add_wall(std::make_unique<CylinderWall>("cylinder", mw, 0.0, 0.0, rc));
+  sim.add_wall(std::make_unique<CylinderWall>("cylinder", ms, 0.0, 0.0, rc));
   const std::size_t n = sim.particles().n_owned();
   ASSERT_GE(n, 250u);
+  // Settled: translational kinetic energy below 1e-15 J per particle (spin about a vertical
+  // axis meets no resistance from point contacts and is not counted).
+  auto translational_ke = [&] {
+    const auto& q = sim.particles();
+    double e = 0.0;
+    for (std::size_t i = 0; i < q.n_owned(); ++i)
+      e += 0.5 * q.mass[i] * (q.vx[i] * q.vx[i] + q.vy[i] * q.vy[i] + q.vz[i] * q.vz[i]);
+    return e;
+  };
   double ke = 1.0;
   for (int block = 0; block < 2000; ++block) {
     sim.run(500);
-    ke = sim.particles().kinetic_energy();
+    ke = translational_ke();
     if (block > 20 && ke < 1e-15 * n) break;
   }
   EXPECT_LT(ke, 1e-15 * n) << "bed did not settle";
