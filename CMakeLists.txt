@@ -62,6 +62,12 @@ function(gb_use_dealii target)
 endfunction()
 
 add_subdirectory(dem)
+if(EXISTS ${PROJECT_SOURCE_DIR}/analysis/CMakeLists.txt)
+  file(GLOB GB_ANALYSIS_CC ${PROJECT_SOURCE_DIR}/analysis/*.cc)
+  if(GB_ANALYSIS_CC)
+    add_subdirectory(analysis)
+  endif()
+endif()
 add_subdirectory(scenarios)
 
 if(GB_BUILD_TESTS)

@@ -10,6 +10,16 @@ target_compile_definitions(dem_tests PRIVATE
   GB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" GB_BINARY_DIR="${PROJECT_BINARY_DIR}")
 gtest_discover_tests(dem_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dem)
 
+# One binary for the analysis library.
+file(GLOB ANALYSIS_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/analysis/test_*.cc)
+if(ANALYSIS_TEST_SOURCES AND TARGET analysis)
+  add_executable(analysis_tests ${ANALYSIS_TEST_SOURCES})
+  target_compile_options(analysis_tests PRIVATE ${GB_WARNINGS})
+  target_link_libraries(analysis_tests PRIVATE analysis GTest::gtest GTest::gtest_main)
+  target_compile_definitions(analysis_tests PRIVATE GB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(analysis_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "analysis;dem")
+endif()
+
 # Loads .pvd series with VTK's XML readers (used by the end-to-end tests).
 add_executable(check_vtk_series tools/check_vtk_series.cc)
 target_link_libraries(check_vtk_series PRIVATE ${VTK_LIBRARIES})
