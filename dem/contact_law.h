@@ -19,7 +19,8 @@ struct ContactOptions {
 struct ContactForce {
   Vec3 normal;      // normal force on body i (N)
   Vec3 tangential;  // tangential force on body i (N)
-  double kn = 0.0;  // normal stiffness k_n at this overlap (N/m), used by rolling resistance
+  double kn = 0.0;       // normal stiffness k_n at this overlap (N/m), used by rolling resistance
+  double gamma_n = 0.0;  // normal damping coefficient (N s/m)
 };
 
 // Hertz-Mindlin with tangential history, as LIGGGHTS "hertz tangential history"
@@ -69,7 +70,7 @@ inline ContactForce hertz_mindlin(const PairCoefficients& c, double r_eff, doubl
   xi[0] = s.x;
   xi[1] = s.y;
   xi[2] = s.z;
-  return {n * fn_mag, ft, kn};
+  return {n * fn_mag, ft, kn, gamma_n};
 }
 
 // Rolling resistance torque on body i (the torque on j is its negative).

@@ -35,6 +35,12 @@ std::size_t Simulation::add_wall(std::unique_ptr<Wall> w) {
   return walls_.size() - 1;
 }
 
+std::size_t Simulation::add_body(std::unique_ptr<RigidBody> b) {
+  bodies_.push_back(std::move(b));
+  if (initialised_) bodies_.back()->update(*this, false);
+  return bodies_.size() - 1;
+}
+
 void Simulation::rebuild_lists() {
   const bool sort = settings_.sort_interval > 0 &&
                     (nlist_.n_builds() == 0 ||
@@ -187,6 +193,7 @@ void Simulation::compute_forces() {
 void Simulation::setup() {
   rebuild_lists();
   compute_forces();
+  for (auto& b : bodies_) b->update(*this, false);
   initialised_ = true;
 }
 
@@ -247,6 +254,7 @@ void Simulation::finish_step(double max_displacement2) {
   if (force_rebuild_ || nlist_.needs_rebuild(max_displacement2, p_.n_owned(), wall_motion))
     rebuild_lists();
   compute_forces();
+  for (auto& b : bodies_) b->update(*this, true);
 }
 
 void Simulation::step() { run(1); }

@@ -9,6 +9,7 @@
 #include "dem/material.h"
 #include "dem/neighbor_list.h"
 #include "dem/particles.h"
+#include "dem/rigid_body.h"
 #include "dem/walls.h"
 
 namespace dem {
@@ -42,6 +43,13 @@ class Simulation {
   Wall& wall(std::size_t k) { return *walls_.at(k); }
   const Wall& wall(std::size_t k) const { return *walls_.at(k); }
   std::size_t n_walls() const { return walls_.size(); }
+
+  // Adds a rigid body (its walls must already be added) and returns its index. Bodies are
+  // updated after every force computation, in the order added.
+  std::size_t add_body(std::unique_ptr<RigidBody> b);
+  RigidBody& body(std::size_t k) { return *bodies_.at(k); }
+  const RigidBody& body(std::size_t k) const { return *bodies_.at(k); }
+  std::size_t n_bodies() const { return bodies_.size(); }
 
   // Computes the initial forces; called by the first step() if not called before.
   void setup();
@@ -79,6 +87,7 @@ class Simulation {
   SimulationSettings settings_;
   NeighborList nlist_;
   std::vector<std::unique_ptr<Wall>> walls_;
+  std::vector<std::unique_ptr<RigidBody>> bodies_;
   std::vector<ContactForceRecord> records_;
   std::vector<std::uint32_t> hit_buffer_;  // touching neighbours of one particle
   StepStatistics stats_;

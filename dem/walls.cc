@@ -11,8 +11,8 @@ namespace dem {
 namespace {
 
 // Contact of particle i with a wall: applies force and torque to the particle and returns
-// the force on the particle (the wall takes its negative at c).
-Vec3 wall_contact(ForceContext& ctx, int wall_material, std::size_t i, double overlap,
+// the contact force on the particle (the wall takes its negative at c).
+ContactForce wall_contact(ForceContext& ctx, int wall_material, std::size_t i, double overlap,
                   const Vec3& n, const Vec3& c, const Vec3& wall_velocity, double* hist) {
   ParticleData& p = ctx.particles;
   const double r = p.radius[i];
@@ -31,7 +31,7 @@ Vec3 wall_contact(ForceContext& ctx, int wall_material, std::size_t i, double ov
   p.tx[i] += torque.x; p.ty[i] += torque.y; p.tz[i] += torque.z;
   if (ctx.records) ctx.records->push_back({p.position(i), c, f.normal, f.tangential, ctx.wall_index});
   ++ctx.n_contacts;
-  return ftot;
+  return f;
 }
 
 inline bool nonzero(const double* h, int n) {
@@ -69,9 +69,9 @@ void PrimitiveWall::rebuild(const ParticleData& p, double skin, int history_size
 
 void PrimitiveWall::apply_contact(ForceContext& ctx, std::size_t i, double overlap,
                                   const Vec3& n, const Vec3& c, const Vec3& wall_velocity) {
-  const Vec3 f = wall_contact(ctx, material(), i, overlap, n, c, wall_velocity,
-                              &history_[i * hsize_]);
-  add_load(c, -f);
+  const ContactForce f = wall_contact(ctx, material(), i, overlap, n, c, wall_velocity,
+                                      &history_[i * hsize_]);
+  add_load(c, -(f.normal + f.tangential), 1.5 * f.kn, f.gamma_n);
 }
 
 void PrimitiveWall::clear_history(std::size_t i) {
@@ -457,9 +457,11 @@ void MeshWall::compute(ForceContext& ctx) {
         vw = vertex_velocity_[tri[0]] * h.bary.x + vertex_velocity_[tri[1]] * h.bary.y +
              vertex_velocity_[tri[2]] * h.bary.z;
       }
-      const Vec3 f = wall_contact(ctx, material(), i, r - d, nrm, h.q, vw, &cand_hist_[h.k * hsize_]);
-      add_load(h.q, -f);
-      tri_force_[t] -= f;
+      const ContactForce f =
+          wall_contact(ctx, material(), i, r - d, nrm, h.q, vw, &cand_hist_[h.k * hsize_]);
+      const Vec3 ftot = f.normal + f.tangential;
+      add_load(h.q, -ftot, 1.5 * f.kn, f.gamma_n);
+      tri_force_[t] -= ftot;
     }
   }
 }

@@ -45,7 +45,16 @@ class Wall {
   Vec3 torque() const { return torque_; }
   Vec3 torque_reference() const { return torque_ref_; }
   void set_torque_reference(const Vec3& r) { torque_ref_ = r; }
-  virtual void reset_load() { force_ = torque_ = Vec3{}; }
+  // Sum of the contacts' normal tangent stiffnesses dF_n/d(delta) = 3/2 k_n (N/m), an upper
+  // bound of the wall's stiffness against the particles, used by servo gains.
+  double contact_stiffness() const { return stiffness_; }
+  // Sum of the contacts' normal damping coefficients (N s/m): the force also responds to the
+  // wall's velocity, which a velocity servo must allow for.
+  double contact_damping() const { return damping_; }
+  virtual void reset_load() {
+    force_ = torque_ = Vec3{};
+    stiffness_ = damping_ = 0.0;
+  }
 
   // Adds contact forces on particles [0, n_owned) and the reaction on this wall.
   virtual void compute(ForceContext& ctx) = 0;
@@ -57,9 +66,11 @@ class Wall {
   virtual std::size_t memory_bytes() const = 0;
 
  protected:
-  void add_load(const Vec3& point, const Vec3& force_on_wall) {
+  void add_load(const Vec3& point, const Vec3& force_on_wall, double stiffness, double damping) {
     force_ += force_on_wall;
     torque_ += cross(point - torque_ref_, force_on_wall);
+    stiffness_ += stiffness;
+    damping_ += damping;
   }
   // Accumulated |translation| since the last rebuild, for list validity.
   double moved_ = 0.0;
@@ -69,6 +80,7 @@ class Wall {
   int material_;
   Vec3 velocity_;
   Vec3 force_, torque_, torque_ref_;
+  double stiffness_ = 0.0, damping_ = 0.0;
 };
 
 // Walls with at most one contact per particle (plane, cylinder) keep one history slot per

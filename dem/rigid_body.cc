@@ -1,0 +1,186 @@
+#include "dem/rigid_body.h"
+
+#include <algorithm>
+#include <cmath>
+#include <istream>
+#include <ostream>
+#include <stdexcept>
+
+#include "dem/errors.h"
+#include "dem/simulation.h"
+
+namespace dem {
+
+namespace {
+Vec3 mul(const std::array<double, 9>& m, const Vec3& v) {
+  return {m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
+          m[6] * v.x + m[7] * v.y + m[8] * v.z};
+}
+Vec3 mul_transposed(const std::array<double, 9>& m, const Vec3& v) {
+  return {m[0] * v.x + m[3] * v.y + m[6] * v.z, m[1] * v.x + m[4] * v.y + m[7] * v.z,
+          m[2] * v.x + m[5] * v.y + m[8] * v.z};
+}
+// Rotation by angle |phi| about phi/|phi| (Rodrigues' formula).
+std::array<double, 9> rotation_matrix(const Vec3& phi) {
+  const double a = norm(phi);
+  if (a == 0.0) return {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const Vec3 k = phi / a;
+  const double c = std::cos(a), s = std::sin(a), t = 1.0 - c;
+  return {t * k.x * k.x + c,       t * k.x * k.y - s * k.z, t * k.x * k.z + s * k.y,
+          t * k.x * k.y + s * k.z, t * k.y * k.y + c,       t * k.y * k.z - s * k.x,
+          t * k.x * k.z - s * k.y, t * k.y * k.z + s * k.x, t * k.z * k.z + c};
+}
+std::array<double, 9> matmul(const std::array<double, 9>& a, const std::array<double, 9>& b) {
+  std::array<double, 9> r{};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) r[3 * i + j] += a[3 * i + k] * b[3 * k + j];
+  return r;
+}
+double& comp(Vec3& v, int k) { return k == 0 ? v.x : (k == 1 ? v.y : v.z); }
+}  // namespace
+
+RigidBody::RigidBody(std::string name, const Vec3& reference, double mass, const Vec3& inertia)
+    : name_(std::move(name)), position_(reference), start_(reference), mass_(mass),
+      inertia_(inertia) {
+  mode_.fill(DofMode::prescribed);
+}
+
+void RigidBody::attach_wall(const Simulation& sim, std::size_t k) {
+  const Wall& w = sim.wall(k);
+  walls_.push_back(k);
+  std::vector<Vec3> local;
+  if (const auto* m = dynamic_cast<const MeshWall*>(&w)) {
+    for (const Vec3& x : m->mesh().vertices) local.push_back(mul_transposed(rotation_, x - position_));
+  }
+  body_vertices_.push_back(std::move(local));
+}
+
+void RigidBody::set_prescribed(int k, double v) {
+  mode_.at(k) = DofMode::prescribed;
+  prescribed_.at(k) = v;
+}
+
+void RigidBody::set_free(int k, double applied) {
+  if (!(mass_ > 0.0) || (k >= 3 && !(inertia_[k - 3] > 0.0)))
+    throw InputError("rigid body '" + name_ + "': a free degree of freedom needs a positive mass / inertia");
+  mode_.at(k) = DofMode::free;
+  applied_.at(k) = applied;
+}
+
+void RigidBody::set_servo(int k, const ServoSettings& s) {
+  if (k < 0 || k > 2) throw InputError("rigid body '" + name_ + "': servo control is for translations only");
+  if (!(s.gain_factor > 0.0 && s.gain_factor < 1.0))
+    throw InputError("rigid body '" + name_ + "': servo gain factor must be in (0, 1)");
+  if (!(s.max_speed > 0.0)) throw InputError("rigid body '" + name_ + "': servo speed limit must be positive");
+  mode_.at(k) = DofMode::servo;
+  servo_.at(k) = s;
+}
+
+void RigidBody::update(Simulation& sim, bool advance) {
+  const double dt = sim.dt();
+  if (advance) {
+    position_ += velocity_ * dt;
+    rotation_ = matmul(rotation_matrix(omega_ * dt), rotation_);
+  }
+  // Load from the attached walls (torques taken about this body's reference point) ...
+  force_ = moment_ = Vec3{};
+  stiffness_ = damping_ = 0.0;
+  for (std::size_t w : walls_) {
+    const Wall& wall = sim.wall(w);
+    force_ += wall.force();
+    moment_ += wall.torque() + cross(wall.torque_reference() - position_, wall.force());
+    stiffness_ += wall.contact_stiffness();
+    damping_ += wall.contact_damping();
+  }
+  // ... and from the glued particles (contact forces only: gravity is taken out).
+  if (particle_tag_ != 0) {
+    const ParticleData& p = sim.particles();
+    const Vec3 g = sim.settings().gravity;
+    for (std::size_t i = 0; i < p.n_owned(); ++i) {
+      if (p.fixed[i] != particle_tag_) continue;
+      const Vec3 f = p.force(i) - g * p.mass[i];
+      force_ += f;
+      moment_ += cross(p.position(i) - position_, f) + p.torque(i);
+    }
+  }
+  // Velocities for the next step.
+  for (int k = 0; k < 3; ++k) {
+    double& v = comp(velocity_, k);
+    switch (mode_[k]) {
+      case DofMode::prescribed: v = prescribed_[k]; break;
+      case DofMode::free: v += dt * (comp(force_, k) + applied_[k]) / mass_; break;
+      case DofMode::servo: {
+        // Velocity servo: v = g (F - F_target) with g = alpha / (K dt + C), K and C the
+        // contacts' stiffness and damping (the force error would vanish in one step for
+        // alpha = 1; C keeps the loop stable where the force responds to the velocity), and
+        // |v| <= v_max.
+        const ServoSettings& s = servo_[k];
+        const double err = comp(force_, k) - s.target_force;
+        const double resistance = stiffness_ * dt + damping_;
+        if (resistance > 0.0)
+          v = std::clamp(s.gain_factor * err / resistance, -s.max_speed, s.max_speed);
+        else
+          v = err > 0.0 ? s.max_speed : (err < 0.0 ? -s.max_speed : 0.0);
+        break;
+      }
+    }
+  }
+  const double inertia[3] = {inertia_.x, inertia_.y, inertia_.z};
+  for (int k = 0; k < 3; ++k) {
+    double& w = comp(omega_, k);
+    if (mode_[k + 3] == DofMode::prescribed) w = prescribed_[k + 3];
+    else w += dt * (comp(moment_, k) + applied_[k + 3]) / inertia[k];
+  }
+  apply_kinematics(sim);
+}
+
+void RigidBody::apply_kinematics(Simulation& sim) {
+  const double dt = sim.dt();
+  const Vec3 next = position_ + velocity_ * dt;  // where the body is at the next force computation
+  const bool rotating = norm2(omega_) > 0.0;
+  for (std::size_t a = 0; a < walls_.size(); ++a) {
+    Wall& w = sim.wall(walls_[a]);
+    if (auto* m = dynamic_cast<MeshWall*>(&w)) {
+      const auto& local = body_vertices_[a];
+      std::vector<Vec3> pos(local.size()), vel(local.size());
+      for (std::size_t v = 0; v < local.size(); ++v) {
+        const Vec3 r = mul(rotation_, local[v]);
+        pos[v] = position_ + r;
+        vel[v] = velocity_ + cross(omega_, r);
+      }
+      m->set_vertices(pos, vel);
+    } else {
+      if (rotating)
+        throw SimulationError("rigid body '" + name_ + "': wall '" + w.name() +
+                              "' is a plane or cylinder and cannot rotate");
+      w.set_velocity(velocity_);
+    }
+    w.set_torque_reference(next);
+  }
+  if (particle_tag_ != 0) {
+    ParticleData& p = sim.particles();
+    for (std::size_t i = 0; i < p.n_owned(); ++i) {
+      if (p.fixed[i] != particle_tag_) continue;
+      p.set_velocity(i, velocity_ + cross(omega_, p.position(i) - position_));
+      p.set_omega(i, omega_);
+    }
+  }
+}
+
+void RigidBody::save(std::ostream& out) const {
+  auto put = [&](const auto& v) { out.write(reinterpret_cast<const char*>(&v), sizeof v); };
+  put(position_); put(start_); put(velocity_); put(omega_); put(rotation_);
+  put(prescribed_); put(applied_); put(mode_); put(servo_); put(force_); put(moment_);
+  put(stiffness_); put(damping_);
+}
+
+void RigidBody::load(std::istream& in) {
+  auto get = [&](auto& v) { in.read(reinterpret_cast<char*>(&v), sizeof v); };
+  get(position_); get(start_); get(velocity_); get(omega_); get(rotation_);
+  get(prescribed_); get(applied_); get(mode_); get(servo_); get(force_); get(moment_);
+  get(stiffness_); get(damping_);
+  if (!in) throw InputError("rigid body '" + name_ + "': truncated checkpoint");
+}
+
+}  // namespace dem

@@ -1,0 +1,85 @@
+#pragma once
+// A rigid body that carries walls (and fixed "glued" particles): the top cap, or the moving
+// lower half of the shear box. Six degrees of freedom; each is prescribed (a set velocity,
+// zero to hold it), free (driven by the particle loads and an applied load), or, for
+// translations, under servo control to a target force.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <iosfwd>
+#include <vector>
+
+#include "dem/vec3.h"
+
+namespace dem {
+
+class Simulation;
+
+enum class DofMode { prescribed, free, servo };
+
+struct ServoSettings {
+  double target_force = 0.0;  // target of the particles' force on the body along the axis (N)
+  double gain_factor = 0.3;   // fraction of the force error corrected per step (-), in (0, 1)
+  double max_speed = 0.05;    // speed limit (m/s)
+};
+
+class RigidBody {
+ public:
+  // reference: point the torque and rotation refer to (e.g. the centre of the cap face).
+  // mass (kg) and inertia (kg m2, principal, about reference) matter only for free DOFs.
+  RigidBody(std::string name, const Vec3& reference, double mass, const Vec3& inertia);
+
+  const std::string& name() const { return name_; }
+  // Attaches wall k of the simulation; mesh walls follow translation and rotation, plane and
+  // cylinder walls translation only.
+  void attach_wall(const Simulation& sim, std::size_t k);
+  // Attaches the particles whose `fixed` tag equals tag (glued balls); they move with the body.
+  void attach_particles(std::uint8_t tag) { particle_tag_ = tag; }
+
+  // DOF k: 0..2 translation along x, y, z; 3..5 rotation about x, y, z (body reference).
+  void set_prescribed(int k, double velocity);
+  void set_free(int k, double applied_load);  // applied force (N) or moment (N m)
+  void set_servo(int k, const ServoSettings& s);
+  DofMode mode(int k) const { return mode_.at(k); }
+  ServoSettings& servo(int k) { return servo_.at(k); }
+
+  Vec3 position() const { return position_; }
+  Vec3 velocity() const { return velocity_; }
+  Vec3 angular_velocity() const { return omega_; }
+  // Rotation from body to world coordinates (row-major 3x3).
+  const std::array<double, 9>& rotation() const { return rotation_; }
+  // Displacement of the reference point since construction (m).
+  Vec3 displacement() const { return position_ - start_; }
+  // Load of the particles on the body at the last force computation: force (N) and moment
+  // about the reference point (N m), from attached walls and glued particles.
+  Vec3 force() const { return force_; }
+  Vec3 moment() const { return moment_; }
+
+  // Called by the simulation after each force computation: advances the body by the step
+  // just taken (if advance), collects the load, chooses the velocities of the next step and
+  // hands them to the attached walls and particles.
+  void update(Simulation& sim, bool advance);
+  // Gives the attached walls and particles the body's current velocities (also at start).
+  void apply_kinematics(Simulation& sim);
+
+  void save(std::ostream& out) const;
+  void load(std::istream& in);
+
+ private:
+  std::string name_;
+  Vec3 position_, start_, velocity_, omega_;
+  std::array<double, 9> rotation_{1, 0, 0, 0, 1, 0, 0, 0, 1};
+  double mass_;
+  Vec3 inertia_;
+  std::array<DofMode, 6> mode_{};
+  std::array<double, 6> prescribed_{};
+  std::array<double, 6> applied_{};
+  std::array<ServoSettings, 6> servo_{};
+  std::vector<std::size_t> walls_;
+  std::vector<std::vector<Vec3>> body_vertices_;  // mesh vertices in body coordinates
+  std::uint8_t particle_tag_ = 0;
+  Vec3 force_, moment_;
+  double stiffness_ = 0.0, damping_ = 0.0;
+};
+
+}  // namespace dem
