@@ -1,0 +1,245 @@
+#include "analysis/shear_curve.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstddef>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <string_view>
+#include <system_error>
+#include <vector>
+
+namespace analysis {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string_view trim(std::string_view s) {
+  const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
+  while (!s.empty() && blank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && blank(s.back())) s.remove_suffix(1);
+  return s;
+}
+
+std::vector<std::string_view> split_fields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      fields.push_back(trim(line.substr(start)));
+      return fields;
+    }
+    fields.push_back(trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
+// Parses the whole field as a finite double; false otherwise.
+bool parse_double(std::string_view s, double& value) {
+  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
+  if (s.empty()) return false;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  return ec == std::errc() && end == s.data() + s.size() && std::isfinite(value);
+}
+
+// Shortest readable form of a number for messages.
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::string line_prefix(const std::string& path, std::size_t line_no) {
+  return path + ": line " + std::to_string(line_no) + ": ";
+}
+
+// Least-squares slope of y on x over the index range [first, last).
+double ls_slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t first,
+                std::size_t last) {
+  // Ordinary least squares (normal equations): slope = sum((x - xm)(y - ym)) / sum((x - xm)^2).
+  const double n = static_cast<double>(last - first);
+  double xm = 0.0, ym = 0.0;
+  for (std::size_t i = first; i < last; ++i) {
+    xm += x[i];
+    ym += y[i];
+  }
+  xm /= n;
+  ym /= n;
+  double sxy = 0.0, sxx = 0.0;
+  for (std::size_t i = first; i < last; ++i) {
+    sxy += (x[i] - xm) * (y[i] - ym);
+    sxx += (x[i] - xm) * (x[i] - xm);
+  }
+  return sxy / sxx;
+}
+
+bool has_two_distinct(const std::vector<double>& x, std::size_t first, std::size_t last) {
+  return last > first && x[last - 1] > x[first];  // x is non-decreasing
+}
+
+void check_window(const char* name, double window, double span) {
+  if (!std::isfinite(window) || window <= 0.0)
+    throw InputError(std::string("curve_features: ") + name + " = " + fmt(window) +
+                     " mm must be a positive number");
+  if (window > span)
+    throw InputError(std::string("curve_features: ") + name + " = " + fmt(window) +
+                     " mm exceeds the curve's displacement span of " + fmt(span) + " mm");
+}
+
+}  // namespace
+
+ShearCurve read_shear_curve_csv(const std::string& path, const std::string& x_col,
+                                const std::string& y_col, const std::string& v_col) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open shear curve file");
+
+  std::string line;
+  std::size_t line_no = 0;
+  std::size_t ix = 0, iy = 0, iv = 0;
+  std::size_t needed = 0;  // fields a data row must have
+  bool have_header = false;
+  ShearCurve curve;
+  const bool want_v = !v_col.empty();
+
+  while (std::getline(in, line)) {
+    ++line_no;
+    std::string_view text = line;
+    if (line_no == 1 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // BOM
+    text = trim(text);
+    if (text.empty() || text.front() == '#') continue;
+    const std::vector<std::string_view> fields = split_fields(text);
+
+    if (!have_header) {
+      const auto find = [&](const std::string& name) {
+        const auto it = std::find(fields.begin(), fields.end(), std::string_view(name));
+        if (it == fields.end())
+          throw InputError(line_prefix(path, line_no) + "missing column '" + name +
+                           "' in the header");
+        return static_cast<std::size_t>(it - fields.begin());
+      };
+      ix = find(x_col);
+      iy = find(y_col);
+      if (want_v) iv = find(v_col);
+      needed = std::max({ix, iy, want_v ? iv : 0}) + 1;
+      have_header = true;
+      continue;
+    }
+
+    if (fields.size() < needed)
+      throw InputError(line_prefix(path, line_no) + "expected at least " + std::to_string(needed) +
+                       " fields, found " + std::to_string(fields.size()));
+    const auto value = [&](std::size_t index, const std::string& name) {
+      double v = 0.0;
+      if (!parse_double(fields[index], v))
+        throw InputError(line_prefix(path, line_no) + "column '" + name + "': '" +
+                         std::string(fields[index]) + "' is not a finite number");
+      return v;
+    };
+    const double x = value(ix, x_col);
+    const double y = value(iy, y_col);
+    if (!curve.displacement_mm.empty() && x < curve.displacement_mm.back())
+      throw InputError(line_prefix(path, line_no) + "column '" + x_col + "' decreases from " +
+                       fmt(curve.displacement_mm.back()) + " to " + fmt(x) +
+                       " (displacement must be non-decreasing)");
+    curve.displacement_mm.push_back(x);
+    curve.shear_stress_kPa.push_back(y);
+    if (want_v) curve.vertical_mm.push_back(value(iv, v_col));
+  }
+  if (in.bad()) throw InputError(path + ": read error after line " + std::to_string(line_no));
+  if (!have_header) throw InputError(path + ": no header line (file is empty)");
+  if (curve.displacement_mm.empty()) throw InputError(path + ": no data rows after the header");
+  return curve;
+}
+
+CurveFeatures curve_features(const ShearCurve& curve, double residual_window_mm,
+                             double stiffness_window_mm) {
+  const std::vector<double>& x = curve.displacement_mm;
+  const std::vector<double>& y = curve.shear_stress_kPa;
+  const std::vector<double>& v = curve.vertical_mm;
+  const std::size_t n = x.size();
+  if (n == 0) throw InputError("curve_features: the curve is empty");
+  if (y.size() != n)
+    throw InputError("curve_features: " + std::to_string(n) + " displacements but " +
+                     std::to_string(y.size()) + " shear stresses");
+  if (!v.empty() && v.size() != n)
+    throw InputError("curve_features: " + std::to_string(n) + " displacements but " +
+                     std::to_string(v.size()) + " vertical displacements");
+  for (std::size_t i = 1; i < n; ++i)
+    if (!(x[i] >= x[i - 1]))
+      throw InputError("curve_features: displacement decreases at sample " + std::to_string(i));
+
+  const double span = x.back() - x.front();
+  check_window("residual_window_mm", residual_window_mm, span);
+  check_window("stiffness_window_mm", stiffness_window_mm, span);
+
+  CurveFeatures f{};
+
+  // Peak: the raw maximum, first occurrence.
+  const std::size_t ipeak =
+      static_cast<std::size_t>(std::max_element(y.begin(), y.end()) - y.begin());
+  f.peak_kPa = y[ipeak];
+  f.displacement_at_peak_mm = x[ipeak];
+
+  // Residual: (1/w) * integral of tau dx over the last w, trapezoidal rule with the window start
+  // interpolated linearly between samples.
+  const double x_start = x.back() - residual_window_mm;
+  double integral = 0.0;
+  for (std::size_t i = n - 1; i > 0; --i) {
+    const double x0 = x[i - 1], x1 = x[i];
+    if (x1 <= x_start) break;
+    double lo = x0, ylo = y[i - 1];
+    if (x0 < x_start) {
+      // Linear interpolation: y(x_start) = y0 + (y1 - y0)(x_start - x0)/(x1 - x0).
+      ylo = y[i - 1] + (y[i] - y[i - 1]) * (x_start - x0) / (x1 - x0);
+      lo = x_start;
+    }
+    integral += 0.5 * (ylo + y[i]) * (x1 - lo);  // trapezoidal rule
+  }
+  f.residual_kPa = integral / residual_window_mm;
+  f.residual_window_mm = residual_window_mm;
+
+  // Initial stiffness: samples with x <= x_first + window.
+  const double x_end = x.front() + stiffness_window_mm;
+  const std::size_t istiff =
+      static_cast<std::size_t>(std::upper_bound(x.begin(), x.end(), x_end) - x.begin());
+  if (!has_two_distinct(x, 0, istiff))
+    throw InputError(
+        "curve_features: fewer than two distinct displacements within the "
+        "stiffness window of " +
+        fmt(stiffness_window_mm) + " mm");
+  f.initial_stiffness_kPa_per_mm = ls_slope(x, y, 0, istiff);
+
+  if (v.empty()) {
+    f.max_contraction_mm = kNaN;
+    f.displacement_at_max_contraction_mm = kNaN;
+    f.dilation_rate_at_peak = kNaN;
+    return f;
+  }
+
+  const std::size_t imin =
+      static_cast<std::size_t>(std::min_element(v.begin(), v.end()) - v.begin());
+  f.max_contraction_mm = v[imin];
+  f.displacement_at_max_contraction_mm = x[imin];
+
+  // Dilation rate dv/dx at the peak as the ordinary least-squares slope of v on x over the
+  // samples with |x - x_peak| <= half window, widened by one sample on each side until two
+  // distinct displacements are included.
+  const double xp = x[ipeak];
+  std::size_t first = static_cast<std::size_t>(
+      std::lower_bound(x.begin(), x.end(), xp - kDilationHalfWindowMm) - x.begin());
+  std::size_t last = static_cast<std::size_t>(
+      std::upper_bound(x.begin(), x.end(), xp + kDilationHalfWindowMm) - x.begin());
+  while (!has_two_distinct(x, first, last) && (first > 0 || last < n)) {
+    if (first > 0) --first;
+    if (last < n) ++last;
+  }
+  f.dilation_rate_at_peak = has_two_distinct(x, first, last) ? ls_slope(x, v, first, last) : kNaN;
+  return f;
+}
+
+}  // namespace analysis
