@@ -1,5 +1,7 @@
 #include "dem/neighbor_list.h"
 
+#include "dem/binary_io.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -169,6 +171,43 @@ void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>
   y0_.assign(p.y.begin(), p.y.begin() + n_own);
   z0_.assign(p.z.begin(), p.z.begin() + n_own);
   ++n_builds_;
+}
+
+void NeighborList::save(std::ostream& out) const {
+  bin::put(out, skin_);
+  bin::put(out, hsize_);
+  bin::put(out, r_max_);
+  bin::put(out, static_cast<std::uint64_t>(n_builds_));
+  bin::put(out, static_cast<std::uint64_t>(max_neighbors_));
+  bin::put_array(out, offsets_);
+  bin::put_array(out, neighbors_);
+  bin::put_array(out, history_);
+  bin::put_array(out, touching_);
+  bin::put_array(out, x0_);
+  bin::put_array(out, y0_);
+  bin::put_array(out, z0_);
+}
+
+void NeighborList::load(std::istream& in) {
+  double skin = 0;
+  int hsize = 0;
+  bin::get(in, skin);
+  bin::get(in, hsize);
+  if (skin != skin_ || hsize != hsize_)
+    throw InputError("checkpoint: neighbour skin or contact model differs from this run");
+  std::uint64_t nb = 0, mn = 0;
+  bin::get(in, r_max_);
+  bin::get(in, nb);
+  bin::get(in, mn);
+  n_builds_ = static_cast<std::size_t>(nb);
+  max_neighbors_ = static_cast<std::size_t>(mn);
+  bin::get_array(in, offsets_);
+  bin::get_array(in, neighbors_);
+  bin::get_array(in, history_);
+  bin::get_array(in, touching_);
+  bin::get_array(in, x0_);
+  bin::get_array(in, y0_);
+  bin::get_array(in, z0_);
 }
 
 }  // namespace dem

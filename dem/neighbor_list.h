@@ -3,6 +3,7 @@
 // particle i, neighbours j > i (owned or ghost). Contact history is stored beside the list
 // (history_size doubles per pair) and carried across rebuilds and re-sorts.
 #include <cstdint>
+#include <iosfwd>
 #include <vector>
 
 #include "dem/particles.h"
@@ -82,6 +83,11 @@ class NeighborList {
   const CellGrid& grid() const { return grid_; }
   // Largest particle radius at the last build.
   double max_radius() const { return r_max_; }
+
+  // Binary state for checkpoints: the list, its history and the reference positions, so
+  // that a restarted run rebuilds at the same steps as an uninterrupted one.
+  void save(std::ostream& out) const;
+  void load(std::istream& in);
 
  private:
   double skin_;

@@ -1,5 +1,7 @@
 #include "dem/particles.h"
 
+#include "dem/binary_io.h"
+
 #include <cmath>
 #include <stdexcept>
 
@@ -97,6 +99,30 @@ double ParticleData::total_mass() const {
   double m = 0.0;
   for (std::size_t i = 0; i < n_owned_; ++i) m += mass[i];
   return m;
+}
+
+void ParticleData::save(std::ostream& out) const {
+  bin::put(out, static_cast<std::uint64_t>(n_owned_));
+  for (const auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                        &radius, &mass, &inv_mass, &inv_inertia})
+    bin::put_array(out, *a);
+  bin::put_array(out, material);
+  bin::put_array(out, id);
+  bin::put_array(out, fixed);
+}
+
+void ParticleData::load(std::istream& in) {
+  std::uint64_t n = 0;
+  bin::get(in, n);
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    bin::get_array(in, *a);
+  bin::get_array(in, material);
+  bin::get_array(in, id);
+  bin::get_array(in, fixed);
+  n_owned_ = static_cast<std::size_t>(n);
+  if (n_owned_ > x.size() || id.size() != x.size() || fixed.size() != x.size())
+    throw InputError("checkpoint is corrupt (particle arrays)");
 }
 
 }  // namespace dem

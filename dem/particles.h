@@ -4,6 +4,7 @@
 // run has no ghosts.
 #include <cstddef>
 #include <cstdint>
+#include <iosfwd>
 #include <vector>
 
 #include "dem/soa_array.h"
@@ -54,6 +55,10 @@ class ParticleData {
   // Total translational + rotational kinetic energy of owned particles (J).
   double kinetic_energy() const;
   double total_mass() const;
+
+  // Binary state for checkpoints (all arrays, owned count).
+  void save(std::ostream& out) const;
+  void load(std::istream& in);
 
  private:
   std::size_t n_owned_ = 0;

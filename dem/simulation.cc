@@ -4,7 +4,11 @@
 #include <cmath>
 #include <sstream>
 
+#include "dem/binary_io.h"
 #include "dem/errors.h"
+
+#include <cstdio>
+#include <fstream>
 
 namespace dem {
 
@@ -285,6 +289,69 @@ void Simulation::check_state() const {
         << time_ << " s): the time step is likely too large or an overlap was huge";
       throw SimulationError(m.str());
     }
+  }
+}
+
+namespace {
+constexpr char kCheckpointMagic[8] = {'G', 'B', 'D', 'E', 'M', 'C', 'K', '1'};
+}
+
+void Simulation::save_checkpoint(const std::string& path) const {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError("checkpoint '" + path + "': cannot write");
+    out.write(kCheckpointMagic, sizeof kCheckpointMagic);
+    bin::put(out, settings_.dt);
+    bin::put(out, time_);
+    bin::put(out, static_cast<std::uint64_t>(step_));
+    bin::put(out, static_cast<std::uint64_t>(last_sort_step_));
+    bin::put(out, initialised_);
+    bin::put(out, force_rebuild_);
+    bin::put(out, stats_);
+    p_.save(out);
+    nlist_.save(out);
+    bin::put(out, static_cast<std::uint64_t>(walls_.size()));
+    for (const auto& w : walls_) w->save(out);
+    bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
+    for (const auto& b : bodies_) b->save(out);
+    out.flush();
+    if (!out) throw InputError("checkpoint '" + path + "': write failed (disk full?)");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw InputError("checkpoint '" + path + "': cannot rename the temporary file into place");
+}
+
+void Simulation::load_checkpoint(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("checkpoint '" + path + "': cannot open (no such file?)");
+  try {
+    char magic[sizeof kCheckpointMagic];
+    in.read(magic, sizeof magic);
+    if (!in || !std::equal(magic, magic + sizeof magic, kCheckpointMagic))
+      throw InputError("not a checkpoint of this program");
+    double dt = 0;
+    bin::get(in, dt);
+    if (dt != settings_.dt) throw InputError("its time step differs from this run's");
+    std::uint64_t step = 0, sort = 0, n = 0;
+    bin::get(in, time_);
+    bin::get(in, step);
+    bin::get(in, sort);
+    step_ = static_cast<std::size_t>(step);
+    last_sort_step_ = static_cast<std::size_t>(sort);
+    bin::get(in, initialised_);
+    bin::get(in, force_rebuild_);
+    bin::get(in, stats_);
+    p_.load(in);
+    nlist_.load(in);
+    bin::get(in, n);
+    if (n != walls_.size()) throw InputError("it holds " + std::to_string(n) + " walls, this run " + std::to_string(walls_.size()));
+    for (auto& w : walls_) w->load(in);
+    bin::get(in, n);
+    if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
+    for (auto& b : bodies_) b->load(in);
+  } catch (const InputError& e) {
+    throw InputError("checkpoint '" + path + "': " + e.what());
   }
 }
 

@@ -2,6 +2,7 @@
 // The DEM time stepper: velocity Verlet for translation and rotation, gravity, particle and
 // wall contacts, neighbour list upkeep with periodic re-sorting by cell.
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "dem/contact_law.h"
@@ -74,6 +75,14 @@ class Simulation {
   void invalidate_neighbor_list() { force_rebuild_ = true; }
   // Checks for NaN or infinite state; throws SimulationError naming the particle.
   void check_state() const;
+
+  // Writes the complete state (particles, neighbour list and history, walls, bodies, time)
+  // to path atomically (temporary file, then rename). A run restored with load_checkpoint
+  // into a simulation built with the same configuration continues bit for bit as if it had
+  // not been interrupted.
+  void save_checkpoint(const std::string& path) const;
+  // Throws InputError naming the file if it is missing, truncated or does not match.
+  void load_checkpoint(const std::string& path);
 
  private:
   void rebuild_lists();

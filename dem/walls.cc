@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "dem/binary_io.h"
 #include "dem/errors.h"
 
 namespace dem {
@@ -464,6 +465,101 @@ void MeshWall::compute(ForceContext& ctx) {
       tri_force_[t] -= ftot;
     }
   }
+}
+
+// ---------------------------------------------------------------------------------------
+void Wall::save(std::ostream& out) const {
+  bin::put_string(out, name_);
+  bin::put(out, velocity_);
+  bin::put(out, force_);
+  bin::put(out, torque_);
+  bin::put(out, torque_ref_);
+  bin::put(out, stiffness_);
+  bin::put(out, damping_);
+  bin::put(out, moved_);
+}
+
+void Wall::load(std::istream& in) {
+  std::string name;
+  bin::get_string(in, name);
+  if (name != name_)
+    throw InputError("checkpoint holds wall '" + name + "' where this run has '" + name_ + "'");
+  bin::get(in, velocity_);
+  bin::get(in, force_);
+  bin::get(in, torque_);
+  bin::get(in, torque_ref_);
+  bin::get(in, stiffness_);
+  bin::get(in, damping_);
+  bin::get(in, moved_);
+}
+
+void PrimitiveWall::save(std::ostream& out) const {
+  Wall::save(out);
+  bin::put(out, hsize_);
+  bin::put_array(out, history_);
+  bin::put_array(out, near_);
+}
+
+void PrimitiveWall::load(std::istream& in) {
+  Wall::load(in);
+  bin::get(in, hsize_);
+  bin::get_array(in, history_);
+  bin::get_array(in, near_);
+}
+
+void PlaneWall::save(std::ostream& out) const {
+  PrimitiveWall::save(out);
+  bin::put(out, point_);
+  bin::put(out, normal_);
+}
+
+void PlaneWall::load(std::istream& in) {
+  PrimitiveWall::load(in);
+  bin::get(in, point_);
+  bin::get(in, normal_);
+}
+
+void CylinderWall::save(std::ostream& out) const {
+  PrimitiveWall::save(out);
+  for (double v : {cx_, cy_, radius_, z_min_, z_max_}) bin::put(out, v);
+}
+
+void CylinderWall::load(std::istream& in) {
+  PrimitiveWall::load(in);
+  for (double* v : {&cx_, &cy_, &radius_, &z_min_, &z_max_}) bin::get(in, *v);
+}
+
+void MeshWall::save(std::ostream& out) const {
+  Wall::save(out);
+  bin::put_array(out, mesh_.vertices);
+  bin::put_array(out, mesh_.triangles);
+  bin::put_array(out, vertex_velocity_);
+  bin::put_array(out, vertex_at_rebuild_);
+  bin::put_array(out, tri_force_);
+  bin::put_array(out, cand_offset_);
+  bin::put_array(out, cand_tri_);
+  bin::put_array(out, cand_hist_);
+  bin::put_array(out, cand_active_);
+  bin::put(out, hsize_);
+  bin::put(out, rebuilt_once_);
+}
+
+void MeshWall::load(std::istream& in) {
+  Wall::load(in);
+  const std::size_t n_tri = mesh_.n_triangles();
+  bin::get_array(in, mesh_.vertices);
+  bin::get_array(in, mesh_.triangles);
+  if (mesh_.n_triangles() != n_tri)
+    throw InputError("checkpoint: mesh of wall '" + name() + "' differs from this run's");
+  bin::get_array(in, vertex_velocity_);
+  bin::get_array(in, vertex_at_rebuild_);
+  bin::get_array(in, tri_force_);
+  bin::get_array(in, cand_offset_);
+  bin::get_array(in, cand_tri_);
+  bin::get_array(in, cand_hist_);
+  bin::get_array(in, cand_active_);
+  bin::get(in, hsize_);
+  bin::get(in, rebuilt_once_);
 }
 
 }  // namespace dem

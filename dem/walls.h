@@ -2,6 +2,7 @@
 // Walls: infinite plane, inner cylinder and triangle mesh. Each wall has a material, may move
 // with a prescribed velocity, and accumulates the force and torque the particles exert on it.
 #include <cstdint>
+#include <iosfwd>
 #include <memory>
 #include <string>
 #include <vector>
@@ -65,6 +66,10 @@ class Wall {
   virtual double displacement_since_rebuild() const { return moved_; }
   virtual std::size_t memory_bytes() const = 0;
 
+  // Binary state for checkpoints (geometry, motion, history); load checks the wall's name.
+  virtual void save(std::ostream& out) const;
+  virtual void load(std::istream& in);
+
  protected:
   void add_load(const Vec3& point, const Vec3& force_on_wall, double stiffness, double damping) {
     force_ += force_on_wall;
@@ -94,6 +99,8 @@ class PrimitiveWall : public Wall {
   std::size_t memory_bytes() const override {
     return history_.capacity() * sizeof(double) + near_.capacity() * sizeof(std::uint32_t);
   }
+  void save(std::ostream& out) const override;
+  void load(std::istream& in) override;
   // Distance from point x to the wall surface, positive on the particle side (m).
   virtual double surface_distance(const Vec3& x) const = 0;
 
@@ -116,6 +123,8 @@ class PlaneWall : public PrimitiveWall {
   void compute(ForceContext& ctx) override;
   double surface_distance(const Vec3& x) const override { return dot(x - point_, normal_); }
   Vec3 point() const { return point_; }
+  void save(std::ostream& out) const override;
+  void load(std::istream& in) override;
   Vec3 normal() const { return normal_; }
 
  private:
@@ -135,6 +144,8 @@ class CylinderWall : public PrimitiveWall {
   double surface_distance(const Vec3& x) const override;
   double radius() const { return radius_; }
   Vec3 axis_point() const { return {cx_, cy_, 0.0}; }
+  void save(std::ostream& out) const override;
+  void load(std::istream& in) override;
 
  private:
   double cx_, cy_, radius_, z_min_, z_max_;
@@ -160,6 +171,8 @@ class MeshWall : public Wall {
   void reset_load() override;
   // Force exerted by the particles on each triangle in the last force computation (N).
   const std::vector<Vec3>& triangle_forces() const { return tri_force_; }
+  void save(std::ostream& out) const override;
+  void load(std::istream& in) override;
   std::size_t n_candidates() const { return cand_tri_.size(); }
 
  private:

@@ -1,0 +1,44 @@
+#pragma once
+// Raw binary (de)serialisation of trivially copyable values and arrays, for checkpoints.
+#include <cstdint>
+#include <istream>
+#include <ostream>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "dem/errors.h"
+#include "dem/soa_array.h"
+
+namespace dem::bin {
+
+template <typename T>
+void put(std::ostream& o, const T& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  o.write(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <typename T>
+void get(std::istream& i, T& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  i.read(reinterpret_cast<char*>(&v), sizeof v);
+  if (!i) throw InputError("checkpoint is truncated");
+}
+template <typename Array>
+void put_array(std::ostream& o, const Array& a) {
+  const std::uint64_t n = a.size();
+  put(o, n);
+  if (n) o.write(reinterpret_cast<const char*>(a.data()), static_cast<std::streamsize>(n * sizeof(a[0])));
+}
+template <typename Array>
+void get_array(std::istream& i, Array& a) {
+  std::uint64_t n = 0;
+  get(i, n);
+  if (n > (std::uint64_t{1} << 40)) throw InputError("checkpoint is corrupt (array size)");
+  a.resize(static_cast<std::size_t>(n));
+  if (n) i.read(reinterpret_cast<char*>(a.data()), static_cast<std::streamsize>(n * sizeof(a[0])));
+  if (!i) throw InputError("checkpoint is truncated");
+}
+inline void put_string(std::ostream& o, const std::string& s) { put_array(o, s); }
+inline void get_string(std::istream& i, std::string& s) { get_array(i, s); }
+
+}  // namespace dem::bin
