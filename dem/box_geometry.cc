@@ -97,6 +97,9 @@ std::vector<P2> clip_strip(const std::vector<P2>& poly, double a, double b) {
   return clip_x(clip_x(poly, a, 1.0), b, -1.0);
 }
 
+// Cell edge of the flat-disc triangulation (m): a little above the largest ball diameter.
+constexpr double kGridCell = 2.5e-3;
+
 // Fan about the vertex centroid of a convex, counter-clockwise polygon lifted to heights z;
 // with z affine in x the triangles are coplanar and face up.
 void add_fan(Soup& soup, const std::vector<P2>& poly, const std::vector<double>& z) {
@@ -106,6 +109,34 @@ void add_fan(Soup& soup, const std::vector<P2>& poly, const std::vector<double>&
   for (std::size_t i = 0; i < poly.size(); ++i) {
     const std::size_t j = (i + 1) % poly.size();
     soup.push_back({c, Vec3{poly[i].x, poly[i].y, z[i]}, Vec3{poly[j].x, poly[j].y, z[j]}});
+  }
+}
+
+// The flat disc as a grid of cells of edge about h (each cell clipped to the polygon and
+// fanned), so that no vertex is shared by more than a few triangles and every triangle is
+// small: a fan about the centre would make the centre a vertex of every triangle.
+void add_grid_disc(Soup& soup, const std::vector<P2>& disc, double h) {
+  double lo = 0.0, hi = 0.0;
+  for (const P2& p : disc) lo = std::min(lo, p.x), hi = std::max(hi, p.x);
+  const int n = std::max(1, static_cast<int>(std::ceil((hi - lo) / h)));
+  const double step = (hi - lo) / n;
+  auto swap_xy = [](std::vector<P2> poly) {
+    for (P2& p : poly) std::swap(p.x, p.y);
+    std::reverse(poly.begin(), poly.end());  // keep counter-clockwise order
+    return poly;
+  };
+  for (int i = 0; i < n; ++i) {
+    const double a = i == 0 ? -HUGE_VAL : lo + i * step, b = i + 1 == n ? HUGE_VAL : lo + (i + 1) * step;
+    const std::vector<P2> strip = clip_strip(disc, a, b);
+    if (strip.size() < 3) continue;
+    const std::vector<P2> turned = swap_xy(strip);
+    for (int j = 0; j < n; ++j) {
+      const double c = j == 0 ? -HUGE_VAL : lo + j * step, d = j + 1 == n ? HUGE_VAL : lo + (j + 1) * step;
+      const std::vector<P2> cell = clip_strip(turned, c, d);
+      if (cell.size() < 3) continue;
+      const std::vector<P2> back = swap_xy(cell);
+      add_fan(soup, back, std::vector<double>(back.size(), 0.0));
+    }
   }
 }
 
@@ -506,7 +537,7 @@ PlateGeometry make_plate(const PlateSpec& s) {
       build_sawtooth(soup, disc, s.sawtooth_base, s.sawtooth_height);
       break;
     default:
-      add_fan(soup, disc, std::vector<double>(disc.size(), 0.0));
+      add_grid_disc(soup, disc, kGridCell);
       break;
   }
   g.mesh = TriangleMesh::from_soup(soup, kWeldRelative * s.diameter);

@@ -25,7 +25,7 @@ std::string error_text(int err) {
 
 }  // namespace
 
-CsvWriter::CsvWriter(const std::string& path, std::vector<std::string> columns)
+CsvWriter::CsvWriter(const std::string& path, std::vector<std::string> columns, bool append)
     : path_(path), columns_(std::move(columns)) {
   if (columns_.empty()) throw std::invalid_argument("CsvWriter: no columns for '" + path_ + "'");
   for (const std::string& c : columns_) {
@@ -35,9 +35,10 @@ CsvWriter::CsvWriter(const std::string& path, std::vector<std::string> columns)
     }
   }
   errno = 0;
-  file_.reset(std::fopen(path_.c_str(), "w"));
+  file_.reset(std::fopen(path_.c_str(), append ? "a" : "w"));
   if (!file_)
     throw InputError("cannot open CSV file '" + path_ + "' for writing" + error_text(errno));
+  if (append) return;
   for (std::size_t k = 0; k < columns_.size(); ++k) {
     if (k != 0) buffer_ += ',';
     buffer_ += columns_[k];

@@ -15,7 +15,9 @@ class CsvWriter {
   // Creates (truncates) the file and writes the header. Throws InputError naming the path if
   // the file cannot be opened, std::invalid_argument on an empty column list or a name
   // containing a comma, quote or line break.
-  CsvWriter(const std::string& path, std::vector<std::string> columns);
+  // With append = true the file is opened for appending and no header is written (used
+  // when a run restarts from a checkpoint).
+  CsvWriter(const std::string& path, std::vector<std::string> columns, bool append = false);
   ~CsvWriter();
   CsvWriter(CsvWriter&&) noexcept = default;
   CsvWriter& operator=(CsvWriter&&) noexcept;

@@ -96,4 +96,12 @@ void MaterialTable::finalize() {
   }
 }
 
+void MaterialTable::set_friction_now(int i, int j, double mu) {
+  if (coeff_.empty()) throw std::logic_error("MaterialTable::set_friction_now before finalize");
+  if (i < 0 || j < 0 || i >= n_ || j >= n_) throw InputError("material pair index out of range");
+  check_range(materials_[i].name + "/" + materials_[j].name, "friction", mu, 0.0, 1e3, false);
+  coeff_[i * n_ + j].friction = mu;
+  coeff_[j * n_ + i].friction = mu;
+}
+
 }  // namespace dem

@@ -50,6 +50,9 @@ class MaterialTable {
   // Computes all pair coefficients; call after the last add / set_pair.
   void finalize();
   const PairCoefficients& pair(int i, int j) const { return coeff_[i * n_ + j]; }
+  // Changes the friction of a finalized pair (i, j) in place (e.g. reduced friction during
+  // specimen preparation, restored afterwards).
+  void set_friction_now(int i, int j, double mu);
 
  private:
   std::vector<Material> materials_;

@@ -1,5 +1,7 @@
 #include "dem/measurement.h"
 
+#include "dem/errors.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -173,11 +175,11 @@ SphereMeasurement measure(const MeasurementSphere& s, const ParticleData& p,
 
 std::vector<MeasurementSphere> default_measurement_spheres(double box_diameter,
                                                            double specimen_height,
-                                                           double shear_plane_z) {
+                                                           double shear_plane_z, double radius) {
   if (!(box_diameter > 0.0) || !(specimen_height > 0.0))
     throw std::invalid_argument(
         "default_measurement_spheres: box diameter and specimen height must be positive");
-  const double r = kMeasurementSphereRadius;
+  const double r = radius > 0.0 ? radius : kMeasurementSphereRadius;
   // Reading of Fig. 4.4 (a plan view, the figure itself is not in the text): msphere1 is "the
   // center of the specimen", msphere2 is "on the leading edge" and msphere3 "on the trailing
   // edge" of the shear direction; msphere4 and msphere5 are taken across it (+y, -y). Heights
@@ -191,7 +193,7 @@ std::vector<MeasurementSphere> default_measurement_spheres(double box_diameter,
     s << "default_measurement_spheres: spheres of radius " << r << " m at z = " << shear_plane_z
       << " m, " << off << " m off the axis, do not fit in a specimen of diameter " << box_diameter
       << " m and height " << specimen_height << " m";
-    throw std::invalid_argument(s.str());
+    throw InputError(s.str());
   }
   const double z = shear_plane_z;
   return {{{0.0, 0.0, z}, r},

@@ -63,7 +63,8 @@ SphereMeasurement measure(const MeasurementSphere& s, const ParticleData& p,
 // the specimen.
 std::vector<MeasurementSphere> default_measurement_spheres(double box_diameter,
                                                            double specimen_height,
-                                                           double shear_plane_z);
+                                                           double shear_plane_z,
+                                                           double radius = 0.0);
 
 struct ProfileBin {
   double z_low = 0.0, z_high = 0.0;  // bin limits (m)

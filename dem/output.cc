@@ -77,13 +77,15 @@ TriangleMesh wall_surface(const Wall& w, const Vec3& lo, const Vec3& hi) {
   return TriangleMesh::from_soup(soup, 1e-12);
 }
 
-DemOutput::DemOutput(const std::string& folder, const OutputParameters& params)
+DemOutput::DemOutput(const std::string& folder, const OutputParameters& params,
+                     const std::string& prefix)
     : folder_(folder),
       params_(params),
-      particles_pvd_(folder + "/particles.pvd"),
-      contacts_pvd_(folder + "/contacts.pvd"),
-      walls_pvd_(folder + "/walls.pvd"),
-      scene_pvd_(folder + "/scene.pvd") {
+      prefix_(prefix),
+      particles_pvd_(folder + "/" + prefix + "particles.pvd"),
+      contacts_pvd_(folder + "/" + prefix + "contacts.pvd"),
+      walls_pvd_(folder + "/" + prefix + "walls.pvd"),
+      scene_pvd_(folder + "/" + prefix + "scene.pvd") {
   fs::create_directories(folder + "/vtk");
 }
 
@@ -118,7 +120,7 @@ void DemOutput::write_csv_row(const Simulation& sim) {
       const std::string& n = sim.wall(k).name();
       for (const char* c : {"_fx_N", "_fy_N", "_fz_N"}) cols.push_back(n + c);
     }
-    csv_ = std::make_unique<CsvWriter>(folder_ + "/timeseries.csv", cols);
+    csv_ = std::make_unique<CsvWriter>(folder_ + "/" + prefix_ + "timeseries.csv", cols);
   }
   std::vector<double> row = {static_cast<double>(sim.step_count()), sim.time(),
                              sim.particles().kinetic_energy(),
@@ -148,7 +150,7 @@ void DemOutput::write_frame(Simulation& sim) {
     extent_lo_.z = std::min(extent_lo_.z, 0.0);
     extent_set_ = true;
   }
-  const std::string pf = "vtk/" + numbered("particles", frame_, "vtu");
+  const std::string pf = "vtk/" + numbered(prefix_ + "particles", frame_, "vtu");
   write_particles_vtu(folder_ + "/" + pf, p);
   particles_pvd_.add(t, pf);
   scene_pvd_.add(t, pf, 0);
@@ -164,7 +166,7 @@ void DemOutput::write_frame(Simulation& sim) {
     for (const auto& r : all)
       if (r.wall < 0 && (!params_.contacts_above_mean_only || norm(r.normal_force) > mean))
         recs.push_back(r);
-    const std::string cf = "vtk/" + numbered("contacts", frame_, "vtp");
+    const std::string cf = "vtk/" + numbered(prefix_ + "contacts", frame_, "vtp");
     write_contacts_vtp(folder_ + "/" + cf, recs);
     contacts_pvd_.add(t, cf);
     scene_pvd_.add(t, cf, part++);
@@ -194,7 +196,7 @@ void DemOutput::write_frame(Simulation& sim) {
     }
     std::string safe = w.name();
     std::replace_if(safe.begin(), safe.end(), [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); }, '_');
-    const std::string wf = "vtk/" + numbered("wall_" + safe, frame_, "vtp");
+    const std::string wf = "vtk/" + numbered(prefix_ + "wall_" + safe, frame_, "vtp");
     write_mesh_vtp(folder_ + "/" + wf, surf, tf);
     walls_pvd_.add(t, wf, static_cast<int>(k));
     scene_pvd_.add(t, wf, part++);

@@ -24,7 +24,9 @@ TriangleMesh wall_surface(const Wall& w, const Vec3& extent_lo, const Vec3& exte
 
 class DemOutput {
  public:
-  DemOutput(const std::string& folder, const OutputParameters& params);
+  // prefix starts the names of the series and frame files (e.g. "restart1_").
+  DemOutput(const std::string& folder, const OutputParameters& params,
+            const std::string& prefix = "");
 
   // Writes a CSV row and/or a VTK frame when their interval has elapsed (or force = true).
   // Call before each step with the simulation's state; requests contact records ahead of a
@@ -40,6 +42,7 @@ class DemOutput {
   bool frame_due(double t) const;
   std::string folder_;
   OutputParameters params_;
+  std::string prefix_;
   PvdSeries particles_pvd_, contacts_pvd_, walls_pvd_, scene_pvd_;
   std::unique_ptr<CsvWriter> csv_;
   double next_frame_ = 0.0, next_row_ = 0.0;

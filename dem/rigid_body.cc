@@ -168,6 +168,21 @@ void RigidBody::apply_kinematics(Simulation& sim) {
   }
 }
 
+void RigidBody::move_to(Simulation& sim, const Vec3& position) {
+  const Vec3 shift = position - position_;
+  if (particle_tag_ != 0) {
+    ParticleData& p = sim.particles();
+    for (std::size_t i = 0; i < p.n_owned(); ++i)
+      if (p.fixed[i] == particle_tag_) p.set_position(i, p.position(i) + shift);
+  }
+  position_ = position;
+  velocity_ = omega_ = Vec3{};
+  apply_kinematics(sim);
+  for (std::size_t w : walls_)
+    if (!dynamic_cast<MeshWall*>(&sim.wall(w))) sim.wall(w).translate(shift);
+  sim.invalidate_neighbor_list();
+}
+
 void RigidBody::save(std::ostream& out) const {
   auto put = [&](const auto& v) { out.write(reinterpret_cast<const char*>(&v), sizeof v); };
   put(position_); put(start_); put(velocity_); put(omega_); put(rotation_);

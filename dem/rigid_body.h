@@ -61,6 +61,8 @@ class RigidBody {
   void update(Simulation& sim, bool advance);
   // Gives the attached walls and particles the body's current velocities (also at start).
   void apply_kinematics(Simulation& sim);
+  // Moves the body (and what it carries) instantly to a new reference position, at rest.
+  void move_to(Simulation& sim, const Vec3& position);
 
   void save(std::ostream& out) const;
   void load(std::istream& in);

@@ -296,7 +296,7 @@ namespace {
 constexpr char kCheckpointMagic[8] = {'G', 'B', 'D', 'E', 'M', 'C', 'K', '1'};
 }
 
-void Simulation::save_checkpoint(const std::string& path) const {
+void Simulation::save_checkpoint(const std::string& path, const std::string& extra) const {
   const std::string tmp = path + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
@@ -315,6 +315,10 @@ void Simulation::save_checkpoint(const std::string& path) const {
     for (const auto& w : walls_) w->save(out);
     bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
     for (const auto& b : bodies_) b->save(out);
+    bin::put_string(out, extra);
+    // The materials' friction may have been changed during the run.
+    for (int i = 0; i < materials_.size(); ++i)
+      for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
     out.flush();
     if (!out) throw InputError("checkpoint '" + path + "': write failed (disk full?)");
   }
@@ -322,7 +326,7 @@ void Simulation::save_checkpoint(const std::string& path) const {
     throw InputError("checkpoint '" + path + "': cannot rename the temporary file into place");
 }
 
-void Simulation::load_checkpoint(const std::string& path) {
+std::string Simulation::load_checkpoint(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("checkpoint '" + path + "': cannot open (no such file?)");
   try {
@@ -350,6 +354,15 @@ void Simulation::load_checkpoint(const std::string& path) {
     bin::get(in, n);
     if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
     for (auto& b : bodies_) b->load(in);
+    std::string extra;
+    bin::get_string(in, extra);
+    for (int i = 0; i < materials_.size(); ++i)
+      for (int j = 0; j < materials_.size(); ++j) {
+        double mu = 0;
+        bin::get(in, mu);
+        materials_.set_friction_now(i, j, mu);
+      }
+    return extra;
   } catch (const InputError& e) {
     throw InputError("checkpoint '" + path + "': " + e.what());
   }

@@ -36,6 +36,8 @@ class Simulation {
   ParticleData& particles() { return p_; }
   const ParticleData& particles() const { return p_; }
   const MaterialTable& materials() const { return materials_; }
+  // Changes a pair's sliding friction during the run.
+  void set_pair_friction(int i, int j, double mu) { materials_.set_friction_now(i, j, mu); }
   const SimulationSettings& settings() const { return settings_; }
   const NeighborList& neighbor_list() const { return nlist_; }
 
@@ -80,9 +82,11 @@ class Simulation {
   // to path atomically (temporary file, then rename). A run restored with load_checkpoint
   // into a simulation built with the same configuration continues bit for bit as if it had
   // not been interrupted.
-  void save_checkpoint(const std::string& path) const;
+  // `extra` is stored with it for the caller's own state (e.g. the phase of a scenario).
+  void save_checkpoint(const std::string& path, const std::string& extra = "") const;
   // Throws InputError naming the file if it is missing, truncated or does not match.
-  void load_checkpoint(const std::string& path);
+  // Returns the caller's `extra` state.
+  std::string load_checkpoint(const std::string& path);
 
  private:
   void rebuild_lists();

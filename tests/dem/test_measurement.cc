@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "dem/errors.h"
 #include "dem/measurement.h"
 
 using namespace dem;
@@ -268,8 +269,8 @@ TEST(MeasurementSphere, DefaultSpheresFitTheReferenceBox) {
   EXPECT_EQ(norm(s[0].centre - Vec3{0, 0, z}), 0.0);  // msphere1: specimen centre
   EXPECT_GT(s[1].centre.x, 0.0);                      // msphere2: leading edge (+x)
   EXPECT_LT(s[2].centre.x, 0.0);                      // msphere3: trailing edge (-x)
-  EXPECT_THROW(default_measurement_spheres(30e-3, H, z), std::invalid_argument);
-  EXPECT_THROW(default_measurement_spheres(D, H, 5e-3), std::invalid_argument);
+  EXPECT_THROW(default_measurement_spheres(30e-3, H, z), InputError);
+  EXPECT_THROW(default_measurement_spheres(D, H, 5e-3), InputError);
   EXPECT_THROW(default_measurement_spheres(-D, H, z), std::invalid_argument);
 }
 

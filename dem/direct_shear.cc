@@ -1,0 +1,460 @@
+#include "dem/direct_shear.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include "dem/errors.h"
+#include "dem/pour.h"
+#include "dem/time_step.h"
+
+namespace dem {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr std::uint8_t kLowerTag = 1, kCapTag = 2;  // fixed-particle tags of glued balls
+constexpr int kPhasePour = 0, kPhaseConsolidate = 1, kPhaseShear = 2, kPhaseDone = 3;
+
+void require(bool ok, const std::string& what) {
+  if (!ok) throw InputError(what);
+}
+
+// Volume under the plate's particle-facing surface above its base plane (m3): the sum over
+// the surface's facing triangles of height times projected area (the mesh is a height field).
+double projection_volume(const PlateGeometry& g) {
+  double v = 0.0;
+  const double sign = g.facing_down ? -1.0 : 1.0;
+  for (std::size_t t = 0; t < g.mesh.n_triangles(); ++t) {
+    const Vec3 a = g.mesh.vertex(t, 0), b = g.mesh.vertex(t, 1), c = g.mesh.vertex(t, 2);
+    const Vec3 n2 = cross(b - a, c - a);  // 2 x area x normal
+    if (n2.z * sign <= 0.0) continue;
+    const double h = sign * ((a.z + b.z + c.z) / 3.0 - g.base_z);
+    v += h * 0.5 * std::fabs(n2.z);
+  }
+  if (!g.ball_centres.empty()) v += g.ball_centres.size() * 4.0 / 3.0 * kPi * std::pow(g.ball_radius, 3);
+  return v;
+}
+}  // namespace
+
+double overlap_area(double d, double s) {
+  s = std::min(std::fabs(s), d);
+  const double theta = std::acos(s / d);
+  return 0.5 * d * d * (theta - std::sin(theta) * std::cos(theta));
+}
+
+std::string DirectShearState::serialise() const {
+  std::ostringstream o;
+  o << std::setprecision(17) << phase << ' ' << phase_start_time << ' ' << shear_start_x << ' '
+    << next_record << ' ' << next_frame << ' ' << next_profile << ' ' << initial_void_ratio << ' '
+    << cap_start_z;
+  return o.str();
+}
+
+DirectShearState DirectShearState::parse(const std::string& s) {
+  DirectShearState st;
+  std::istringstream in(s);
+  in >> st.phase >> st.phase_start_time >> st.shear_start_x >> st.next_record >> st.next_frame >>
+      st.next_profile >> st.initial_void_ratio >> st.cap_start_z;
+  if (!in) throw InputError("checkpoint: the direct shear state is unreadable");
+  return st;
+}
+
+const std::vector<std::string>& DirectShear::csv_columns() {
+  static const std::vector<std::string> cols = {
+      "step", "time_s", "shear_displacement_mm", "shear_stress_kPa", "shear_stress_corrected_kPa",
+      "normal_stress_kPa", "vertical_displacement_mm", "void_ratio", "coordination_number",
+      "kinetic_energy_J", "inertial_number"};
+  return cols;
+}
+
+DirectShear::DirectShear(const DirectShearConfig& c) : cfg_(c) {
+  require(cfg_.diameter > 0.0, "Box/diameter must be positive");
+  require(cfg_.height > 0.0, "Box/specimen height must be positive");
+  require(cfg_.ring_gap >= 0.0 && cfg_.ring_gap < 0.5 * cfg_.height,
+          "Box/ring gap must be in [0, specimen height / 2)");
+  require(cfg_.shear_velocity > 0.0, "Shear/velocity = " + std::to_string(cfg_.shear_velocity) +
+                                         " m/s is not allowed: the lower ring moves along +x at a positive speed");
+  require(cfg_.shear_displacement > 0.0 && cfg_.shear_displacement < cfg_.diameter,
+          "Shear/displacement must be in (0, box diameter)");
+  require(cfg_.normal_stress > 0.0, "Preparation/normal stress must be positive");
+  require(!cfg_.diameters.empty(), "Particles/diameters is empty");
+  build_box();
+}
+
+void DirectShear::build_box() {
+  const double r_box = 0.5 * cfg_.diameter;
+  d_max_ = *std::max_element(cfg_.diameters.begin(), cfg_.diameters.end());
+  std::vector<double> sorted = cfg_.diameters;
+  std::sort(sorted.begin(), sorted.end());
+  d50_ = sorted[sorted.size() / 2];
+  area_ = inscribed_polygon_area(r_box, cfg_.plate_defaults.segments);
+
+  // Plates: bottom facing up with its base at z = 0; cap facing down, parked above the cloud.
+  PlateSpec bs = cfg_.plate_defaults, ts = cfg_.plate_defaults;
+  bs.type = cfg_.bottom_plate;
+  ts.type = cfg_.top_plate;
+  bs.diameter = cfg_.diameter;
+  ts.diameter = cfg_.diameter - 2.0 * cfg_.cap_clearance;
+  bs.d_max = ts.d_max = d_max_;
+  try {
+    bottom_ = make_plate(bs);
+    top_ = make_plate(ts);
+  } catch (const InputError& e) {
+    throw InputError(std::string("Plates: ") + e.what());
+  }
+  place_plate(bottom_, 0.0, false);
+  const double proj_bottom = projection_height(bs);
+  const double split = 0.5 * cfg_.height;
+  const double ring_top = 1.5 * cfg_.height;
+  const double cloud_bottom = proj_bottom + 0.5 * d_max_;
+  const double cloud_top = cloud_bottom + cfg_.cloud_height_factor * cfg_.diameter;
+  const double cap_park = cloud_top + 2.0 * d_max_ + projection_height(ts);
+  place_plate(top_, cap_park, true);
+  projection_volume_ = projection_volume(bottom_) + projection_volume(top_);
+
+  // Cloud of equal numbers of each size in the tall cylinder above the box.
+  CloudSpec cloud;
+  for (double d : cfg_.diameters) cloud.radii.push_back(0.5 * d);
+  cloud.count = cfg_.n_particles;
+  cloud.density = cfg_.particle.density;
+  cloud.cylinder_radius = r_box;
+  cloud.z_min = cloud_bottom;
+  cloud.z_max = cloud_top;
+  cloud.gap = 0.05 * 0.5 * sorted.front();
+  cloud.seed = cfg_.seed;
+  ParticleData p;
+  try {
+    p = random_cloud_in_cylinder(cloud);
+  } catch (const InputError& e) {
+    throw InputError(std::string("Particles/number = ") + std::to_string(cfg_.n_particles) +
+                     " does not fit the cloud cylinder (Specimen/cloud height factor = " +
+                     std::to_string(cfg_.cloud_height_factor) + "): " + e.what());
+  }
+  n_mobile_ = p.n_owned();
+  MaterialTable mt;
+  m_particle_ = mt.add(cfg_.particle);
+  m_box_ = mt.add(cfg_.box);
+  m_plate_ = mt.add(cfg_.plate);
+  // Glued balls of F plates: fixed particles carried by the plate's body.
+  std::int64_t next_id = static_cast<std::int64_t>(cfg_.n_particles);
+  for (const Vec3& c : bottom_.ball_centres) {
+    const std::size_t i = p.add(next_id++, c, bottom_.ball_radius, cfg_.plate.density > 0 ? cfg_.plate.density : 7780, m_plate_);
+    p.fixed[i] = kLowerTag;
+  }
+  for (const Vec3& c : top_.ball_centres) {
+    const std::size_t i = p.add(next_id++, c, top_.ball_radius, cfg_.plate.density > 0 ? cfg_.plate.density : 7780, m_plate_);
+    p.fixed[i] = kCapTag;
+  }
+
+  SimulationSettings s;
+  const double dt_r = rayleigh_time_step(p, mt);
+  s.dt = choose_time_step(cfg_.time_step, cfg_.safety_factor, dt_r, "Time/time step");
+  s.contact.rolling = cfg_.rolling;
+  sim_ = std::make_unique<Simulation>(std::move(p), std::move(mt), s);
+
+  const double r_out = r_box + cfg_.ring_wall;
+  w_bottom_ = sim_->add_wall(std::make_unique<MeshWall>("bottom_plate", m_plate_, bottom_.mesh));
+  w_lower_ = sim_->add_wall(std::make_unique<MeshWall>(
+      "lower_ring", m_box_, make_ring(r_box, r_out, -0.2 * cfg_.height, split - 0.5 * cfg_.ring_gap,
+                                      cfg_.plate_defaults.segments)));
+  w_upper_ = sim_->add_wall(std::make_unique<MeshWall>(
+      "upper_ring", m_box_, make_ring(r_box, r_out, split + 0.5 * cfg_.ring_gap, ring_top,
+                                      cfg_.plate_defaults.segments)));
+  w_column_ = sim_->add_wall(std::make_unique<CylinderWall>("pour_column", m_box_, 0.0, 0.0, r_box,
+                                                             ring_top, 1e300));
+  w_cap_ = sim_->add_wall(std::make_unique<MeshWall>("cap_plate", m_plate_, top_.mesh));
+
+  auto lower = std::make_unique<RigidBody>("lower_box", Vec3{0, 0, 0}, 0.0, Vec3{});
+  lower->attach_wall(*sim_, w_bottom_);
+  lower->attach_wall(*sim_, w_lower_);
+  lower->attach_particles(kLowerTag);
+  auto cap = std::make_unique<RigidBody>("cap", Vec3{0, 0, cap_park}, 0.0, Vec3{});
+  cap->attach_wall(*sim_, w_cap_);
+  cap->attach_particles(kCapTag);
+  b_lower_ = sim_->add_body(std::move(lower));
+  b_cap_ = sim_->add_body(std::move(cap));
+  z_bottom_face_ = 0.0;
+}
+
+TriangleMesh DirectShear::preview_geometry() const {
+  std::vector<std::array<Vec3, 3>> soup;
+  for (std::size_t w : {w_bottom_, w_lower_, w_upper_, w_cap_}) {
+    const auto& m = dynamic_cast<const MeshWall&>(sim_->wall(w)).mesh();
+    for (std::size_t t = 0; t < m.n_triangles(); ++t) soup.push_back({m.vertex(t, 0), m.vertex(t, 1), m.vertex(t, 2)});
+  }
+  return TriangleMesh::from_soup(soup, 0.0);
+}
+
+double DirectShear::cap_height() const { return sim_->body(b_cap_).position().z; }
+
+double DirectShear::void_ratio() const {
+  const ParticleData& p = sim_->particles();
+  double vs = 0.0;
+  for (std::size_t i = 0; i < p.n_owned(); ++i)
+    if (!p.fixed[i]) vs += 4.0 / 3.0 * kPi * std::pow(p.radius[i], 3);
+  const double v = area_ * (cap_height() - z_bottom_face_) - projection_volume_;
+  return v / vs - 1.0;  // e = V_voids / V_solids
+}
+
+double DirectShear::shear_displacement() const {
+  return state_.phase >= kPhaseShear ? sim_->body(b_lower_).position().x - state_.shear_start_x : 0.0;
+}
+
+double DirectShear::normal_stress() const { return sim_->body(b_cap_).force().z / area_; }
+
+double DirectShear::shear_force() const {
+  // The load cell holds the upper ring and the cap: the particles push them along +x.
+  return sim_->wall(w_upper_).force().x + sim_->body(b_cap_).force().x;
+}
+
+double DirectShear::corrected_area() const {
+  return overlap_area(cfg_.diameter, shear_displacement()) * area_ / (0.25 * kPi * cfg_.diameter * cfg_.diameter);
+}
+
+double DirectShear::inertial_number() const {
+  // I = gamma_dot d50 sqrt(rho / sigma_n), gamma_dot = v / (10 d50): the shear band taken as
+  // ten median diameters thick (documented assumption).
+  const double gamma_dot = cfg_.shear_velocity / (10.0 * d50_);
+  return gamma_dot * d50_ * std::sqrt(cfg_.particle.density / cfg_.normal_stress);
+}
+
+void DirectShear::check_containment() const {
+  const ParticleData& p = sim_->particles();
+  const Vec3 lower = sim_->body(b_lower_).position();
+  const double r_box = 0.5 * cfg_.diameter, tol = d_max_;
+  const bool capped = state_.phase >= kPhaseConsolidate;
+  std::size_t out = 0;
+  std::int64_t first = -1;
+  for (std::size_t i = 0; i < p.n_owned(); ++i) {
+    if (p.fixed[i]) continue;
+    const Vec3 x = p.position(i);
+    const double split = 0.5 * cfg_.height;
+    // Below the split plane particles belong to the lower ring, above it to the upper one.
+    const double cx = x.z < split ? lower.x : 0.0, cy = x.z < split ? lower.y : 0.0;
+    bool outside = std::hypot(x.x - cx, x.y - cy) > r_box + tol && std::hypot(x.x - lower.x, x.y - lower.y) > r_box + tol;
+    outside = outside || x.z < z_bottom_face_ - tol || (capped && x.z > cap_height() + tol);
+    if (outside) {
+      if (first < 0) first = p.id[i];
+      ++out;
+    }
+  }
+  if (out > 0)
+    throw SimulationError(std::to_string(out) + " particle(s) left the box (first id " +
+                          std::to_string(first) + ") at t = " + std::to_string(sim_->time()) + " s");
+}
+
+std::vector<double> DirectShear::csv_row() const {
+  const double a0 = area_, ac = corrected_area();
+  const double f = shear_force();
+  return {static_cast<double>(sim_->step_count()), sim_->time(), shear_displacement() * 1e3,
+          f / a0 * 1e-3, f / ac * 1e-3, normal_stress() * 1e-3,
+          (cap_height() - state_.cap_start_z) * 1e3, void_ratio(), sim_->coordination_number(),
+          sim_->particles().kinetic_energy(), inertial_number()};
+}
+
+void DirectShear::start_consolidation(std::ostream& log) {
+  Simulation& sim = *sim_;
+  const ParticleData& p = sim.particles();
+  if (cfg_.preparation_friction >= 0.0)
+    sim.set_pair_friction(m_particle_, m_particle_, cfg_.particle.friction);
+  double top = 0.0;
+  for (std::size_t i = 0; i < p.n_owned(); ++i)
+    if (!p.fixed[i]) top = std::max(top, p.z[i] + p.radius[i]);
+  RigidBody& cap = sim.body(b_cap_);
+  const double proj = projection_height([&] { PlateSpec s = cfg_.plate_defaults; s.type = cfg_.top_plate; return s; }());
+  cap.move_to(sim, {0, 0, top + proj + 0.25 * d_max_});
+  ServoSettings servo;
+  servo.target_force = cfg_.normal_stress * area_;
+  servo.gain_factor = cfg_.servo_gain;
+  servo.max_speed = cfg_.servo_max_speed;
+  cap.set_servo(2, servo);
+  state_.phase = kPhaseConsolidate;
+  state_.phase_start_time = sim.time();
+  log << "direct_shear: poured and settled at t = " << sim.time() << " s; cap lowered onto the bed top at "
+      << top * 1e3 << " mm, servo to " << cfg_.normal_stress * 1e-3 << " kPa" << std::endl;
+}
+
+void DirectShear::start_shear(std::ostream& log) {
+  Simulation& sim = *sim_;
+  state_.phase = kPhaseShear;
+  state_.phase_start_time = sim.time();
+  state_.shear_start_x = sim.body(b_lower_).position().x;
+  state_.cap_start_z = cap_height();
+  state_.initial_void_ratio = void_ratio();
+  state_.next_record = 0.0;
+  state_.next_frame = 0.0;
+  sim.body(b_lower_).set_prescribed(0, cfg_.shear_velocity);
+  sim.body(b_lower_).apply_kinematics(sim);
+  log << "direct_shear: consolidated at " << normal_stress() * 1e-3 << " kPa, void ratio "
+      << state_.initial_void_ratio << "; shearing at " << cfg_.shear_velocity << " m/s to "
+      << cfg_.shear_displacement * 1e3 << " mm" << std::endl;
+}
+
+void DirectShear::set_normal_stress(double sigma) {
+  require(sigma > 0.0, "normal stress must be positive");
+  cfg_.normal_stress = sigma;
+  RigidBody& cap = sim_->body(b_cap_);
+  if (cap.mode(2) == DofMode::servo) cap.servo(2).target_force = sigma * area_;
+}
+
+void DirectShear::write_profile(const std::string& folder, std::size_t k) const {
+  const auto now = positions_by_id(sim_->particles());
+  const auto prof = displacement_profile(profile_reference_, now, z_bottom_face_, cap_height(), 20);
+  char name[64];
+  std::snprintf(name, sizeof name, "/displacement_profile_%02zu.csv", k);
+  CsvWriter w(folder + name, {"z_low_mm", "z_high_mm", "count", "dx_mm", "dy_mm", "dz_mm"});
+  for (const auto& b : prof)
+    w.row({b.z_low * 1e3, b.z_high * 1e3, static_cast<double>(b.count), b.mean_displacement.x * 1e3,
+           b.mean_displacement.y * 1e3, b.mean_displacement.z * 1e3});
+}
+
+bool DirectShear::run(const std::string& folder, const OutputParameters& out, double checkpoint_minutes,
+                      const std::function<bool()>& stop, std::ostream& log, bool restarted) {
+  Simulation& sim = *sim_;
+  const std::string ckpt = folder + "/checkpoint.ckpt";
+  // A restarted run writes its VTK series under a new prefix, so no earlier frame is replaced.
+  std::string prefix;
+  for (int k = 1; restarted && prefix.empty(); ++k)
+    if (!std::ifstream(folder + "/restart" + std::to_string(k) + "_scene.pvd")) prefix = "restart" + std::to_string(k) + "_";
+  DemOutput vtk(folder, out, prefix);
+  std::vector<std::string> cols = csv_columns();
+  const auto spheres = cfg_.measurement_radius > 0.0
+                           ? default_measurement_spheres(cfg_.diameter, cfg_.height, 0.5 * cfg_.height, cfg_.measurement_radius)
+                           : std::vector<MeasurementSphere>{};
+  for (std::size_t k = 0; k < spheres.size(); ++k)
+    for (const char* q : {"void_ratio", "sxx_kPa", "syy_kPa", "szz_kPa", "sxz_kPa"})
+      cols.push_back("ms" + std::to_string(k + 1) + "_" + q);
+  std::unique_ptr<CsvWriter> csv;
+  const std::string csv_path = folder + "/shear.csv";
+  auto open_csv = [&](bool append) { csv = std::make_unique<CsvWriter>(csv_path, cols, append); };
+  if (restarted && state_.phase >= kPhaseShear) open_csv(true);
+
+  if (cfg_.preparation_friction >= 0.0 && state_.phase == kPhasePour && sim.step_count() == 0)
+    sim.set_pair_friction(m_particle_, m_particle_, cfg_.preparation_friction);
+  if (sim.step_count() == 0) {
+    sim.setup();
+    vtk.after_step(sim, true);
+  }
+  auto last_ckpt = std::chrono::steady_clock::now();
+  auto t0 = std::chrono::steady_clock::now();
+  auto last_line = t0;
+  const std::size_t step0 = sim.step_count();
+  const double dt = sim.dt();
+  const std::size_t chunk = 1000;
+
+  auto record = [&] {
+    std::vector<double> row = csv_row();
+    if (!spheres.empty()) {
+      for (const auto& s : spheres) {
+        const SphereMeasurement m = measure(s, sim.particles(), sim.contact_records());
+        row.insert(row.end(), {m.void_ratio, m.stress[0] * 1e-3, m.stress[4] * 1e-3, m.stress[8] * 1e-3,
+                               m.stress[2] * 1e-3});
+      }
+    }
+    csv->row(row);
+    csv->flush();
+  };
+
+  while (state_.phase != kPhaseDone) {
+    if (stop && stop()) {
+      sim.save_checkpoint(ckpt, state_.serialise());
+      log << "direct_shear: stopped at t = " << sim.time() << " s; checkpoint " << ckpt
+          << " (continue with --restart)" << std::endl;
+      return false;
+    }
+    if (checkpoint_minutes > 0.0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() > 60.0 * checkpoint_minutes) {
+      sim.save_checkpoint(ckpt, state_.serialise());
+      last_ckpt = std::chrono::steady_clock::now();
+    }
+    std::size_t n = chunk;
+    bool want_row = false, want_frame = false;
+    if (state_.phase == kPhaseShear) {
+      const double disp = shear_displacement();
+      const double next = std::min({state_.next_record, state_.next_frame, cfg_.shear_displacement});
+      const double steps = std::ceil((next - disp) / (cfg_.shear_velocity * dt) - 1e-9);
+      n = static_cast<std::size_t>(std::max(1.0, std::min(steps, static_cast<double>(chunk))));
+      const double after = disp + n * cfg_.shear_velocity * dt;
+      want_row = after >= state_.next_record - 1e-12 || after >= cfg_.shear_displacement - 1e-12;
+      want_frame = after >= state_.next_frame - 1e-12;
+    }
+    if (n > 1) sim.run(n - 1);
+    if (want_row || want_frame) sim.request_contact_records();
+    if (state_.phase != kPhaseShear) vtk.before_step(sim);
+    sim.step();
+    sim.check_state();
+    if (state_.phase != kPhaseShear) vtk.after_step(sim);
+
+    if (state_.phase == kPhasePour) {
+      if (sim.step_count() % (10 * chunk) < chunk) check_containment();
+      const double ke = sim.particles().kinetic_energy() / std::max<std::size_t>(n_mobile_, 1);
+      const double t = sim.time() - state_.phase_start_time;
+      if ((t > 0.02 && ke < cfg_.settle_kinetic_energy) || t > cfg_.settle_time_max) {
+        if (t > cfg_.settle_time_max)
+          log << "direct_shear: warning: not settled after Preparation/settle time max = "
+              << cfg_.settle_time_max << " s (kinetic energy " << ke << " J per particle)" << std::endl;
+        start_consolidation(log);
+      }
+    } else if (state_.phase == kPhaseConsolidate) {
+      check_containment();
+      const double err = std::fabs(normal_stress() / cfg_.normal_stress - 1.0);
+      const double t = sim.time() - state_.phase_start_time;
+      const double ke = sim.particles().kinetic_energy() / std::max<std::size_t>(n_mobile_, 1);
+      if ((t > cfg_.consolidation_time && err < 0.02 && ke < 10.0 * cfg_.settle_kinetic_energy) ||
+          t > cfg_.consolidation_time + cfg_.settle_time_max) {
+        sim.save_checkpoint(folder + "/specimen.ckpt", DirectShearState{state_}.serialise());
+        start_shear(log);
+        profile_reference_ = positions_by_id(sim.particles());
+        open_csv(false);
+        sim.request_contact_records();
+        sim.step();
+        record();
+        state_.next_record = cfg_.record_interval;
+        vtk.write_frame(sim);
+        state_.next_frame = cfg_.frame_interval;
+      }
+    } else if (state_.phase == kPhaseShear) {
+      const double disp = shear_displacement();
+      if (want_row) {
+        check_containment();
+        record();
+        while (state_.next_record <= disp + 1e-12) state_.next_record += cfg_.record_interval;
+      }
+      if (want_frame) {
+        vtk.write_frame(sim);
+        while (state_.next_frame <= disp + 1e-12) state_.next_frame += cfg_.frame_interval;
+      }
+      while (state_.next_profile < cfg_.profile_at.size() && disp >= cfg_.profile_at[state_.next_profile] - 1e-12)
+        write_profile(folder, state_.next_profile++);
+      if (disp >= cfg_.shear_displacement - 1e-12) state_.phase = kPhaseDone;
+    }
+
+    const auto now = std::chrono::steady_clock::now();
+    if (out.progress_interval > 0.0 && std::chrono::duration<double>(now - last_line).count() > out.progress_interval) {
+      last_line = now;
+      const double wall = std::chrono::duration<double>(now - t0).count();
+      const double rate = (sim.step_count() - step0) / std::max(wall, 1e-9);
+      static const char* names[] = {"pour", "consolidate", "shear", "done"};
+      log << std::fixed << std::setprecision(4) << "  " << names[state_.phase] << "  t = " << sim.time()
+          << " s  step " << sim.step_count() << "  " << std::setprecision(0) << rate << " steps/s";
+      if (state_.phase == kPhaseShear) {
+        const double frac = shear_displacement() / cfg_.shear_displacement;
+        const double remaining = (cfg_.shear_displacement - shear_displacement()) / (cfg_.shear_velocity * dt) / std::max(rate, 1e-9);
+        log << std::setprecision(1) << "  " << 100.0 * frac << " % of the shear  ETA " << static_cast<long>(remaining) / 60 << " min "
+            << static_cast<long>(remaining) % 60 << " s";
+      } else {
+        log << std::setprecision(3) << "  sigma_n " << normal_stress() * 1e-3 << " kPa";
+      }
+      log << std::defaultfloat << std::endl;
+    }
+  }
+  if (csv) csv->flush();
+  sim.save_checkpoint(ckpt, state_.serialise());
+  return true;
+}
+
+}  // namespace dem

@@ -1,0 +1,134 @@
+#pragma once
+// The laboratory direct shear test on rigid boundaries (Kittu, Chapters 3-4): a cylindrical
+// split box of two solid rings, boundary plates at top and bottom, a top cap under servo
+// control to a constant normal stress, specimen preparation by pluviation from a tall
+// cylinder, and shearing by moving the lower ring and bottom plate along x.
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dem/box_geometry.h"
+#include "dem/csv_writer.h"
+#include "dem/material.h"
+#include "dem/measurement.h"
+#include "dem/output.h"
+#include "dem/simulation.h"
+
+namespace dem {
+
+struct DirectShearConfig {
+  // Box (m).
+  double diameter = 63.5e-3;
+  double height = 31.75e-3;        // specimen height; the split plane is at height / 2
+  double ring_gap = 0.0;           // opening between the rings
+  double ring_wall = 10e-3;        // radial wall thickness of the rings
+  double cap_clearance = 0.25e-3;  // radial clearance between cap plate and upper ring
+  std::string top_plate = "N", bottom_plate = "N";
+  PlateSpec plate_defaults;        // rib sizes, sawtooth, F balls, STL (type ignored)
+  // Particles.
+  std::size_t n_particles = 29298;
+  std::vector<double> diameters{1.19e-3, 1.59e-3, 1.98e-3};  // equal numbers (Table 4.1)
+  std::uint64_t seed = 1;
+  double cloud_height_factor = 5.0;  // cloud cylinder height / box diameter (Ch. 4)
+  Material particle{"particle", 54.6e9, 0.3, 7780, 0.6, 0.0963, 0.0};  // Table 4.2
+  Material box{"box", 54.6e9, 0.3, 7780, 0.6, 0.0963, 0.0};            // rings
+  Material plate{"plate", 54.6e9, 0.3, 7780, 0.6, 0.0, 0.0};           // cap and bottom plate
+  // Time integration.
+  double time_step = 0.0, safety_factor = 0.2;
+  RollingModel rolling = RollingModel::none;
+  // Preparation.
+  double preparation_friction = -1.0;  // inter-particle friction while pouring (<0: unchanged)
+  double settle_time_max = 1.0;        // s
+  double settle_kinetic_energy = 1e-9; // J per particle: settled below this
+  double normal_stress = 50e3;         // Pa
+  double consolidation_time = 0.02;    // s at the target stress before shearing
+  double servo_gain = 0.3, servo_max_speed = 0.05;
+  // Shearing.
+  double shear_velocity = 0.01;        // m/s of the lower ring
+  double shear_displacement = 8e-3;    // m, stop
+  double record_interval = 0.05e-3;    // m of shear displacement between CSV rows
+  double frame_interval = 0.5e-3;      // m of shear displacement between VTK frames
+  std::vector<double> profile_at;      // shear displacements (m) for displacement profiles
+  double measurement_radius = 12e-3;   // measurement spheres (0: none)
+};
+
+// State of a run that a checkpoint must carry besides the simulation.
+struct DirectShearState {
+  int phase = 0;  // 0 pour, 1 consolidation, 2 shear, 3 done
+  double phase_start_time = 0.0;
+  double shear_start_x = 0.0;
+  double next_record = 0.0, next_frame = 0.0;
+  std::size_t next_profile = 0;
+  double initial_void_ratio = 0.0;
+  double cap_start_z = 0.0;
+  std::string serialise() const;
+  static DirectShearState parse(const std::string& s);
+};
+
+class DirectShear {
+ public:
+  // Builds the box, the plates, the cloud and the simulation. Throws InputError naming the
+  // parameter on bad input (plate that does not fit, particles that do not fit the cloud
+  // cylinder, negative velocity, ...).
+  explicit DirectShear(const DirectShearConfig& c);
+
+  Simulation& simulation() { return *sim_; }
+  const Simulation& simulation() const { return *sim_; }
+  const DirectShearConfig& config() const { return cfg_; }
+  DirectShearState& state() { return state_; }
+
+  // Changes the target normal stress (Pa), e.g. after loading a prepared specimen.
+  void set_normal_stress(double sigma);
+  // Walls of the box, for output.
+  TriangleMesh preview_geometry() const;
+
+  // Box area pi D^2/4 (as the inscribed polygon of the rings) (m2).
+  double area() const { return area_; }
+  // Void ratio as the lab computes it: box volume between the plates minus plate projections,
+  // over the volume of the (mobile) particles.
+  double void_ratio() const;
+  double cap_height() const;        // height of the cap plate's base face (m)
+  double shear_displacement() const;  // lower ring displacement since shearing began (m)
+  double normal_stress() const;     // force of the particles on the cap / area (Pa)
+  double shear_force() const;       // x-force on upper ring + cap (N)
+  double corrected_area() const;    // ASTM D3080 overlap area of the two halves (m2)
+  double inertial_number() const;   // I = gamma_dot d50 sqrt(rho / sigma_n)
+  std::size_t n_mobile() const { return n_mobile_; }
+  // Counts particles outside the box (beyond one largest diameter); throws SimulationError
+  // naming the count and one id when any is found.
+  void check_containment() const;
+
+  // Runs the phases to the end, writing output into `folder`. `stop` is polled every
+  // ~1000 steps: when it returns true a checkpoint is written and the function returns
+  // false. A checkpoint is also written every checkpoint_minutes of wall-clock time.
+  bool run(const std::string& folder, const OutputParameters& out, double checkpoint_minutes,
+           const std::function<bool()>& stop, std::ostream& log, bool restarted);
+
+  static const std::vector<std::string>& csv_columns();
+
+ private:
+  void build_box();
+  void start_consolidation(std::ostream& log);
+  void start_shear(std::ostream& log);
+  std::vector<double> csv_row() const;
+  void write_profile(const std::string& folder, std::size_t k) const;
+
+  DirectShearConfig cfg_;
+  DirectShearState state_;
+  std::unique_ptr<Simulation> sim_;
+  PlateGeometry top_, bottom_;
+  double area_ = 0.0, z_bottom_face_ = 0.0, projection_volume_ = 0.0;
+  std::size_t w_bottom_ = 0, w_lower_ = 0, w_upper_ = 0, w_column_ = 0, w_cap_ = 0;
+  std::size_t b_lower_ = 0, b_cap_ = 0;
+  int m_particle_ = 0, m_box_ = 0, m_plate_ = 0;
+  std::size_t n_mobile_ = 0;
+  double d50_ = 0.0, d_max_ = 0.0;
+  std::vector<Vec3> profile_reference_;
+};
+
+// ASTM D3080 corrected area of two circles of diameter D offset by s:
+// A = D^2/2 (theta - sin theta cos theta), cos theta = s / D.
+double overlap_area(double diameter, double offset);
+
+}  // namespace dem

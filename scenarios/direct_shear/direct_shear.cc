@@ -1,0 +1,308 @@
+// direct_shear: the laboratory direct shear test on rigid boundaries.
+//   direct_shear [file.prm]             prepare a specimen and shear it
+//   direct_shear file.prm --restart     continue from the output folder's last checkpoint
+//   direct_shear file.prm --preview     write only the box and plate geometry (VTK)
+//   direct_shear file.prm --mohr-coulomb  shear one prepared specimen at each stress of
+//                                       Analysis/normal stresses and fit Mohr-Coulomb
+//   direct_shear --print-parameters
+#include <deal.II/base/parameter_handler.h>
+#include <deal.II/base/patterns.h>
+
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "analysis/lab_data.h"
+#include "analysis/mohr_coulomb.h"
+#include "analysis/shear_curve.h"
+#include "dem/direct_shear.h"
+#include "dem/errors.h"
+#include "dem/parameters.h"
+#include "dem/vtk_writer.h"
+
+namespace {
+
+namespace P = dealii::Patterns;
+volatile std::sig_atomic_t g_stop = 0;  // set by SIGINT / SIGTERM; polled by the run loop
+void on_signal(int) { g_stop = 1; }
+
+std::vector<double> parse_list(const std::string& s) {
+  std::vector<double> v;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ','))
+    if (item.find_first_not_of(" \t") != std::string::npos) v.push_back(std::stod(item));
+  return v;
+}
+
+void declare(dealii::ParameterHandler& prm) {
+  const dem::DirectShearConfig d;
+  dem::TimeParameters::declare_parameters(prm);
+  dem::OutputParameters::declare_parameters(prm);
+  dem::MaterialParameters::declare_parameters(prm, "particle", d.particle);
+  dem::MaterialParameters::declare_parameters(prm, "box", d.box);
+  dem::MaterialParameters::declare_parameters(prm, "plate", d.plate);
+  prm.enter_subsection("Box");
+  prm.declare_entry("diameter", "0.0635", P::Double(1e-4, 10), "Inner diameter D of the split box (m).");
+  prm.declare_entry("specimen height", "0.03175", P::Double(1e-4, 10), "Specimen height H; the rings split at H/2 (m).");
+  prm.declare_entry("ring gap", "0", P::Double(0, 1), "Opening between the two rings (m).");
+  prm.declare_entry("cap clearance", "0.00025", P::Double(0, 0.01), "Radial clearance between cap plate and ring (m).");
+  prm.leave_subsection();
+  prm.enter_subsection("Plates");
+  prm.declare_entry("top", "N", P::Anything(), "Top plate: N, R1.5, R4.8, T1.5, T4.8, S, F or STL.");
+  prm.declare_entry("bottom", "N", P::Anything(), "Bottom plate: N, R1.5, R4.8, T1.5, T4.8, S, F or STL.");
+  prm.declare_entry("rib width", "0.001", P::Double(1e-5, 0.1), "Rib width of R and T plates (m; assumed, see docs/geometry.md).");
+  prm.declare_entry("rib height R", "0.001", P::Double(1e-5, 0.1), "Rib height of R plates (m; assumed).");
+  prm.declare_entry("rib height T", "0.002", P::Double(1e-5, 0.1), "Rib height of T plates (m; assumed).");
+  prm.declare_entry("stl file", "", P::Anything(), "STL file of an STL plate (plate frame: axis at x = y = 0, base at z = 0).");
+  prm.declare_entry("stl scale", "1", P::Double(1e-9, 1e9), "Factor from STL units to metres.");
+  prm.leave_subsection();
+  prm.enter_subsection("Particles");
+  prm.declare_entry("number", "29298", P::Integer(1, 100000000), "Number of spheres (equal numbers of each diameter).");
+  prm.declare_entry("diameters", "1.19e-3, 1.59e-3, 1.98e-3", P::List(P::Double(1e-7, 1), 1, 100, ","), "Sphere diameters (m).");
+  prm.declare_entry("seed", "1", P::Integer(0), "Random seed of the cloud.");
+  prm.declare_entry("cloud height factor", "5", P::Double(0.1, 100), "Height of the cloud cylinder over the box diameter (Ch. 4: 5).");
+  prm.leave_subsection();
+  prm.enter_subsection("Preparation");
+  prm.declare_entry("normal stress", "50000", P::Double(1, 1e8), "Normal stress sigma_n of the servo-controlled cap (Pa).");
+  prm.declare_entry("preparation friction", "-1", P::Double(-1, 10), "Inter-particle friction while pouring, restored when the cap comes down (-1: unchanged).");
+  prm.declare_entry("settle time max", "1.0", P::Double(0, 1e3), "Longest pour before the cap is lowered anyway (s).");
+  prm.declare_entry("settle kinetic energy", "1e-9", P::Double(0, 1), "Settled when the kinetic energy per particle is below this (J).");
+  prm.declare_entry("consolidation time", "0.02", P::Double(0, 1e3), "Time under the cap at sigma_n before shearing (s).");
+  prm.declare_entry("servo gain", "0.3", P::Double(1e-6, 0.999), "Fraction of the force error corrected per step (-).");
+  prm.declare_entry("servo max speed", "0.05", P::Double(1e-9, 10), "Speed limit of the cap (m/s).");
+  prm.leave_subsection();
+  prm.enter_subsection("Shear");
+  prm.declare_entry("velocity", "0.01", P::Double(), "Speed of the lower ring along +x (m/s; must be positive).");
+  prm.declare_entry("displacement", "0.008", P::Double(), "Shear displacement at which the run stops (m).");
+  prm.declare_entry("record interval", "5e-5", P::Double(1e-9, 1), "Shear displacement between CSV rows (m).");
+  prm.declare_entry("frame interval", "5e-4", P::Double(1e-9, 1), "Shear displacement between VTK frames (m).");
+  prm.declare_entry("profiles at", "0.001, 0.002, 0.004", P::Anything(), "Shear displacements for incremental displacement profiles (m).");
+  prm.declare_entry("measurement radius", "0.012", P::Double(0, 1), "Radius of the five measurement spheres (m; 0: none).");
+  prm.leave_subsection();
+  prm.enter_subsection("Checkpoint");
+  prm.declare_entry("interval minutes", "10", P::Double(0, 1e6), "Wall-clock minutes between checkpoints (0: only at the end and on a signal).");
+  prm.declare_entry("specimen", "", P::Anything(), "A prepared specimen (specimen.ckpt of an earlier run with the same box, plates and particles) to shear instead of preparing one.");
+  prm.leave_subsection();
+  prm.enter_subsection("Analysis");
+  prm.declare_entry("normal stresses", "50000, 100000, 150000", P::Anything(), "Normal stresses of --mohr-coulomb (Pa).");
+  prm.declare_entry("lab table", "", P::Anything(), "Lab table CSV (default: data/lab_tables.csv of the source tree).");
+  prm.leave_subsection();
+}
+
+dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& prm_dir) {
+  dem::DirectShearConfig c;
+  dem::TimeParameters time;
+  time.parse_parameters(prm);
+  c.time_step = time.time_step;
+  c.safety_factor = time.safety_factor;
+  c.rolling = time.rolling;
+  c.particle = dem::MaterialParameters::parse_parameters(prm, "particle");
+  c.box = dem::MaterialParameters::parse_parameters(prm, "box");
+  c.plate = dem::MaterialParameters::parse_parameters(prm, "plate");
+  prm.enter_subsection("Box");
+  c.diameter = prm.get_double("diameter");
+  c.height = prm.get_double("specimen height");
+  c.ring_gap = prm.get_double("ring gap");
+  c.cap_clearance = prm.get_double("cap clearance");
+  prm.leave_subsection();
+  prm.enter_subsection("Plates");
+  c.top_plate = prm.get("top");
+  c.bottom_plate = prm.get("bottom");
+  c.plate_defaults.rib_width = prm.get_double("rib width");
+  c.plate_defaults.rib_height_r = prm.get_double("rib height R");
+  c.plate_defaults.rib_height_t = prm.get_double("rib height T");
+  c.plate_defaults.stl_path = prm.get("stl file");
+  if (!c.plate_defaults.stl_path.empty() && c.plate_defaults.stl_path.front() != '/')
+    c.plate_defaults.stl_path = prm_dir + c.plate_defaults.stl_path;
+  c.plate_defaults.stl_scale = prm.get_double("stl scale");
+  prm.leave_subsection();
+  prm.enter_subsection("Particles");
+  c.n_particles = prm.get_integer("number");
+  c.diameters = parse_list(prm.get("diameters"));
+  c.seed = prm.get_integer("seed");
+  c.cloud_height_factor = prm.get_double("cloud height factor");
+  prm.leave_subsection();
+  prm.enter_subsection("Preparation");
+  c.normal_stress = prm.get_double("normal stress");
+  c.preparation_friction = prm.get_double("preparation friction");
+  c.settle_time_max = prm.get_double("settle time max");
+  c.settle_kinetic_energy = prm.get_double("settle kinetic energy");
+  c.consolidation_time = prm.get_double("consolidation time");
+  c.servo_gain = prm.get_double("servo gain");
+  c.servo_max_speed = prm.get_double("servo max speed");
+  prm.leave_subsection();
+  prm.enter_subsection("Shear");
+  c.shear_velocity = prm.get_double("velocity");
+  c.shear_displacement = prm.get_double("displacement");
+  c.record_interval = prm.get_double("record interval");
+  c.frame_interval = prm.get_double("frame interval");
+  c.profile_at = parse_list(prm.get("profiles at"));
+  c.measurement_radius = prm.get_double("measurement radius");
+  prm.leave_subsection();
+  return c;
+}
+
+std::string source_data_table() { return std::string(GB_SOURCE_DIR) + "/data/lab_tables.csv"; }
+
+// Peak, residual and the matching lab row of one shear record.
+double report_curve(const std::string& csv, const dem::DirectShearConfig& c, const std::string& lab_table,
+                    std::ostream& log) {
+  const analysis::ShearCurve curve = analysis::read_shear_curve_csv(csv);
+  const double window = std::min(1.0, 0.25 * curve.displacement_mm.back());
+  const analysis::CurveFeatures f = analysis::curve_features(curve, window, std::min(0.2, 0.1 * curve.displacement_mm.back()));
+  log << "analysis: peak " << f.peak_kPa << " kPa at " << f.displacement_at_peak_mm << " mm, residual "
+      << f.residual_kPa << " kPa (last " << window << " mm), largest contraction " << f.max_contraction_mm << " mm\n";
+  if (std::ifstream(lab_table)) {
+    const auto rows = analysis::read_lab_table(lab_table);
+    const std::string boundary = c.top_plate == c.bottom_plate ? c.top_plate : c.bottom_plate;
+    if (const analysis::LabRow* row = analysis::find_lab_row(rows, boundary, c.normal_stress * 1e-3, "D"))
+      log << "analysis: " << analysis::compare_with_lab(*row, f.peak_kPa) << "\n";
+    else
+      log << "analysis: no lab row for boundary " << boundary << " at " << c.normal_stress * 1e-3 << " kPa\n";
+  }
+  return f.peak_kPa;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  dealii::ParameterHandler prm;
+  declare(prm);
+  std::string prm_file;
+  bool restart = false, preview = false, mohr = false;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--print-parameters") {
+      dem::print_parameter_reference(prm, std::cout);
+      return 0;
+    } else if (arg == "--help" || arg == "-h") {
+      std::cout << "usage: direct_shear [file.prm] [--restart | --preview | --mohr-coulomb] | --print-parameters\n";
+      return 0;
+    } else if (arg == "--restart") {
+      restart = true;
+    } else if (arg == "--preview") {
+      preview = true;
+    } else if (arg == "--mohr-coulomb") {
+      mohr = true;
+    } else if (!arg.empty() && arg[0] == '-') {
+      std::cerr << "direct_shear: error: unknown option '" << arg << "'\n";
+      return 2;
+    } else {
+      prm_file = arg;
+    }
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  try {
+    if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
+    const std::string prm_dir = prm_file.find('/') == std::string::npos ? "" : prm_file.substr(0, prm_file.rfind('/') + 1);
+    const dem::DirectShearConfig cfg = parse(prm, prm_dir);
+    dem::OutputParameters out;
+    out.parse_parameters(prm);
+    prm.enter_subsection("Checkpoint");
+    const double ckpt_minutes = prm.get_double("interval minutes");
+    std::string specimen = prm.get("specimen");
+    prm.leave_subsection();
+    prm.enter_subsection("Analysis");
+    const std::vector<double> stresses = parse_list(prm.get("normal stresses"));
+    std::string lab_table = prm.get("lab table");
+    prm.leave_subsection();
+    if (lab_table.empty()) lab_table = source_data_table();
+    if (!specimen.empty() && specimen.front() != '/') specimen = prm_dir + specimen;
+    if (!specimen.empty() && !std::ifstream(specimen))
+      throw dem::InputError("Checkpoint/specimen = '" + specimen + "': no such file");
+    const std::string ckpt = out.folder + "/checkpoint.ckpt";
+    if (restart && !std::ifstream(ckpt))
+      throw dem::InputError("--restart: no checkpoint '" + ckpt + "' (Output/folder = '" + out.folder + "')");
+
+    dem::DirectShear test(cfg);  // builds and checks everything before any output is written
+    std::cout << "direct_shear: " << test.n_mobile() << " spheres, box " << cfg.diameter * 1e3 << " x "
+              << cfg.height * 1e3 << " mm, plates " << cfg.top_plate << " / " << cfg.bottom_plate
+              << ", dt = " << test.simulation().dt() << " s, sigma_n = " << cfg.normal_stress * 1e-3
+              << " kPa, shear " << cfg.shear_velocity << " m/s (I = " << test.inertial_number() << ")" << std::endl;
+    if (preview) {
+      dem::prepare_output_folder(out.folder, out.overwrite);
+      dem::write_mesh_vtp(out.folder + "/geometry.vtp", test.preview_geometry(), {});
+      std::cout << "direct_shear: geometry written to " << out.folder << "/geometry.vtp" << std::endl;
+      return 0;
+    }
+    if (!restart) {
+      dem::prepare_output_folder(out.folder, out.overwrite);
+      dem::write_resolved_parameters(prm, out.folder + "/parameters.prm");
+    }
+    auto stop = [] { return g_stop != 0; };
+
+    if (mohr) {
+      // Prepare once (or take the given specimen), then shear it at each normal stress.
+      std::string spec = specimen;
+      if (spec.empty()) {
+        dem::DirectShearConfig prep = cfg;
+        prep.shear_displacement = prep.record_interval;  // stop right after consolidation
+        dem::DirectShear first(prep);
+        if (!first.run(out.folder + "", out, ckpt_minutes, stop, std::cout, false)) return 4;
+        spec = out.folder + "/specimen.ckpt";
+      }
+      std::vector<double> sig, tau;
+      for (double s : stresses) {
+        const std::string sub = out.folder + "/sigma_" + std::to_string(static_cast<long>(s / 1000)) + "kPa";
+        dem::prepare_output_folder(sub, out.overwrite);
+        dem::DirectShearConfig c = cfg;
+        c.normal_stress = s;
+        dem::DirectShear t(c);
+        t.state() = dem::DirectShearState::parse(t.simulation().load_checkpoint(spec));
+        t.set_normal_stress(s);
+        std::cout << "direct_shear: shearing the specimen at " << s * 1e-3 << " kPa into " << sub << std::endl;
+        if (!t.run(sub, out, ckpt_minutes, stop, std::cout, false)) return 4;
+        sig.push_back(s * 1e-3);
+        tau.push_back(report_curve(sub + "/shear.csv", c, lab_table, std::cout));
+      }
+      const analysis::MohrCoulombFit fit = analysis::fit_mohr_coulomb(sig, tau);
+      std::cout << "analysis: Mohr-Coulomb over " << fit.n << " normal stresses: phi' = " << fit.phi_deg
+                << " deg, intercept " << fit.cohesion_kPa << " kPa (r^2 = " << fit.r_squared << ")" << std::endl;
+      std::ofstream(out.folder + "/mohr_coulomb.txt") << "phi_deg " << fit.phi_deg << "\nintercept_kPa "
+                                                       << fit.cohesion_kPa << "\nr_squared " << fit.r_squared << "\n";
+      return 0;
+    }
+
+    if (restart) {
+      test.state() = dem::DirectShearState::parse(test.simulation().load_checkpoint(ckpt));
+      std::cout << "direct_shear: restarting from " << ckpt << " at t = " << test.simulation().time() << " s" << std::endl;
+      // Keep the shear record up to the checkpoint's step; later rows are written again.
+      const std::string csv = out.folder + "/shear.csv";
+      if (std::ifstream in{csv}) {
+        std::string line, kept;
+        std::getline(in, line);
+        kept = line + "\n";
+        while (std::getline(in, line))
+          if (std::stod(line.substr(0, line.find(','))) <= test.simulation().step_count()) kept += line + "\n";
+        in.close();
+        std::ofstream(csv + ".tmp") << kept;
+        std::filesystem::rename(csv + ".tmp", csv);
+      }
+    } else if (!specimen.empty()) {
+      test.state() = dem::DirectShearState::parse(test.simulation().load_checkpoint(specimen));
+      test.set_normal_stress(cfg.normal_stress);
+      std::cout << "direct_shear: shearing the prepared specimen " << specimen << std::endl;
+    }
+    if (!test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart)) return 4;
+    report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout);
+    std::cout << "direct_shear: done; " << out.folder << "/shear.csv, " << out.folder
+              << "/scene.pvd" << std::endl;
+  } catch (const dem::InputError& e) {
+    std::cerr << "direct_shear: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const analysis::InputError& e) {
+    std::cerr << "direct_shear: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const dem::SimulationError& e) {
+    std::cerr << "direct_shear: simulation failed: " << e.what() << std::endl;
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << "direct_shear: error: " << e.what() << std::endl;
+    return 1;
+  }
+  return 0;
+}
