@@ -342,7 +342,8 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
   auto last_ckpt = std::chrono::steady_clock::now();
   auto t0 = std::chrono::steady_clock::now();
   auto last_line = t0;
-  const std::size_t step0 = sim.step_count();
+  std::size_t step0 = sim.step_count();
+  int rate_phase = state_.phase;  // the rate (and ETA) is measured within the current phase
   const double dt = sim.dt();
   const std::size_t chunk = 1000;
 
@@ -406,6 +407,10 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
       const double ke = sim.particles().kinetic_energy() / std::max<std::size_t>(n_mobile_, 1);
       if ((t > cfg_.consolidation_time && err < 0.02 && ke < 10.0 * cfg_.settle_kinetic_energy) ||
           t > cfg_.consolidation_time + cfg_.settle_time_max) {
+        if (err >= 0.02)
+          log << "direct_shear: warning: consolidation time ran out at sigma_n = "
+              << normal_stress() * 1e-3 << " kPa (target " << cfg_.normal_stress * 1e-3
+              << " kPa); raise Preparation/settle time max or servo max speed" << std::endl;
         sim.save_checkpoint(folder + "/specimen.ckpt", DirectShearState{state_}.serialise());
         start_shear(log);
         profile_reference_ = positions_by_id(sim.particles());
@@ -434,6 +439,11 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
     }
 
     const auto now = std::chrono::steady_clock::now();
+    if (state_.phase != rate_phase) {
+      rate_phase = state_.phase;
+      step0 = sim.step_count();
+      t0 = now;
+    }
     if (out.progress_interval > 0.0 && std::chrono::duration<double>(now - last_line).count() > out.progress_interval) {
       last_line = now;
       const double wall = std::chrono::duration<double>(now - t0).count();
@@ -449,7 +459,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
       } else {
         log << std::setprecision(3) << "  sigma_n " << normal_stress() * 1e-3 << " kPa";
       }
-      log << std::defaultfloat << std::endl;
+      log << std::defaultfloat << std::setprecision(6) << std::endl;
     }
   }
   if (csv) csv->flush();

@@ -115,13 +115,19 @@ void RigidBody::update(Simulation& sim, bool advance) {
         // contacts' stiffness and damping (the force error would vanish in one step for
         // alpha = 1; C keeps the loop stable where the force responds to the velocity), and
         // |v| <= v_max.
+        // Proportional-integral: the integral is frozen while the speed limit holds.
         const ServoSettings& s = servo_[k];
         const double err = comp(force_, k) - s.target_force;
         const double resistance = stiffness_ * dt + damping_;
-        if (resistance > 0.0)
-          v = std::clamp(s.gain_factor * err / resistance, -s.max_speed, s.max_speed);
-        else
+        if (resistance > 0.0) {
+          const double ki = s.integral_steps > 0.0 ? 1.0 / s.integral_steps : 0.0;
+          const double trial = s.gain_factor * (err + integral_[k] + ki * err) / resistance;
+          if (std::fabs(trial) < s.max_speed) integral_[k] += ki * err;
+          v = std::clamp(s.gain_factor * (err + integral_[k]) / resistance, -s.max_speed, s.max_speed);
+        } else {
+          integral_[k] = 0.0;
           v = err > 0.0 ? s.max_speed : (err < 0.0 ? -s.max_speed : 0.0);
+        }
         break;
       }
     }
@@ -187,14 +193,14 @@ void RigidBody::save(std::ostream& out) const {
   auto put = [&](const auto& v) { out.write(reinterpret_cast<const char*>(&v), sizeof v); };
   put(position_); put(start_); put(velocity_); put(omega_); put(rotation_);
   put(prescribed_); put(applied_); put(mode_); put(servo_); put(force_); put(moment_);
-  put(stiffness_); put(damping_);
+  put(stiffness_); put(damping_); put(integral_);
 }
 
 void RigidBody::load(std::istream& in) {
   auto get = [&](auto& v) { in.read(reinterpret_cast<char*>(&v), sizeof v); };
   get(position_); get(start_); get(velocity_); get(omega_); get(rotation_);
   get(prescribed_); get(applied_); get(mode_); get(servo_); get(force_); get(moment_);
-  get(stiffness_); get(damping_);
+  get(stiffness_); get(damping_); get(integral_);
   if (!in) throw InputError("rigid body '" + name_ + "': truncated checkpoint");
 }
 

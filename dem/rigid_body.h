@@ -21,6 +21,10 @@ struct ServoSettings {
   double target_force = 0.0;  // target of the particles' force on the body along the axis (N)
   double gain_factor = 0.3;   // fraction of the force error corrected per step (-), in (0, 1)
   double max_speed = 0.05;    // speed limit (m/s)
+  // Integral action: the error summed over steps, divided by this many steps, is added to the
+  // error, so that a body that must keep moving (a dilating specimen) holds the target on
+  // average (0: proportional only).
+  double integral_steps = 2000.0;
 };
 
 class RigidBody {
@@ -77,6 +81,7 @@ class RigidBody {
   std::array<double, 6> prescribed_{};
   std::array<double, 6> applied_{};
   std::array<ServoSettings, 6> servo_{};
+  std::array<double, 3> integral_{};  // servo error sums (N)
   std::vector<std::size_t> walls_;
   std::vector<std::vector<Vec3>> body_vertices_;  // mesh vertices in body coordinates
   std::uint8_t particle_tag_ = 0;

@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
-# Main job on the built-in default: installs what is missing, builds, and runs a quick pour
-# of 2,000 steel spheres into the 63.5 mm cylinder. Output goes to a new folder
-# output/demo-<date-time>/; open its scene.pvd in ParaView.
+# Main job on the built-in default: installs what is missing, builds, and runs the quick
+# direct shear test (scenarios/direct_shear/quick.prm: 2,000 steel spheres, flat plates,
+# 50 kPa). Output goes to a new folder output/demo-<date-time>/: open its scene.pvd in
+# ParaView; shear.png plots shear stress and vertical displacement.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 gb_install_missing
 gb_build "$GB_ROOT/build"
 out="$GB_ROOT/output/demo-$(date +%Y%m%d-%H%M%S)"
 cat > "$GB_ROOT/build/demo.prm" <<PRM
-include $GB_ROOT/scenarios/settle/quick.prm
+include $GB_ROOT/scenarios/direct_shear/quick.prm
 subsection Output
   set folder = $out
 end
 PRM
-"$GB_ROOT/build/scenarios/settle/settle" "$GB_ROOT/build/demo.prm"
-echo "== open $out/scene.pvd in ParaView (particles, contact forces and walls as one time series)"
+"$GB_ROOT/build/scenarios/direct_shear/direct_shear" "$GB_ROOT/build/demo.prm"
+# Lab range of the dense ball-bearing specimens on flat plates at 50 kPa (N-50-D, Table 3.6).
+/usr/bin/python3 "$GB_ROOT/scripts/plot_shear.py" "$out/shear.csv" --out "$out/shear.png" \
+  --labels "DEM quick (2,000 spheres)" --lab-range 20.6,24.1
+echo "== open $out/scene.pvd in ParaView (particles, contact forces and walls as one time series);"
+echo "== curves: $out/shear.csv and $out/shear.png"

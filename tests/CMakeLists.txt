@@ -61,3 +61,80 @@ if(GB_BUILD_BENCHMARKS)
   gb_bad_input(data_atom_count "bad_count\\.data.*header declares 3 atoms but the Atoms section holds 2 lines"
                -- $<TARGET_FILE:dem_benchmark> --data ${GB_IN}/bad_count.data)
 endif()
+
+add_executable(check_csv_band tools/check_csv_band.cc)
+
+# Bad input of direct_shear: one-line error naming the parameter, nothing written.
+if(TARGET direct_shear)
+  set(DS $<TARGET_FILE:direct_shear>)
+  gb_bad_input(ds_unknown_plate "plate type 'Q7' is unknown; allowed: N, R1.5, R4.8, T1.5, T4.8, S, F, STL"
+               --no-folder ds_unknown_plate_out -- ${DS} ${GB_IN}/ds_unknown_plate.prm)
+  gb_bad_input(ds_plate_too_wide "plate STL '.*wide_plate.stl' is 30 mm wide; the box diameter is 20 mm"
+               --no-folder ds_plate_too_wide_out -- ${DS} ${GB_IN}/ds_plate_too_wide.prm)
+  gb_bad_input(ds_too_many_particles "Particles/number = 50000 does not fit the cloud cylinder"
+               --no-folder ds_too_many_out -- ${DS} ${GB_IN}/ds_too_many.prm)
+  gb_bad_input(ds_negative_velocity "Shear/velocity = -0.01.* is not allowed"
+               --no-folder ds_negative_velocity_out -- ${DS} ${GB_IN}/ds_negative_velocity.prm)
+  gb_bad_input(ds_missing_specimen "Checkpoint/specimen = '.*no_such_specimen.ckpt': no such file"
+               --no-folder ds_missing_specimen_out -- ${DS} ${GB_IN}/ds_missing_specimen.prm)
+  gb_bad_input(ds_restart_without_checkpoint "--restart: no checkpoint '.*checkpoint.ckpt'"
+               -- ${DS} ${GB_IN}/ds_negative_velocity.prm --restart)
+
+  # The quick scenario as a regression test with tolerance bands (a few minutes).
+  file(WRITE ${GB_TEST_WORK}/ds_regression.prm
+       "include ${PROJECT_SOURCE_DIR}/scenarios/direct_shear/quick.prm\n"
+       "subsection Output\n  set folder = direct_shear_quick_out\n  set overwrite = true\n"
+       "  set progress interval = 60\nend\n")
+  add_test(NAME direct_shear.quick_runs COMMAND ${DS} ${GB_TEST_WORK}/ds_regression.prm
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.quick_runs PROPERTIES FIXTURES_SETUP ds_quick LABELS "scenario;slow" TIMEOUT 900)
+  foreach(series scene particles contacts walls)
+    add_test(NAME direct_shear.vtk_loads.${series}
+             COMMAND check_vtk_series ${GB_TEST_WORK}/direct_shear_quick_out/${series}.pvd 4)
+    set_tests_properties(direct_shear.vtk_loads.${series} PROPERTIES FIXTURES_REQUIRED ds_quick LABELS scenario)
+  endforeach()
+  set(DSQ ${GB_TEST_WORK}/direct_shear_quick_out/shear.csv)
+  # name column statistic lo hi. Bands: +-20 % about the peak (27.2 kPa), the void ratio
+  # (0.674) and the final dilation (0.20 mm) measured on 2026-12-13; sigma_n within 2 %.
+  set(GB_DS_BANDS
+      "peak_shear_stress shear_stress_kPa max 21.8 32.6"
+      "normal_stress_held normal_stress_kPa mean 49 51"
+      "initial_void_ratio void_ratio first 0.64 0.71"
+      "dilation vertical_displacement_mm last 0.10 0.30"
+      "quasi_static inertial_number max 0 0.001")
+  foreach(band ${GB_DS_BANDS})
+    string(REPLACE " " ";" b "${band}")
+    list(GET b 0 name)
+    list(GET b 1 column)
+    list(GET b 2 stat)
+    list(GET b 3 lo)
+    list(GET b 4 hi)
+    add_test(NAME direct_shear.regression.${name} COMMAND check_csv_band ${DSQ} ${column} ${stat} ${lo} ${hi})
+    set_tests_properties(direct_shear.regression.${name} PROPERTIES FIXTURES_REQUIRED ds_quick LABELS scenario)
+  endforeach()
+endif()
+
+# Restart: a run stopped at a given step (as on SIGINT) and continued with --restart writes
+# exactly the shear record of an uninterrupted run.
+if(TARGET direct_shear)
+  file(WRITE ${GB_TEST_WORK}/ds_restart_whole.prm
+       "include ${GB_IN}/ds_restart.prm\nsubsection Output\n  set folder = ds_restart_whole\nend\n")
+  file(WRITE ${GB_TEST_WORK}/ds_restart_split.prm
+       "include ${GB_IN}/ds_restart.prm\nsubsection Output\n  set folder = ds_restart_split\nend\n"
+       "subsection Checkpoint\n  set stop at step = 720000\nend\n")
+  add_test(NAME direct_shear.restart.whole COMMAND ${DS} ds_restart_whole.prm WORKING_DIRECTORY ${GB_TEST_WORK})
+  add_test(NAME direct_shear.restart.stop
+           COMMAND sh -c "$<TARGET_FILE:direct_shear> ds_restart_split.prm; test $? -eq 4"
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  add_test(NAME direct_shear.restart.resume COMMAND ${DS} ds_restart_split.prm --restart
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  add_test(NAME direct_shear.restart.csv_identical
+           COMMAND ${CMAKE_COMMAND} -E compare_files ds_restart_whole/shear.csv ds_restart_split/shear.csv
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.restart.whole PROPERTIES FIXTURES_SETUP ds_restart LABELS scenario)
+  set_tests_properties(direct_shear.restart.stop PROPERTIES FIXTURES_SETUP ds_restart LABELS scenario)
+  set_tests_properties(direct_shear.restart.resume PROPERTIES FIXTURES_SETUP ds_restart
+                       DEPENDS direct_shear.restart.stop LABELS scenario)
+  set_tests_properties(direct_shear.restart.csv_identical PROPERTIES FIXTURES_REQUIRED ds_restart
+                       DEPENDS "direct_shear.restart.whole;direct_shear.restart.resume" LABELS scenario)
+endif()

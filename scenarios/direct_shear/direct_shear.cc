@@ -84,6 +84,9 @@ void declare(dealii::ParameterHandler& prm) {
   prm.leave_subsection();
   prm.enter_subsection("Checkpoint");
   prm.declare_entry("interval minutes", "10", P::Double(0, 1e6), "Wall-clock minutes between checkpoints (0: only at the end and on a signal).");
+  prm.declare_entry("stop at step", "0", P::Integer(0),
+                    "Stop with a checkpoint once this step is reached, as on SIGINT (0: never; "
+                    "for testing restarts).");
   prm.declare_entry("specimen", "", P::Anything(), "A prepared specimen (specimen.ckpt of an earlier run with the same box, plates and particles) to shear instead of preparing one.");
   prm.leave_subsection();
   prm.enter_subsection("Analysis");
@@ -204,6 +207,7 @@ int main(int argc, char** argv) {
     out.parse_parameters(prm);
     prm.enter_subsection("Checkpoint");
     const double ckpt_minutes = prm.get_double("interval minutes");
+    const long stop_at = prm.get_integer("stop at step");
     std::string specimen = prm.get("specimen");
     prm.leave_subsection();
     prm.enter_subsection("Analysis");
@@ -233,7 +237,10 @@ int main(int argc, char** argv) {
       dem::prepare_output_folder(out.folder, out.overwrite);
       dem::write_resolved_parameters(prm, out.folder + "/parameters.prm");
     }
-    auto stop = [] { return g_stop != 0; };
+    const dem::Simulation* running = nullptr;
+    auto stop = [&] {
+      return g_stop != 0 || (stop_at > 0 && running && running->step_count() >= static_cast<std::size_t>(stop_at));
+    };
 
     if (mohr) {
       // Prepare once (or take the given specimen), then shear it at each normal stress.
@@ -287,6 +294,7 @@ int main(int argc, char** argv) {
       test.set_normal_stress(cfg.normal_stress);
       std::cout << "direct_shear: shearing the prepared specimen " << specimen << std::endl;
     }
+    if (!restart) running = &test.simulation();  // "stop at step" applies to the first run only
     if (!test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart)) return 4;
     report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout);
     std::cout << "direct_shear: done; " << out.folder << "/shear.csv, " << out.folder
