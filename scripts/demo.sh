@@ -16,6 +16,6 @@ PRM
 "$GB_ROOT/build/scenarios/direct_shear/direct_shear" "$GB_ROOT/build/demo.prm"
 # Lab range of the dense ball-bearing specimens on flat plates at 50 kPa (N-50-D, Table 3.6).
 /usr/bin/python3 "$GB_ROOT/scripts/plot_shear.py" "$out/shear.csv" --out "$out/shear.png" \
-  --labels "DEM quick (2,000 spheres)" --lab-range 20.6,24.1
+  --labels "DEM quick.prm (2000 spheres)" --lab-range 20.6,24.1
 echo "== open $out/scene.pvd in ParaView (particles, contact forces and walls as one time series);"
 echo "== curves: $out/shear.csv and $out/shear.png"

@@ -1,0 +1,15 @@
+#pragma once
+// Field splitting and number parsing shared by the analysis library's CSV readers.
+#include <string_view>
+#include <vector>
+
+namespace analysis::csv {
+
+// s without leading and trailing blanks (space, tab, CR, LF).
+std::string_view trim(std::string_view s);
+// The comma-separated fields of a line, each trimmed.
+std::vector<std::string_view> split_fields(std::string_view line);
+// Parses the whole field as a finite double (a leading '+' allowed); false otherwise.
+bool parse_double(std::string_view s, double& value);
+
+}  // namespace analysis::csv
