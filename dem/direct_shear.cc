@@ -17,6 +17,7 @@ namespace dem {
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr std::uint8_t kLowerTag = 1, kCapTag = 2;  // fixed-particle tags of glued balls
+constexpr double kRandomCloseVoidRatio = 0.5625;  // 1/0.64 - 1
 constexpr int kPhasePour = 0, kPhaseConsolidate = 1, kPhaseShear = 2, kPhaseDone = 3;
 
 void require(bool ok, const std::string& what) {
@@ -82,6 +83,11 @@ DirectShear::DirectShear(const DirectShearConfig& c) : cfg_(c) {
           "Shear/displacement must be in (0, box diameter)");
   require(cfg_.normal_stress > 0.0, "Preparation/normal stress must be positive");
   require(!cfg_.diameters.empty(), "Particles/diameters is empty");
+  // Random close packing of spheres has a solid fraction of about 0.64 (e = 0.5625); a
+  // specimen prepared by pouring cannot be denser.
+  require(cfg_.target_void_ratio == 0.0 || cfg_.target_void_ratio >= kRandomCloseVoidRatio,
+          "Preparation/target void ratio = " + std::to_string(cfg_.target_void_ratio) +
+              " is below the random close packing of spheres (e = 0.5625); allowed: 0 (none) or >= 0.5625");
   build_box();
 }
 
@@ -405,7 +411,12 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
       const double err = std::fabs(normal_stress() / cfg_.normal_stress - 1.0);
       const double t = sim.time() - state_.phase_start_time;
       const double ke = sim.particles().kinetic_energy() / std::max<std::size_t>(n_mobile_, 1);
-      if ((t > cfg_.consolidation_time && err < 0.02 && ke < 10.0 * cfg_.settle_kinetic_energy) ||
+      const bool dense = cfg_.target_void_ratio <= 0.0 || void_ratio() <= cfg_.target_void_ratio;
+      if (t > cfg_.consolidation_time + cfg_.settle_time_max && !dense)
+        throw SimulationError("the target void ratio " + std::to_string(cfg_.target_void_ratio) +
+                              " was not reached: e = " + std::to_string(void_ratio()) +
+                              " after consolidation (lower Preparation/preparation friction or raise the target)");
+      if ((t > cfg_.consolidation_time && err < 0.02 && ke < 10.0 * cfg_.settle_kinetic_energy && dense) ||
           t > cfg_.consolidation_time + cfg_.settle_time_max) {
         if (err >= 0.02)
           log << "direct_shear: warning: consolidation time ran out at sigma_n = "

@@ -43,6 +43,7 @@ struct DirectShearConfig {
   double settle_kinetic_energy = 1e-9; // J per particle: settled below this
   double normal_stress = 50e3;         // Pa
   double consolidation_time = 0.02;    // s at the target stress before shearing
+  double target_void_ratio = 0.0;      // shear only once e <= this (0: no target)
   double servo_gain = 0.3, servo_max_speed = 0.05;
   // Shearing.
   double shear_velocity = 0.01;        // m/s of the lower ring

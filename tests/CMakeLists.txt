@@ -67,9 +67,9 @@ add_executable(check_csv_band tools/check_csv_band.cc)
 # Bad input of direct_shear: one-line error naming the parameter, nothing written.
 if(TARGET direct_shear)
   set(DS $<TARGET_FILE:direct_shear>)
-  gb_bad_input(ds_unknown_plate "plate type 'Q7' is unknown; allowed: N, R1.5, R4.8, T1.5, T4.8, S, F, STL"
+  gb_bad_input(ds_unknown_plate "plate type 'Q7' is unknown. allowed: N, R1.5, R4.8, T1.5, T4.8, S, F, STL"
                --no-folder ds_unknown_plate_out -- ${DS} ${GB_IN}/ds_unknown_plate.prm)
-  gb_bad_input(ds_plate_too_wide "plate STL '.*wide_plate.stl' is 30 mm wide; the box diameter is 20 mm"
+  gb_bad_input(ds_plate_too_wide "plate STL '.*wide_plate.stl' is 30 mm wide. the box diameter is 20 mm"
                --no-folder ds_plate_too_wide_out -- ${DS} ${GB_IN}/ds_plate_too_wide.prm)
   gb_bad_input(ds_too_many_particles "Particles/number = 50000 does not fit the cloud cylinder"
                --no-folder ds_too_many_out -- ${DS} ${GB_IN}/ds_too_many.prm)
@@ -77,6 +77,8 @@ if(TARGET direct_shear)
                --no-folder ds_negative_velocity_out -- ${DS} ${GB_IN}/ds_negative_velocity.prm)
   gb_bad_input(ds_missing_specimen "Checkpoint/specimen = '.*no_such_specimen.ckpt': no such file"
                --no-folder ds_missing_specimen_out -- ${DS} ${GB_IN}/ds_missing_specimen.prm)
+  gb_bad_input(ds_target_void_ratio_too_low "Preparation/target void ratio = 0.300000 is below the random close packing"
+               --no-folder ds_target_too_dense_out -- ${DS} ${GB_IN}/ds_target_too_dense.prm)
   gb_bad_input(ds_restart_without_checkpoint "--restart: no checkpoint '.*checkpoint.ckpt'"
                -- ${DS} ${GB_IN}/ds_negative_velocity.prm --restart)
 

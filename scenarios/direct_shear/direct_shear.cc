@@ -71,6 +71,9 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("settle time max", "1.0", P::Double(0, 1e3), "Longest pour before the cap is lowered anyway (s).");
   prm.declare_entry("settle kinetic energy", "1e-9", P::Double(0, 1), "Settled when the kinetic energy per particle is below this (J).");
   prm.declare_entry("consolidation time", "0.02", P::Double(0, 1e3), "Time under the cap at sigma_n before shearing (s).");
+  prm.declare_entry("target void ratio", "0", P::Double(0, 10),
+                    "Shear only once the void ratio (from the box boundaries) is at most this; the "
+                    "run stops with an error if consolidation ends above it (0: no target).");
   prm.declare_entry("servo gain", "0.3", P::Double(1e-6, 0.999), "Fraction of the force error corrected per step (-).");
   prm.declare_entry("servo max speed", "0.05", P::Double(1e-9, 10), "Speed limit of the cap (m/s).");
   prm.leave_subsection();
@@ -134,6 +137,7 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.settle_time_max = prm.get_double("settle time max");
   c.settle_kinetic_energy = prm.get_double("settle kinetic energy");
   c.consolidation_time = prm.get_double("consolidation time");
+  c.target_void_ratio = prm.get_double("target void ratio");
   c.servo_gain = prm.get_double("servo gain");
   c.servo_max_speed = prm.get_double("servo max speed");
   prm.leave_subsection();
