@@ -422,7 +422,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
           log << "direct_shear: warning: consolidation time ran out at sigma_n = "
               << normal_stress() * 1e-3 << " kPa (target " << cfg_.normal_stress * 1e-3
               << " kPa); raise Preparation/settle time max or servo max speed" << std::endl;
-        sim.save_checkpoint(folder + "/specimen.ckpt", DirectShearState{state_}.serialise());
+        sim.save_checkpoint(folder + "/specimen.ckpt", state_.serialise());
         start_shear(log);
         profile_reference_ = positions_by_id(sim.particles());
         open_csv(false);
