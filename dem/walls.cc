@@ -130,14 +130,13 @@ double CylinderWall::surface_distance(const Vec3& x) const {
 
 void CylinderWall::compute(ForceContext& ctx) {
   ParticleData& p = ctx.particles;
-  const double inner2 = 0.0;
   for (const std::uint32_t i : near_) {  // owned particles within reach
     const double dx = p.x[i] - cx_, dy = p.y[i] - cy_;
     const double r = p.radius[i];
     const double rho2 = dx * dx + dy * dy;
     const double lim = radius_ - r;  // no contact while rho < R - r
     if ((lim > 0.0 && rho2 <= lim * lim) || p.fixed[i] || p.z[i] < z_min_ || p.z[i] > z_max_ ||
-        rho2 <= inner2) {
+        rho2 == 0.0) {
       clear_history(i);
       continue;
     }
