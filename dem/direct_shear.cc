@@ -408,16 +408,28 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
       }
     } else if (state_.phase == kPhaseConsolidate) {
       check_containment();
+      if (cfg_.spin_time > 0.0 && sim.time() - state_.phase_start_time < cfg_.spin_time) {
+        // Layered spin, imposed at the end of every chunk of steps.
+        ParticleData& q = sim.particles();
+        const double h = cap_height() - z_bottom_face_;
+        for (std::size_t i = 0; i < q.n_owned(); ++i) {
+          if (q.fixed[i]) continue;
+          const int layer = std::clamp(static_cast<int>(3.0 * (q.z[i] - z_bottom_face_) / h), 0, 2);
+          q.set_omega(i, {layer == 0 ? cfg_.spin_rate : 0.0, layer == 1 ? cfg_.spin_rate : 0.0,
+                          layer == 2 ? cfg_.spin_rate : 0.0});
+        }
+      }
       const double err = std::fabs(normal_stress() / cfg_.normal_stress - 1.0);
       const double t = sim.time() - state_.phase_start_time;
       const double ke = sim.particles().kinetic_energy() / std::max<std::size_t>(n_mobile_, 1);
       const bool dense = cfg_.target_void_ratio <= 0.0 || void_ratio() <= cfg_.target_void_ratio;
-      if (t > cfg_.consolidation_time + cfg_.settle_time_max && !dense)
+      if (t > cfg_.consolidation_time + cfg_.spin_time + cfg_.settle_time_max && !dense)
         throw SimulationError("the target void ratio " + std::to_string(cfg_.target_void_ratio) +
                               " was not reached: e = " + std::to_string(void_ratio()) +
                               " after consolidation (lower Preparation/preparation friction or raise the target)");
-      if ((t > cfg_.consolidation_time && err < 0.02 && ke < 10.0 * cfg_.settle_kinetic_energy && dense) ||
-          t > cfg_.consolidation_time + cfg_.settle_time_max) {
+      const bool spun = t > cfg_.spin_time;
+      if ((t > cfg_.consolidation_time && spun && err < 0.02 && ke < 10.0 * cfg_.settle_kinetic_energy && dense) ||
+          t > cfg_.consolidation_time + cfg_.spin_time + cfg_.settle_time_max) {
         if (err >= 0.02)
           log << "direct_shear: warning: consolidation time ran out at sigma_n = "
               << normal_stress() * 1e-3 << " kPa (target " << cfg_.normal_stress * 1e-3

@@ -44,6 +44,10 @@ struct DirectShearConfig {
   double normal_stress = 50e3;         // Pa
   double consolidation_time = 0.02;    // s at the target stress before shearing
   double target_void_ratio = 0.0;      // shear only once e <= this (0: no target)
+  // Layered spin (Kittu, Ch. 4): once the friction is restored, the lower, middle and upper
+  // thirds of the specimen are spun about x, y and z at spin_rate for spin_time.
+  double spin_time = 0.0;              // s (0: no spin)
+  double spin_rate = 1e-2;             // rad/s
   double servo_gain = 0.3, servo_max_speed = 0.05;
   // Shearing.
   double shear_velocity = 0.01;        // m/s of the lower ring

@@ -74,6 +74,10 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("target void ratio", "0", P::Double(0, 10),
                     "Shear only once the void ratio (from the box boundaries) is at most this; the "
                     "run stops with an error if consolidation ends above it (0: no target).");
+  prm.declare_entry("spin time", "0", P::Double(0, 1e3),
+                    "Layered spin densification (Kittu, Ch. 4): after the friction is restored, "
+                    "the lower, middle and upper thirds are spun about x, y and z for this long (s; 0: off).");
+  prm.declare_entry("spin rate", "0.01", P::Double(0, 1e6), "Angular velocity of the layered spin (rad/s).");
   prm.declare_entry("servo gain", "0.3", P::Double(1e-6, 0.999), "Fraction of the force error corrected per step (-).");
   prm.declare_entry("servo max speed", "0.05", P::Double(1e-9, 10), "Speed limit of the cap (m/s).");
   prm.leave_subsection();
@@ -138,6 +142,8 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.settle_kinetic_energy = prm.get_double("settle kinetic energy");
   c.consolidation_time = prm.get_double("consolidation time");
   c.target_void_ratio = prm.get_double("target void ratio");
+  c.spin_time = prm.get_double("spin time");
+  c.spin_rate = prm.get_double("spin rate");
   c.servo_gain = prm.get_double("servo gain");
   c.servo_max_speed = prm.get_double("servo max speed");
   prm.leave_subsection();
