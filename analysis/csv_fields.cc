@@ -1,6 +1,7 @@
 #include "analysis/csv_fields.h"
 
 #include <charconv>
+#include <cstdio>
 #include <cmath>
 #include <system_error>
 
@@ -32,6 +33,12 @@ bool parse_double(std::string_view s, double& value) {
   if (s.empty()) return false;
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
   return ec == std::errc() && end == s.data() + s.size() && std::isfinite(value);
+}
+
+std::string format_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
 }
 
 }  // namespace analysis::csv

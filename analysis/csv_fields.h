@@ -1,5 +1,6 @@
 #pragma once
 // Field splitting and number parsing shared by the analysis library's CSV readers.
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -11,5 +12,7 @@ std::string_view trim(std::string_view s);
 std::vector<std::string_view> split_fields(std::string_view line);
 // Parses the whole field as a finite double (a leading '+' allowed); false otherwise.
 bool parse_double(std::string_view s, double& value);
+// Shortest readable form of a number for messages ("%.10g").
+std::string format_number(double v);
 
 }  // namespace analysis::csv

@@ -24,9 +24,7 @@ using csv::trim;
 
 // Lab values as printed: shortest form, at least one decimal ("42.0", "78.04").
 std::string format_lab(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  std::string s = buf;
+  std::string s = csv::format_number(v);
   if (s.find_first_of(".e") == std::string::npos) s += ".0";
   return s;
 }

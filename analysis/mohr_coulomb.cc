@@ -1,5 +1,7 @@
 #include "analysis/mohr_coulomb.h"
 
+#include "analysis/csv_fields.h"
+
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstddef>
@@ -14,12 +16,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-// Shortest readable form of a number for messages.
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
+std::string fmt(double v) { return csv::format_number(v); }
 
 double rad_to_deg(double rad) {
   return rad * 180.0 / kPi;

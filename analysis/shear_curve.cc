@@ -24,12 +24,7 @@ using csv::parse_double;
 using csv::split_fields;
 using csv::trim;
 
-// Shortest readable form of a number for messages.
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
+std::string fmt(double v) { return csv::format_number(v); }
 
 std::string line_prefix(const std::string& path, std::size_t line_no) {
   return path + ": line " + std::to_string(line_no) + ": ";
