@@ -28,6 +28,14 @@ std::vector<std::string_view> split_fields(std::string_view line) {
   }
 }
 
+bool data_fields(std::string_view line, std::size_t line_no, std::vector<std::string_view>& fields) {
+  if (line_no == 1 && line.substr(0, 3) == "\xEF\xBB\xBF") line.remove_prefix(3);  // BOM
+  line = trim(line);
+  if (line.empty() || line.front() == '#') return false;
+  fields = split_fields(line);
+  return true;
+}
+
 bool parse_double(std::string_view s, double& value) {
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   if (s.empty()) return false;

@@ -10,6 +10,9 @@ namespace analysis::csv {
 std::string_view trim(std::string_view s);
 // The comma-separated fields of a line, each trimmed.
 std::vector<std::string_view> split_fields(std::string_view line);
+// The fields of line number line_no of a CSV file (a UTF-8 byte-order mark on line 1 is
+// dropped); false for a blank line or a '#' comment.
+bool data_fields(std::string_view line, std::size_t line_no, std::vector<std::string_view>& fields);
 // Parses the whole field as a finite double (a leading '+' allowed); false otherwise.
 bool parse_double(std::string_view s, double& value);
 // Shortest readable form of a number for messages ("%.10g").

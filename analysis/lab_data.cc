@@ -71,11 +71,8 @@ std::vector<LabRow> read_lab_table(const std::string& path) {
 
   while (std::getline(in, line)) {
     ++line_no;
-    std::string_view text = line;
-    if (line_no == 1 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // BOM
-    text = trim(text);
-    if (text.empty() || text.front() == '#') continue;
-    const std::vector<std::string_view> fields = split_fields(text);
+    std::vector<std::string_view> fields;
+    if (!csv::data_fields(line, line_no, fields)) continue;
     const std::string where = path + ": line " + std::to_string(line_no) + ": ";
 
     if (!have_header) {

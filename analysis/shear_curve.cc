@@ -80,11 +80,8 @@ ShearCurve read_shear_curve_csv(const std::string& path, const std::string& x_co
 
   while (std::getline(in, line)) {
     ++line_no;
-    std::string_view text = line;
-    if (line_no == 1 && text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);  // BOM
-    text = trim(text);
-    if (text.empty() || text.front() == '#') continue;
-    const std::vector<std::string_view> fields = split_fields(text);
+    std::vector<std::string_view> fields;
+    if (!csv::data_fields(line, line_no, fields)) continue;
 
     if (!have_header) {
       const auto find = [&](const std::string& name) {
