@@ -145,6 +145,20 @@ void DirectShear::build_box() {
   m_particle_ = mt.add(cfg_.particle);
   m_box_ = mt.add(cfg_.box);
   m_plate_ = mt.add(cfg_.plate);
+  // Boundary friction is an interface property: Table 4.2 gives the particle-box and
+  // particle-plate coefficients themselves (0.0 and 10.0 for the plates), and LIGGGHTS, which
+  // ran the shearing, takes friction per type pair. So these two pairs take the box's and the
+  // plate's friction as given instead of the harmonic mean with the particles' friction.
+  auto interface = [](const Material& grain, const Material& wall) {
+    auto mix = [](double a, double b) { return a + b > 0.0 ? 2.0 * a * b / (a + b) : 0.0; };
+    PairProperties pp;
+    pp.restitution = mix(grain.restitution, wall.restitution);
+    pp.friction = wall.friction;
+    pp.rolling_friction = mix(grain.rolling_friction, wall.rolling_friction);
+    return pp;
+  };
+  mt.set_pair(m_particle_, m_box_, interface(cfg_.particle, cfg_.box));
+  mt.set_pair(m_particle_, m_plate_, interface(cfg_.particle, cfg_.plate));
   // Glued balls of F plates: fixed particles carried by the plate's body.
   std::int64_t next_id = static_cast<std::int64_t>(cfg_.n_particles);
   for (const Vec3& c : bottom_.ball_centres) {
@@ -298,6 +312,20 @@ void DirectShear::start_shear(std::ostream& log) {
   log << "direct_shear: consolidated at " << normal_stress() * 1e-3 << " kPa, void ratio "
       << state_.initial_void_ratio << "; shearing at " << cfg_.shear_velocity << " m/s to "
       << cfg_.shear_displacement * 1e3 << " mm" << std::endl;
+}
+
+void DirectShear::load_specimen(const std::string& path) {
+  // The checkpoint restores the friction table of the run that prepared the specimen; the
+  // coefficients of this configuration were set when the materials were built.
+  Simulation& sim = *sim_;
+  const int n = sim.materials().size();
+  std::vector<double> mu(static_cast<std::size_t>(n * n));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) mu[i * n + j] = sim.materials().pair(i, j).friction;
+  state_ = DirectShearState::parse(sim.load_checkpoint(path));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) sim.set_pair_friction(i, j, mu[i * n + j]);
+  set_normal_stress(cfg_.normal_stress);
 }
 
 void DirectShear::set_normal_stress(double sigma) {

@@ -85,6 +85,11 @@ class DirectShear {
 
   // Changes the target normal stress (Pa), e.g. after loading a prepared specimen.
   void set_normal_stress(double sigma);
+  // Loads a prepared specimen (specimen.ckpt of a run with the same box, plates and
+  // particles) and then applies this configuration's friction coefficients (particles, box,
+  // plates) and normal stress, so that one specimen can be sheared with other boundary
+  // frictions. Returns nothing; throws InputError naming the file on a mismatch.
+  void load_specimen(const std::string& path);
   // Walls of the box, for output.
   TriangleMesh preview_geometry() const;
 

@@ -96,7 +96,9 @@ void MaterialParameters::declare_parameters(ParameterHandler& prm, const std::st
   prm.declare_entry("restitution", fmt(d.restitution), Patterns::Double(0.01, 1.0),
                     "Coefficient of restitution e (-); pairs mix by harmonic mean.");
   prm.declare_entry("friction", fmt(d.friction), Patterns::Double(0.0, 10.0),
-                    "Sliding friction coefficient mu (tangent, -); pairs mix by harmonic mean.");
+                    "Sliding friction coefficient mu (tangent, -); pairs mix by harmonic mean, "
+                    "except in direct_shear, where the box and plate values are the "
+                    "particle-wall interface coefficients themselves.");
   prm.declare_entry("rolling friction", fmt(d.rolling_friction),
                     Patterns::Double(0.0, 10.0),
                     "Rolling resistance coefficient mu_r (-), used when a rolling model is on.");

@@ -269,8 +269,7 @@ int main(int argc, char** argv) {
         dem::DirectShearConfig c = cfg;
         c.normal_stress = s;
         dem::DirectShear t(c);
-        t.state() = dem::DirectShearState::parse(t.simulation().load_checkpoint(spec));
-        t.set_normal_stress(s);
+        t.load_specimen(spec);
         std::cout << "direct_shear: shearing the specimen at " << s * 1e-3 << " kPa into " << sub << std::endl;
         if (!t.run(sub, out, ckpt_minutes, stop, std::cout, false)) return 4;
         sig.push_back(s * 1e-3);
@@ -300,8 +299,7 @@ int main(int argc, char** argv) {
         std::filesystem::rename(csv + ".tmp", csv);
       }
     } else if (!specimen.empty()) {
-      test.state() = dem::DirectShearState::parse(test.simulation().load_checkpoint(specimen));
-      test.set_normal_stress(cfg.normal_stress);
+      test.load_specimen(specimen);
       std::cout << "direct_shear: shearing the prepared specimen " << specimen << std::endl;
     }
     if (!restart) running = &test.simulation();  // "stop at step" applies to the first run only
