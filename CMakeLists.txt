@@ -62,6 +62,8 @@ function(gb_use_dealii target)
 endfunction()
 
 add_subdirectory(dem)
+add_subdirectory(fem)
+add_subdirectory(coupling)
 if(EXISTS ${PROJECT_SOURCE_DIR}/analysis/CMakeLists.txt)
   file(GLOB GB_ANALYSIS_CC ${PROJECT_SOURCE_DIR}/analysis/*.cc)
   if(GB_ANALYSIS_CC)

@@ -68,7 +68,7 @@ const std::vector<std::string>& DirectShear::csv_columns() {
   static const std::vector<std::string> cols = {
       "step", "time_s", "shear_displacement_mm", "shear_stress_kPa", "shear_stress_corrected_kPa",
       "normal_stress_kPa", "vertical_displacement_mm", "void_ratio", "coordination_number",
-      "kinetic_energy_J", "inertial_number"};
+      "kinetic_energy_J", "inertial_number", "cap_tilt_x_rad", "cap_tilt_y_rad"};
   return cols;
 }
 
@@ -109,6 +109,8 @@ void DirectShear::build_box() {
   try {
     bottom_ = make_plate(bs);
     top_ = make_plate(ts);
+    if (cfg_.bottom_surface.n_triangles() > 0) bottom_.mesh = cfg_.bottom_surface;
+    if (cfg_.top_surface.n_triangles() > 0) top_.mesh = cfg_.top_surface;
   } catch (const InputError& e) {
     throw InputError(std::string("Plates: ") + e.what());
   }
@@ -192,7 +194,17 @@ void DirectShear::build_box() {
   lower->attach_wall(*sim_, w_bottom_);
   lower->attach_wall(*sim_, w_lower_);
   lower->attach_particles(kLowerTag);
-  auto cap = std::make_unique<RigidBody>("cap", Vec3{0, 0, cap_park}, 0.0, Vec3{});
+  require(cfg_.cap_tilt == "fixed" || cfg_.cap_tilt == "free" || cfg_.cap_tilt == "spring",
+          "Cap/tilt = '" + cfg_.cap_tilt + "' is not one of fixed, free, spring");
+  require(cfg_.cap_mass > 0.0, "Cap/mass must be positive");
+  require(cfg_.cap_tilt_stiffness >= 0.0 && cfg_.cap_tilt_damping >= 0.0,
+          "Cap/tilt stiffness and tilt damping must be >= 0");
+  require(cfg_.cap_tilt != "spring" || cfg_.cap_tilt_stiffness > 0.0,
+          "Cap/tilt stiffness must be positive with Cap/tilt = spring");
+  const double rc = 0.5 * ts.diameter;
+  const double i_tilt = cfg_.cap_mass * (0.25 * rc * rc + cfg_.cap_thickness * cfg_.cap_thickness / 12.0);
+  auto cap = std::make_unique<RigidBody>("cap", Vec3{0, 0, cap_park}, cfg_.cap_mass,
+                                         Vec3{i_tilt, i_tilt, 0.5 * cfg_.cap_mass * rc * rc});
   cap->attach_wall(*sim_, w_cap_);
   cap->attach_particles(kCapTag);
   b_lower_ = sim_->add_body(std::move(lower));
@@ -273,7 +285,8 @@ std::vector<double> DirectShear::csv_row() const {
   return {static_cast<double>(sim_->step_count()), sim_->time(), shear_displacement() * 1e3,
           f / a0 * 1e-3, f / ac * 1e-3, normal_stress() * 1e-3,
           (cap_height() - state_.cap_start_z) * 1e3, void_ratio(), sim_->coordination_number(),
-          sim_->particles().kinetic_energy(), inertial_number()};
+          sim_->particles().kinetic_energy(), inertial_number(),
+          sim_->body(b_cap_).angles().x, sim_->body(b_cap_).angles().y};
 }
 
 void DirectShear::start_consolidation(std::ostream& log) {
@@ -292,6 +305,7 @@ void DirectShear::start_consolidation(std::ostream& log) {
   servo.gain_factor = cfg_.servo_gain;
   servo.max_speed = cfg_.servo_max_speed;
   cap.set_servo(2, servo);
+  set_cap_tilt();
   state_.phase = kPhaseConsolidate;
   state_.phase_start_time = sim.time();
   log << "direct_shear: poured and settled at t = " << sim.time() << " s; cap lowered onto the bed top at "
@@ -314,6 +328,35 @@ void DirectShear::start_shear(std::ostream& log) {
       << cfg_.shear_displacement * 1e3 << " mm" << std::endl;
 }
 
+std::string DirectShear::checkpoint_extra() const {
+  std::string s = state_.serialise();
+  if (add_on_) s += "\n@add-on\n" + add_on_->save_state();
+  return s;
+}
+
+void DirectShear::apply_checkpoint_extra(const std::string& extra) {
+  state_ = DirectShearState::parse(extra);
+  const std::size_t k = extra.find("\n@add-on\n");
+  if (add_on_) {
+    if (k == std::string::npos)
+      throw InputError("checkpoint: it was written without the compliant boundary this run uses");
+    add_on_->load_state(extra.substr(k + 10));
+  }
+}
+
+void DirectShear::load_checkpoint(const std::string& path) {
+  apply_checkpoint_extra(sim_->load_checkpoint(path));
+}
+
+void DirectShear::set_cap_tilt() {
+  RigidBody& cap = sim_->body(b_cap_);
+  for (int k : {3, 4}) {
+    if (cfg_.cap_tilt == "free") cap.set_free(k, 0.0);
+    else if (cfg_.cap_tilt == "spring") cap.set_spring(k, cfg_.cap_tilt_stiffness, cfg_.cap_tilt_damping);
+    else cap.set_prescribed(k, 0.0);
+  }
+}
+
 void DirectShear::load_specimen(const std::string& path) {
   // The checkpoint restores the friction table of the run that prepared the specimen; the
   // coefficients of this configuration were set when the materials were built.
@@ -322,10 +365,12 @@ void DirectShear::load_specimen(const std::string& path) {
   std::vector<double> mu(static_cast<std::size_t>(n * n));
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) mu[i * n + j] = sim.materials().pair(i, j).friction;
-  state_ = DirectShearState::parse(sim.load_checkpoint(path));
+  const std::string extra = sim.load_checkpoint(path);
+  state_ = DirectShearState::parse(extra);  // a specimen is taken without add-on state
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) sim.set_pair_friction(i, j, mu[i * n + j]);
   set_normal_stress(cfg_.normal_stress);
+  if (state_.phase >= kPhaseConsolidate) set_cap_tilt();
 }
 
 void DirectShear::set_normal_stress(double sigma) {
@@ -362,6 +407,12 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
   for (std::size_t k = 0; k < spheres.size(); ++k)
     for (const char* q : {"void_ratio", "sxx_kPa", "syy_kPa", "szz_kPa", "sxz_kPa"})
       cols.push_back("ms" + std::to_string(k + 1) + "_" + q);
+  if (add_on_)
+    for (const std::string& c : add_on_->csv_columns()) cols.push_back(c);
+  if (add_on_)
+    vtk.set_extra_frame_writer([this](const std::string& f, const std::string& stem, std::size_t k) {
+      return add_on_->write_frame(f, stem, k);
+    });
   std::unique_ptr<CsvWriter> csv;
   const std::string csv_path = folder + "/shear.csv";
   auto open_csv = [&](bool append) { csv = std::make_unique<CsvWriter>(csv_path, cols, append); };
@@ -390,20 +441,22 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
                                m.stress[2] * 1e-3});
       }
     }
+    if (add_on_)
+      for (double v : add_on_->csv_values()) row.push_back(v);
     csv->row(row);
     csv->flush();
   };
 
   while (state_.phase != kPhaseDone) {
     if (stop && stop()) {
-      sim.save_checkpoint(ckpt, state_.serialise());
+      sim.save_checkpoint(ckpt, checkpoint_extra());
       log << "direct_shear: stopped at t = " << sim.time() << " s; checkpoint " << ckpt
           << " (continue with --restart)" << std::endl;
       return false;
     }
     if (checkpoint_minutes > 0.0 &&
         std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() > 60.0 * checkpoint_minutes) {
-      sim.save_checkpoint(ckpt, state_.serialise());
+      sim.save_checkpoint(ckpt, checkpoint_extra());
       last_ckpt = std::chrono::steady_clock::now();
     }
     std::size_t n = chunk;
@@ -462,7 +515,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
           log << "direct_shear: warning: consolidation time ran out at sigma_n = "
               << normal_stress() * 1e-3 << " kPa (target " << cfg_.normal_stress * 1e-3
               << " kPa); raise Preparation/settle time max or servo max speed" << std::endl;
-        sim.save_checkpoint(folder + "/specimen.ckpt", state_.serialise());
+        sim.save_checkpoint(folder + "/specimen.ckpt", checkpoint_extra());
         start_shear(log);
         profile_reference_ = positions_by_id(sim.particles());
         open_csv(false);
@@ -514,7 +567,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
     }
   }
   if (csv) csv->flush();
-  sim.save_checkpoint(ckpt, state_.serialise());
+  sim.save_checkpoint(ckpt, checkpoint_extra());
   return true;
 }
 

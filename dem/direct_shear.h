@@ -49,6 +49,16 @@ struct DirectShearConfig {
   double spin_time = 0.0;              // s (0: no spin)
   double spin_rate = 1e-2;             // rad/s
   double servo_gain = 0.3, servo_max_speed = 0.05;
+  // Top cap: vertical translation under the servo; tilt about x and y "fixed" (the rigid
+  // baseline), "free", or "spring" (rotational spring and dashpot per axis).
+  std::string cap_tilt = "fixed";
+  double cap_tilt_stiffness = 0.0;  // N m / rad (spring)
+  double cap_tilt_damping = 0.0;    // N m s / rad (spring)
+  double cap_mass = 0.5;            // kg; tilt inertia m (R^2 / 4 + t^2 / 12) of a disc
+  double cap_thickness = 10e-3;     // m, for the inertia only
+  // Particle-facing plate surfaces in the plate frame (dem/box_geometry.h) replacing the
+  // generated ones, e.g. the FE surface of a compliant plate (empty: generated).
+  TriangleMesh top_surface, bottom_surface;
   // Shearing.
   double shear_velocity = 0.01;        // m/s of the lower ring
   double shear_displacement = 8e-3;    // m, stop
@@ -56,6 +66,21 @@ struct DirectShearConfig {
   double frame_interval = 0.5e-3;      // m of shear displacement between VTK frames
   std::vector<double> profile_at;      // shear displacements (m) for displacement profiles
   double measurement_radius = 12e-3;   // measurement spheres (0: none)
+};
+
+// An optional part of a direct shear run (the compliant boundary coupling): it adds CSV
+// columns and VTK datasets to each frame, and state that checkpoints carry.
+class DirectShearAddOn {
+ public:
+  virtual ~DirectShearAddOn() = default;
+  virtual std::vector<std::string> csv_columns() const = 0;
+  virtual std::vector<double> csv_values() const = 0;
+  // Writes this frame's datasets into folder, names beginning with stem and ending with the
+  // frame number; returns their paths relative to folder.
+  virtual std::vector<std::string> write_frame(const std::string& folder, const std::string& stem,
+                                               std::size_t frame) = 0;
+  virtual std::string save_state() const = 0;
+  virtual void load_state(const std::string& s) = 0;
 };
 
 // State of a run that a checkpoint must carry besides the simulation.
@@ -90,6 +115,15 @@ class DirectShear {
   // plates) and normal stress, so that one specimen can be sheared with other boundary
   // frictions. Returns nothing; throws InputError naming the file on a mismatch.
   void load_specimen(const std::string& path);
+  // Loads a checkpoint of this run (--restart): simulation, phase state, add-on state.
+  void load_checkpoint(const std::string& path);
+  void set_add_on(std::shared_ptr<DirectShearAddOn> a) { add_on_ = std::move(a); }
+
+  // Indices of the rigid bodies and plate walls in simulation(), for couplings.
+  std::size_t cap_body() const { return b_cap_; }
+  std::size_t lower_body() const { return b_lower_; }
+  std::size_t cap_wall() const { return w_cap_; }
+  std::size_t bottom_wall() const { return w_bottom_; }
   // Walls of the box, for output.
   TriangleMesh preview_geometry() const;
 
@@ -122,6 +156,9 @@ class DirectShear {
   void start_consolidation(std::ostream& log);
   void start_shear(std::ostream& log);
   std::vector<double> csv_row() const;
+  std::string checkpoint_extra() const;
+  void apply_checkpoint_extra(const std::string& extra);
+  void set_cap_tilt();
   void write_profile(const std::string& folder, std::size_t k) const;
 
   DirectShearConfig cfg_;
@@ -135,6 +172,7 @@ class DirectShear {
   std::size_t n_mobile_ = 0;
   double d50_ = 0.0, d_max_ = 0.0;
   std::vector<Vec3> profile_reference_;
+  std::shared_ptr<DirectShearAddOn> add_on_;
 };
 
 // ASTM D3080 corrected area of two circles of diameter D offset by s:

@@ -201,6 +201,8 @@ void DemOutput::write_frame(Simulation& sim) {
     walls_pvd_.add(t, wf, static_cast<int>(k));
     scene_pvd_.add(t, wf, part++);
   }
+  if (extra_)
+    for (const std::string& f : extra_(folder_, "vtk/" + prefix_, frame_)) scene_pvd_.add(t, f, part++);
   if (csv_) csv_->flush();
   ++frame_;
 }

@@ -2,6 +2,7 @@
 // Output of a DEM run: VTK frames (particles, contact network, walls) as .pvd time series,
 // a CSV time series, and progress lines for long runs.
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <ostream>
 #include <string>
@@ -36,6 +37,12 @@ class DemOutput {
   void write_frame(Simulation& sim);
   void write_csv_row(const Simulation& sim);
   std::size_t n_frames() const { return frame_; }
+  // Called by each write_frame with the folder and a stem "vtk/<prefix>" to begin file names
+  // with, and the frame number; the datasets it writes and returns (paths relative to the
+  // folder) join the frame in scene.pvd.
+  using ExtraFrameWriter = std::function<std::vector<std::string>(
+      const std::string& folder, const std::string& stem, std::size_t frame)>;
+  void set_extra_frame_writer(ExtraFrameWriter w) { extra_ = std::move(w); }
   const std::string& folder() const { return folder_; }
 
  private:
@@ -49,6 +56,7 @@ class DemOutput {
   std::size_t frame_ = 0;
   Vec3 extent_lo_, extent_hi_;
   bool extent_set_ = false;
+  ExtraFrameWriter extra_;
 };
 
 // Prints "  37.5 %  t = 0.1875 s  step 750000  152340 steps/s  ETA 0:00:27" at most every

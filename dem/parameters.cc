@@ -151,8 +151,21 @@ void OutputParameters::parse_parameters(ParameterHandler& prm) {
 }
 
 void read_parameter_file(ParameterHandler& prm, const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open parameter file");
+  std::ifstream file(path);
+  if (!file) throw InputError(path + ": cannot open parameter file");
+  // "include other.prm" with a relative path names a file next to this one (deal.II itself
+  // would look in the working directory). Lines keep their numbers for the error messages.
+  const std::string dir = path.find('/') == std::string::npos ? "" : path.substr(0, path.rfind('/') + 1);
+  std::string text, line;
+  while (std::getline(file, line)) {
+    const std::size_t a = line.find_first_not_of(" \t");
+    if (!dir.empty() && a != std::string::npos && line.compare(a, 8, "include ") == 0) {
+      const std::size_t b = line.find_first_not_of(" \t", a + 8);
+      if (b != std::string::npos && line[b] != '/') line = line.substr(0, b) + dir + line.substr(b);
+    }
+    text += line + "\n";
+  }
+  std::istringstream in(text);
   try {
     prm.parse_input(in, path, "", false);
   } catch (const dealii::ExceptionBase& e) {

@@ -54,6 +54,16 @@ void RigidBody::attach_wall(const Simulation& sim, std::size_t k) {
     for (const Vec3& x : m->mesh().vertices) local.push_back(mul_transposed(rotation_, x - position_));
   }
   body_vertices_.push_back(std::move(local));
+  offsets_.emplace_back();
+  rates_.emplace_back();
+}
+
+void RigidBody::set_deformation(std::size_t k, std::vector<Vec3> offsets, std::vector<Vec3> rates) {
+  if (k >= body_vertices_.size() || offsets.size() != body_vertices_[k].size() ||
+      rates.size() != offsets.size() || offsets.empty())
+    throw std::invalid_argument("RigidBody::set_deformation: wall index or vertex count mismatch");
+  offsets_[k] = std::move(offsets);
+  rates_[k] = std::move(rates);
 }
 
 void RigidBody::set_prescribed(int k, double v) {
@@ -77,11 +87,25 @@ void RigidBody::set_servo(int k, const ServoSettings& s) {
   servo_.at(k) = s;
 }
 
+void RigidBody::set_spring(int k, double stiffness, double damping) {
+  if (k < 3 || k > 5) throw InputError("rigid body '" + name_ + "': springs are for rotations only");
+  if (!(inertia_[k - 3] > 0.0))
+    throw InputError("rigid body '" + name_ + "': a rotational spring needs a positive inertia");
+  if (!(stiffness >= 0.0) || !(damping >= 0.0))
+    throw InputError("rigid body '" + name_ + "': rotational spring stiffness and damping must be >= 0");
+  mode_.at(k) = DofMode::spring;
+  spring_k_[k - 3] = stiffness;
+  spring_c_[k - 3] = damping;
+}
+
 void RigidBody::update(Simulation& sim, bool advance) {
   const double dt = sim.dt();
   if (advance) {
     position_ += velocity_ * dt;
     rotation_ = matmul(rotation_matrix(omega_ * dt), rotation_);
+    angle_ += omega_ * dt;
+    for (std::size_t a = 0; a < offsets_.size(); ++a)
+      for (std::size_t v = 0; v < offsets_[a].size(); ++v) offsets_[a][v] += rates_[a][v] * dt;
   }
   // Load from the attached walls (torques taken about this body's reference point) ...
   force_ = moment_ = Vec3{};
@@ -110,6 +134,7 @@ void RigidBody::update(Simulation& sim, bool advance) {
     switch (mode_[k]) {
       case DofMode::prescribed: v = prescribed_[k]; break;
       case DofMode::free: v += dt * (comp(force_, k) + applied_[k]) / mass_; break;
+      case DofMode::spring: break;  // rotations only (set_spring)
       case DofMode::servo: {
         // Velocity servo: v = g (F - F_target) with g = alpha / (K dt + C), K and C the
         // contacts' stiffness and damping (the force error would vanish in one step for
@@ -135,8 +160,20 @@ void RigidBody::update(Simulation& sim, bool advance) {
   const double inertia[3] = {inertia_.x, inertia_.y, inertia_.z};
   for (int k = 0; k < 3; ++k) {
     double& w = comp(omega_, k);
-    if (mode_[k + 3] == DofMode::prescribed) w = prescribed_[k + 3];
-    else w += dt * (comp(moment_, k) + applied_[k + 3]) / inertia[k];
+    double m = comp(moment_, k) + applied_[k + 3];
+    switch (mode_[k + 3]) {
+      case DofMode::prescribed: w = prescribed_[k + 3]; continue;
+      case DofMode::spring: {
+        // Spring and dashpot, the dashpot taken implicitly (stable for any damping):
+        // I (w' - w) / dt = M - k angle' - c w', angle' = angle + w' dt.
+        const double kk = spring_k_[k], cc = spring_c_[k];
+        const double a = comp(angle_, k);
+        w = (inertia[k] * w + dt * (m - kk * a)) / (inertia[k] + dt * (cc + kk * dt));
+        continue;
+      }
+      default: break;
+    }
+    w += dt * m / inertia[k];
   }
   apply_kinematics(sim);
 }
@@ -149,11 +186,18 @@ void RigidBody::apply_kinematics(Simulation& sim) {
     Wall& w = sim.wall(walls_[a]);
     if (auto* m = dynamic_cast<MeshWall*>(&w)) {
       const auto& local = body_vertices_[a];
+      const auto& off = offsets_[a];
       std::vector<Vec3> pos(local.size()), vel(local.size());
       for (std::size_t v = 0; v < local.size(); ++v) {
-        const Vec3 r = mul(rotation_, local[v]);
+        const Vec3 r = mul(rotation_, off.empty() ? local[v] : local[v] + off[v]);
         pos[v] = position_ + r;
         vel[v] = velocity_ + cross(omega_, r);
+        // The deformation rate is not part of the wall velocity the contact law sees: the
+        // deformation is a quasi-static FE response, and the contact's viscous damping acting
+        // on a rate made of two quasi-static solutions feeds back into the next solution
+        // with gain gamma_n C / tau (C the surface compliance, tau the coupling interval),
+        // which is unstable for tau < 2 gamma_n C (docs/coupling.md). The surface still moves
+        // with the deformation (the positions are set from the offsets every step).
       }
       m->set_vertices(pos, vel);
     } else {
@@ -194,13 +238,36 @@ void RigidBody::save(std::ostream& out) const {
   put(position_); put(start_); put(velocity_); put(omega_); put(rotation_);
   put(prescribed_); put(applied_); put(mode_); put(servo_); put(force_); put(moment_);
   put(stiffness_); put(damping_); put(integral_);
+  put(spring_k_); put(spring_c_); put(angle_);
+  for (std::size_t a = 0; a < offsets_.size(); ++a) {
+    const std::uint64_t n = offsets_[a].size();
+    put(n);
+    out.write(reinterpret_cast<const char*>(offsets_[a].data()), n * sizeof(Vec3));
+    out.write(reinterpret_cast<const char*>(rates_[a].data()), n * sizeof(Vec3));
+  }
 }
 
-void RigidBody::load(std::istream& in) {
+void RigidBody::load(std::istream& in, int format) {
   auto get = [&](auto& v) { in.read(reinterpret_cast<char*>(&v), sizeof v); };
   get(position_); get(start_); get(velocity_); get(omega_); get(rotation_);
   get(prescribed_); get(applied_); get(mode_); get(servo_); get(force_); get(moment_);
   get(stiffness_); get(damping_); get(integral_);
+  if (format >= 2) {
+    get(spring_k_); get(spring_c_); get(angle_);
+    for (std::size_t a = 0; a < offsets_.size(); ++a) {
+      std::uint64_t n = 0;
+      get(n);
+      if (n != 0 && n != body_vertices_[a].size())
+        throw InputError("rigid body '" + name_ + "': checkpoint deformation size differs");
+      offsets_[a].resize(n);
+      rates_[a].resize(n);
+      in.read(reinterpret_cast<char*>(offsets_[a].data()), n * sizeof(Vec3));
+      in.read(reinterpret_cast<char*>(rates_[a].data()), n * sizeof(Vec3));
+    }
+  } else {
+    spring_k_ = spring_c_ = {};
+    angle_ = Vec3{};
+  }
   if (!in) throw InputError("rigid body '" + name_ + "': truncated checkpoint");
 }
 

@@ -2,7 +2,8 @@
 // A rigid body that carries walls (and fixed "glued" particles): the top cap, or the moving
 // lower half of the shear box. Six degrees of freedom; each is prescribed (a set velocity,
 // zero to hold it), free (driven by the particle loads and an applied load), or, for
-// translations, under servo control to a target force.
+// translations, under servo control to a target force, or, for rotations, held by a
+// rotational spring with viscous damping (a tilting top cap on a compliant mounting).
 #include <array>
 #include <cstdint>
 #include <string>
@@ -15,7 +16,7 @@ namespace dem {
 
 class Simulation;
 
-enum class DofMode { prescribed, free, servo };
+enum class DofMode { prescribed, free, servo, spring };
 
 struct ServoSettings {
   double target_force = 0.0;  // target of the particles' force on the body along the axis (N)
@@ -39,11 +40,24 @@ class RigidBody {
   void attach_wall(const Simulation& sim, std::size_t k);
   // Attaches the particles whose `fixed` tag equals tag (glued balls); they move with the body.
   void attach_particles(std::uint8_t tag) { particle_tag_ = tag; }
+  // Deformation of attached mesh wall k (the index of attach_wall's call order): vertex
+  // offsets from the rigid shape and their rates, in body coordinates. Vertex positions are
+  // position + R (rigid + offset); the offsets advance by rate * dt each step. Used by the
+  // compliant boundary coupling (the FE surface displacement of a plate carried by the body).
+  // The wall velocity given to the contact law is the rigid motion's only (see rigid_body.cc).
+  void set_deformation(std::size_t k, std::vector<Vec3> offsets, std::vector<Vec3> rates);
+  const std::vector<Vec3>& deformation(std::size_t k) const { return offsets_.at(k); }
+  const std::vector<Vec3>& deformation_rate(std::size_t k) const { return rates_.at(k); }
+  // Rigid-shape vertex positions of attached mesh wall k in body coordinates.
+  const std::vector<Vec3>& body_vertices(std::size_t k) const { return body_vertices_.at(k); }
 
   // DOF k: 0..2 translation along x, y, z; 3..5 rotation about x, y, z (body reference).
   void set_prescribed(int k, double velocity);
   void set_free(int k, double applied_load);  // applied force (N) or moment (N m)
   void set_servo(int k, const ServoSettings& s);
+  // Rotation k (3..5) resists its angle with moment -stiffness * angle - damping * rate
+  // (N m / rad, N m s / rad) besides the particles' moment; needs a positive inertia.
+  void set_spring(int k, double stiffness, double damping);
   DofMode mode(int k) const { return mode_.at(k); }
   ServoSettings& servo(int k) { return servo_.at(k); }
 
@@ -52,6 +66,9 @@ class RigidBody {
   Vec3 angular_velocity() const { return omega_; }
   // Rotation from body to world coordinates (row-major 3x3).
   const std::array<double, 9>& rotation() const { return rotation_; }
+  // Rotation angles about x, y, z since construction (rad): the time integral of the angular
+  // velocity, i.e. the tilt angles of a cap while the rotations stay small.
+  Vec3 angles() const { return angle_; }
   // Displacement of the reference point since construction (m).
   Vec3 displacement() const { return position_ - start_; }
   // Load of the particles on the body at the last force computation: force (N) and moment
@@ -69,7 +86,8 @@ class RigidBody {
   void move_to(Simulation& sim, const Vec3& position);
 
   void save(std::ostream& out) const;
-  void load(std::istream& in);
+  // format: checkpoint format (1 lacks the springs and angles).
+  void load(std::istream& in, int format = 2);
 
  private:
   std::string name_;
@@ -81,9 +99,12 @@ class RigidBody {
   std::array<double, 6> prescribed_{};
   std::array<double, 6> applied_{};
   std::array<ServoSettings, 6> servo_{};
+  std::array<double, 3> spring_k_{}, spring_c_{};  // rotational springs (N m/rad, N m s/rad)
+  Vec3 angle_;                                      // integrated rotation (rad)
   std::array<double, 3> integral_{};  // servo error sums (N)
   std::vector<std::size_t> walls_;
   std::vector<std::vector<Vec3>> body_vertices_;  // mesh vertices in body coordinates
+  std::vector<std::vector<Vec3>> offsets_, rates_;  // deformation (empty: rigid)
   std::uint8_t particle_tag_ = 0;
   Vec3 force_, moment_;
   double stiffness_ = 0.0, damping_ = 0.0;

@@ -259,6 +259,7 @@ void Simulation::finish_step(double max_displacement2) {
     rebuild_lists();
   compute_forces();
   for (auto& b : bodies_) b->update(*this, true);
+  for (auto& h : hooks_) h(*this);
 }
 
 void Simulation::step() { run(1); }
@@ -293,7 +294,9 @@ void Simulation::check_state() const {
 }
 
 namespace {
-constexpr char kCheckpointMagic[8] = {'G', 'B', 'D', 'E', 'M', 'C', 'K', '1'};
+// Format 2 added the rigid bodies' rotational springs and tilt angles; format 1 files load
+// with those zero.
+constexpr char kCheckpointMagic[8] = {'G', 'B', 'D', 'E', 'M', 'C', 'K', '2'};
 }
 
 void Simulation::save_checkpoint(const std::string& path, const std::string& extra) const {
@@ -332,8 +335,9 @@ std::string Simulation::load_checkpoint(const std::string& path) {
   try {
     char magic[sizeof kCheckpointMagic];
     in.read(magic, sizeof magic);
-    if (!in || !std::equal(magic, magic + sizeof magic, kCheckpointMagic))
+    if (!in || !std::equal(magic, magic + 7, kCheckpointMagic) || (magic[7] != '1' && magic[7] != '2'))
       throw InputError("not a checkpoint of this program");
+    const int format = magic[7] - '0';
     double dt = 0;
     bin::get(in, dt);
     if (dt != settings_.dt) throw InputError("its time step differs from this run's");
@@ -353,7 +357,7 @@ std::string Simulation::load_checkpoint(const std::string& path) {
     for (auto& w : walls_) w->load(in);
     bin::get(in, n);
     if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
-    for (auto& b : bodies_) b->load(in);
+    for (auto& b : bodies_) b->load(in, format);
     std::string extra;
     bin::get_string(in, extra);
     for (int i = 0; i < materials_.size(); ++i)

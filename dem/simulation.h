@@ -1,6 +1,7 @@
 #pragma once
 // The DEM time stepper: velocity Verlet for translation and rotation, gravity, particle and
 // wall contacts, neighbour list upkeep with periodic re-sorting by cell.
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -54,6 +55,10 @@ class Simulation {
   const RigidBody& body(std::size_t k) const { return *bodies_.at(k); }
   std::size_t n_bodies() const { return bodies_.size(); }
 
+  // Adds a function called at the end of every step, after the force computation and the
+  // rigid bodies' update (e.g. a boundary coupling); hooks are not saved in checkpoints.
+  void add_step_hook(std::function<void(Simulation&)> f) { hooks_.push_back(std::move(f)); }
+
   // Computes the initial forces; called by the first step() if not called before.
   void setup();
   // One velocity-Verlet step.
@@ -101,6 +106,7 @@ class Simulation {
   NeighborList nlist_;
   std::vector<std::unique_ptr<Wall>> walls_;
   std::vector<std::unique_ptr<RigidBody>> bodies_;
+  std::vector<std::function<void(Simulation&)>> hooks_;
   std::vector<ContactForceRecord> records_;
   std::vector<std::uint32_t> hit_buffer_;  // touching neighbours of one particle
   StepStatistics stats_;

@@ -254,6 +254,12 @@ std::size_t MeshWall::memory_bytes() const {
 void MeshWall::reset_load() {
   Wall::reset_load();
   std::fill(tri_force_.begin(), tri_force_.end(), Vec3{});
+  std::fill(vertex_force_.begin(), vertex_force_.end(), Vec3{});
+}
+
+void MeshWall::track_vertex_forces(bool on) {
+  if (on) vertex_force_.assign(mesh_.vertices.size(), Vec3{});
+  else vertex_force_.clear();
 }
 
 void MeshWall::rebuild(const ParticleData& p, double skin, int history_size,
@@ -415,6 +421,23 @@ void MeshWall::compute(ForceContext& ctx) {
         const auto& other = mesh_.triangles[cand_tri_[hits[b].k]];
         shadowed = has_vertex(other, fv[0]) && (nf == 1 || has_vertex(other, fv[1]));
       }
+      // A contact on a neighbour (a shared vertex) of an accepted triangle whose contact
+      // normal is within 1 degree of the accepted one is the same contact: a sphere near the
+      // shared edge or vertex of nearly coplanar triangles (a slightly deformed FE surface)
+      // would otherwise be pushed by two faces, or a face and an edge, with twice the force.
+      // On a flat mesh such hits are already shadowed by the feature rule above; real
+      // corners (ribs, teeth, the 2.8-degree facets of the rings) are far steeper and keep
+      // both contacts.
+      if (!shadowed) {
+        constexpr double kCosSameContact = 0.99984769515639;  // cos(1 deg)
+        const Vec3 na_dir = x - hits[a].q;
+        for (int b = 0; b < na && !shadowed; ++b) {
+          const auto& other = mesh_.triangles[cand_tri_[hits[b].k]];
+          if (!has_vertex(other, tri[0]) && !has_vertex(other, tri[1]) && !has_vertex(other, tri[2])) continue;
+          const Vec3 nb_dir = x - hits[b].q;
+          shadowed = dot(na_dir, nb_dir) > kCosSameContact * std::sqrt(hits[a].d2 * hits[b].d2);
+        }
+      }
       if (!shadowed) hits[na++] = hits[a];
     }
     // Slots active last step but not in contact now: their history may pass to a new
@@ -462,6 +485,12 @@ void MeshWall::compute(ForceContext& ctx) {
       const Vec3 ftot = f.normal + f.tangential;
       add_load(h.q, -ftot, 1.5 * f.kn, f.gamma_n);
       tri_force_[t] -= ftot;
+      if (!vertex_force_.empty()) {
+        const auto& tri = mesh_.triangles[t];
+        vertex_force_[tri[0]] -= ftot * h.bary.x;
+        vertex_force_[tri[1]] -= ftot * h.bary.y;
+        vertex_force_[tri[2]] -= ftot * h.bary.z;
+      }
     }
   }
 }

@@ -171,6 +171,12 @@ class MeshWall : public Wall {
   void reset_load() override;
   // Force exerted by the particles on each triangle in the last force computation (N).
   const std::vector<Vec3>& triangle_forces() const { return tri_force_; }
+  // When enabled, each contact force on the wall is also split over its triangle's three
+  // vertices with the barycentric weights of the contact point: the vertex loads sum to the
+  // wall force and their moment about any point equals the wall's (the weights reproduce
+  // the contact point). Used to load a finite element surface that shares these vertices.
+  void track_vertex_forces(bool on);
+  const std::vector<Vec3>& vertex_forces() const { return vertex_force_; }
   void save(std::ostream& out) const override;
   void load(std::istream& in) override;
   std::size_t n_candidates() const { return cand_tri_.size(); }
@@ -180,6 +186,7 @@ class MeshWall : public Wall {
   std::vector<Vec3> vertex_velocity_;  // empty: all vertices move with velocity()
   std::vector<Vec3> vertex_at_rebuild_;
   std::vector<Vec3> tri_force_;
+  std::vector<Vec3> vertex_force_;  // empty unless tracked
   // Candidate triangles per owned particle (CSR), with contact history per candidate.
   std::vector<std::uint32_t> cand_offset_, cand_tri_;
   std::vector<double> cand_hist_;

@@ -10,7 +10,7 @@ export OMPI_MCA_rmaps_base_oversubscribe=1
 
 GB_PACKAGES=(g++ make cmake ccache pkg-config zlib1g-dev
   libdeal.ii-dev petsc-dev libopenmpi-dev openmpi-bin
-  libvtk9-dev libeigen3-dev libgtest-dev python3 python3-matplotlib)
+  libvtk9-dev libeigen3-dev libgtest-dev libgmsh-dev python3 python3-matplotlib)
 
 gb_install_missing() {
   local missing=()

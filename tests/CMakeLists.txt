@@ -140,3 +140,22 @@ if(TARGET direct_shear)
   set_tests_properties(direct_shear.restart.csv_identical PROPERTIES FIXTURES_REQUIRED ds_restart
                        DEPENDS "direct_shear.restart.whole;direct_shear.restart.resume" LABELS scenario)
 endif()
+
+# One binary for the FE plates (deal.II + PETSc); the whole binary runs in well under a minute.
+file(GLOB FEM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fem/test_*.cc)
+if(FEM_TEST_SOURCES AND TARGET fem)
+  add_executable(fem_tests ${FEM_TEST_SOURCES})
+  target_compile_options(fem_tests PRIVATE ${GB_WARNINGS})
+  target_link_libraries(fem_tests PRIVATE fem GTest::gtest GTest::gtest_main ${VTK_LIBRARIES})
+  target_compile_definitions(fem_tests PRIVATE GB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(fem_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS fem)
+endif()
+
+# One binary for the DEM-FE coupling (links deal.II through fem).
+file(GLOB COUPLING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coupling/test_*.cc)
+if(COUPLING_TEST_SOURCES)
+  add_executable(coupling_tests ${COUPLING_TEST_SOURCES})
+  target_compile_options(coupling_tests PRIVATE ${GB_WARNINGS} -O2)
+  target_link_libraries(coupling_tests PRIVATE coupling GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(coupling_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS coupling)
+endif()

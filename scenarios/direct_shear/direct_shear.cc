@@ -12,11 +12,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <sstream>
 
 #include "analysis/lab_data.h"
 #include "analysis/mohr_coulomb.h"
 #include "analysis/shear_curve.h"
+#include "coupling/compliant_boundary.h"
 #include "dem/direct_shear.h"
 #include "dem/errors.h"
 #include "dem/parameters.h"
@@ -89,6 +92,33 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("profiles at", "0.001, 0.002, 0.004", P::Anything(), "Shear displacements for incremental displacement profiles (m).");
   prm.declare_entry("measurement radius", "0.012", P::Double(0, 1), "Radius of the five measurement spheres (m; 0: none).");
   prm.leave_subsection();
+  prm.enter_subsection("Cap");
+  prm.declare_entry("tilt", "fixed", P::Selection("fixed|free|spring"),
+                    "Tilt of the top cap about x and y: fixed (rigid baseline), free, or a rotational spring.");
+  prm.declare_entry("tilt stiffness", "0", P::Double(0, 1e12), "Rotational spring stiffness per axis (N m/rad; tilt = spring).");
+  prm.declare_entry("tilt damping", "0", P::Double(0, 1e12), "Rotational damping per axis (N m s/rad; tilt = spring).");
+  prm.declare_entry("mass", "0.5", P::Double(1e-6, 1e3), "Cap mass (kg); the tilt inertia is that of a disc of the cap's diameter.");
+  prm.declare_entry("thickness", "0.01", P::Double(1e-4, 1), "Cap thickness for the tilt inertia (m).");
+  prm.leave_subsection();
+  prm.enter_subsection("Boundary");
+  prm.declare_entry("model", "rigid", P::Selection("rigid|compliant"),
+                    "rigid: the plates are rigid meshes (baseline); compliant: deal.II elastic plates "
+                    "whose FE surface is the plate wall (docs/coupling.md).");
+  prm.declare_entry("plates", "both", P::Selection("both|top|bottom"), "Which plates are compliant.");
+  prm.declare_entry("plate material", "steel", P::Selection("rigid|steel|aluminium|gypsum|photopolymer|custom"),
+                    "FE plate material: steel 200 GPa / 0.3, aluminium 70 GPa / 0.33, printed gypsum "
+                    "2900 MPa / 0.27 / 1600 kg/m3, photopolymer 2000 MPa / 0.38, custom (give E and nu). "
+                    "The particle-plate contact uses this E and nu too.");
+  prm.declare_entry("Young's modulus", "0", P::Double(0, 1e15), "FE plate E (Pa); 0 takes the named material's.");
+  prm.declare_entry("Poisson's ratio", "-2", P::Double(-10, 10), "FE plate nu, in (-1, 0.5); -2 takes the named material's.");
+  prm.declare_entry("thickness", "0.005", P::Double(-1, 1), "Plate thickness below the particle face (m, > 0).");
+  prm.declare_entry("cell size", "0", P::Double(0, 1), "Target FE cell size in the plate plane (m; 0: automatic).");
+  prm.declare_entry("layers", "2", P::Integer(1, 64), "FE cells through the thickness.");
+  prm.declare_entry("degree", "1", P::Integer(1, 2), "FE polynomial degree.");
+  prm.declare_entry("coupling interval", "10", P::Integer(1, 100000),
+                    "DEM steps per FE solve (sub-cycling ratio); checked against the stability limit.");
+  prm.declare_entry("mesh file", "", P::Anything(), "Optional Gmsh .msh volume mesh of the plates (plate frame).");
+  prm.leave_subsection();
   prm.enter_subsection("Checkpoint");
   prm.declare_entry("interval minutes", "10", P::Double(0, 1e6), "Wall-clock minutes between checkpoints (0: only at the end and on a signal).");
   prm.declare_entry("stop at step", "0", P::Integer(0),
@@ -155,7 +185,57 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.profile_at = parse_list(prm.get("profiles at"));
   c.measurement_radius = prm.get_double("measurement radius");
   prm.leave_subsection();
+  prm.enter_subsection("Cap");
+  c.cap_tilt = prm.get("tilt");
+  c.cap_tilt_stiffness = prm.get_double("tilt stiffness");
+  c.cap_tilt_damping = prm.get_double("tilt damping");
+  c.cap_mass = prm.get_double("mass");
+  c.cap_thickness = prm.get_double("thickness");
+  prm.leave_subsection();
   return c;
+}
+
+// Boundary subsection: empty when the model is rigid.
+std::optional<coupling::CompliantSettings> parse_boundary(dealii::ParameterHandler& prm, const std::string& prm_dir,
+                                                          const std::string& file) {
+  prm.enter_subsection("Boundary");
+  struct Leave {
+    dealii::ParameterHandler& p;
+    ~Leave() { p.leave_subsection(); }
+  } leave{prm};
+  if (prm.get("model") == "rigid") return std::nullopt;
+  coupling::CompliantSettings s;
+  const std::string where = file.empty() ? std::string("defaults") : file;
+  const std::string name = prm.get("plate material");
+  if (name == "custom") {
+    s.material = fem::ElasticMaterial::named("steel");
+    s.material.name = "custom";
+  } else {
+    s.material = fem::ElasticMaterial::named(name);
+  }
+  if (prm.get_double("Young's modulus") > 0.0) s.material.youngs_modulus = prm.get_double("Young's modulus");
+  if (prm.get_double("Poisson's ratio") != -2.0) s.material.poisson_ratio = prm.get_double("Poisson's ratio");
+  if (name == "custom" && (prm.get_double("Young's modulus") <= 0.0 || prm.get_double("Poisson's ratio") == -2.0))
+    throw dem::InputError(where + ": Boundary/plate material = custom needs Boundary/Young's modulus and Poisson's ratio");
+  try {
+    s.material.validate("Boundary/plate material");
+  } catch (const std::invalid_argument& e) {
+    throw dem::InputError(where + ": " + e.what());
+  }
+  s.thickness = prm.get_double("thickness");
+  if (!(s.thickness > 0.0))
+    throw dem::InputError(where + ": Boundary/thickness = " + std::to_string(s.thickness) +
+                          " m is not allowed: the plate thickness must be > 0");
+  s.cell_size = prm.get_double("cell size");
+  s.layers = prm.get_integer("layers");
+  s.degree = prm.get_integer("degree");
+  s.interval = prm.get_integer("coupling interval");
+  const std::string plates = prm.get("plates");
+  s.top = plates != "bottom";
+  s.bottom = plates != "top";
+  s.mesh_file = prm.get("mesh file");
+  if (!s.mesh_file.empty() && s.mesh_file.front() != '/') s.mesh_file = prm_dir + s.mesh_file;
+  return s;
 }
 
 std::string source_data_table() { return std::string(GB_SOURCE_DIR) + "/data/lab_tables.csv"; }
@@ -232,7 +312,39 @@ int main(int argc, char** argv) {
     if (restart && !std::ifstream(ckpt))
       throw dem::InputError("--restart: no checkpoint '" + ckpt + "' (Output/folder = '" + out.folder + "')");
 
-    dem::DirectShear test(cfg);  // builds and checks everything before any output is written
+    // Compliant plates: the FE plates are built first; their surfaces become the plate walls,
+    // and the particle-plate contact takes the FE material's E and nu.
+    dem::DirectShearConfig cfg_run = cfg;
+    std::unique_ptr<coupling::CompliantBoundary> compliant;
+    const auto bs = parse_boundary(prm, prm_dir, prm_file);
+    if (bs && mohr)
+      throw dem::InputError("--mohr-coulomb shears with the rigid boundary model only (Boundary/model = rigid)");
+    if (bs) {
+      if (!bs->material.rigid()) {
+        cfg_run.plate.youngs_modulus = bs->material.youngs_modulus;
+        cfg_run.plate.poisson_ratio = bs->material.poisson_ratio;
+      }
+      try {
+        compliant = std::make_unique<coupling::CompliantBoundary>(*bs, cfg_run);
+      } catch (const std::invalid_argument& e) {
+        throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": " + e.what());
+      } catch (const std::runtime_error& e) {
+        throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": " + e.what());
+      }
+      compliant->configure(cfg_run);
+    }
+    dem::DirectShear test(cfg_run);  // builds and checks everything before any output is written
+    if (compliant) {
+      try {
+        compliant->attach(test);
+      } catch (const std::invalid_argument& e) {
+        throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": " + e.what());
+      }
+      const auto& st = compliant->stability();
+      std::cout << "direct_shear: compliant plates (" << compliant->n_plates() << "), coupling every "
+                << bs->interval << " steps (limit " << st.max_interval << "); contact / surface stiffness g = "
+                << st.ratio << "\n" << compliant->describe() << std::endl;
+    }
     std::cout << "direct_shear: " << test.n_mobile() << " spheres, box " << cfg.diameter * 1e3 << " x "
               << cfg.height * 1e3 << " mm, plates " << cfg.top_plate << " / " << cfg.bottom_plate
               << ", dt = " << test.simulation().dt() << " s, sigma_n = " << cfg.normal_stress * 1e-3
@@ -284,7 +396,7 @@ int main(int argc, char** argv) {
     }
 
     if (restart) {
-      test.state() = dem::DirectShearState::parse(test.simulation().load_checkpoint(ckpt));
+      test.load_checkpoint(ckpt);
       std::cout << "direct_shear: restarting from " << ckpt << " at t = " << test.simulation().time() << " s" << std::endl;
       // Keep the shear record up to the checkpoint's step; later rows are written again.
       const std::string csv = out.folder + "/shear.csv";

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <random>
 
+#include "dem/errors.h"
 #include "dem/simulation.h"
 #include "dem/time_step.h"
 
@@ -35,7 +36,8 @@ ParticleData grid_cloud(int n, double r, double rc, int material) {
     for (double x = -rc + 1.2 * r; x < rc - 1.2 * r && id < n; x += h)
       for (double y = -rc + 1.2 * r; y < rc - 1.2 * r && id < n; y += h) {
         if (x * x + y * y > (rc - 1.3 * r) * (rc - 1.3 * r)) continue;
-        p.add(id++, {x + jitter(rng), y + jitter(rng), 1.2 * r + layer * h}, r * (0.9 + 0.2 * (id % 3) / 2.0), 2500, material);
+        const double radius = r * (0.9 + 0.2 * ((id + 1) % 3) / 2.0);
+        p.add(id++, {x + jitter(rng), y + jitter(rng), 1.2 * r + layer * h}, radius, 2500, material);
       }
   return p;
 }
@@ -128,4 +130,51 @@ TEST(RigidBody, PrescribedMotionMovesMeshAndGluedParticles) {
   EXPECT_NEAR(sim.particles().x[0], ball.x, 1e-8);
   EXPECT_NEAR(sim.particles().y[0], ball.y, 1e-8);
   EXPECT_DOUBLE_EQ(sim.particles().z[1], 0.05) << "a free particle without forces stays put";
+}
+
+// A spring-mounted cap under an eccentric load tilts by the analytic angle M / k (within 2 %):
+// the cap plate, under servo control to the normal force F, presses one sphere that sits on a
+// floor at an offset e along x, so the particles' moment about the cap's reference is -F e
+// about y, and the rotational spring k about y balances it at theta_y = -F e / k.
+TEST(RigidBody, SpringMountedCapTiltsByMomentOverStiffness) {
+  MaterialTable mt;
+  Material steel = soft("steel", 0.3);
+  steel.youngs_modulus = 2e9;
+  steel.density = 7800;
+  mt.add(steel);
+  const double r = 2e-3, e = 5e-3;
+  ParticleData p;
+  p.add(0, {e, 0.0, -r}, r, 7800, 0);
+  SimulationSettings s;
+  s.dt = 0.2 * rayleigh_time_step(p, mt);
+  s.gravity = {0, 0, 0};
+  Simulation sim(std::move(p), std::move(mt), s);
+  sim.add_wall(std::make_unique<PlaneWall>("floor", 0, Vec3{0, 0, -2 * r}, Vec3{0, 0, 1}));
+  const double h = 10e-3, z0 = 5e-6;  // plate half-width; starts just above the sphere
+  std::vector<std::array<Vec3, 3>> soup = {{Vec3{-h, -h, z0}, Vec3{-h, h, z0}, Vec3{h, h, z0}},
+                                           {Vec3{-h, -h, z0}, Vec3{h, h, z0}, Vec3{h, -h, z0}}};
+  const std::size_t w = sim.add_wall(std::make_unique<MeshWall>("cap", 0, TriangleMesh::from_soup(soup, 0)));
+  const double inertia = 2e-5;  // kg m2 about a horizontal axis
+  auto cap = std::make_unique<RigidBody>("cap", Vec3{0, 0, z0}, 0.1, Vec3{inertia, inertia, inertia});
+  cap->attach_wall(sim, w);
+  const double force = 10.0, k = 10.0;  // N, N m / rad
+  ServoSettings servo;
+  servo.target_force = force;
+  servo.max_speed = 0.01;
+  cap->set_servo(2, servo);
+  cap->set_spring(4, k, 0.05);  // damping near critical for the spring and the contact
+  const std::size_t b = sim.add_body(std::move(cap));
+  EXPECT_THROW(sim.body(b).set_spring(2, k, 0.0), InputError) << "springs are for rotations";
+  sim.run(40000);
+  double theta = 0.0, fz = 0.0;
+  const int n = 2000;
+  for (int i = 0; i < n; ++i) {
+    sim.run(1);
+    theta += sim.body(b).angles().y / n;
+    fz += sim.body(b).force().z / n;
+  }
+  EXPECT_NEAR(fz, force, 0.02 * force) << "the servo holds the resultant";
+  const double expected = -force * e / k;
+  EXPECT_NEAR(theta, expected, 0.02 * std::fabs(expected)) << "tilt M / k";
+  EXPECT_NEAR(sim.body(b).angles().x, 0.0, 1e-12) << "no moment about x, prescribed zero";
 }

@@ -1,0 +1,949 @@
+#include "fem/elastic_plate.h"
+
+#include <deal.II/base/function.h>
+#include <deal.II/base/quadrature_lib.h>
+#include <deal.II/base/utilities.h>
+#include <deal.II/dofs/dof_handler.h>
+#include <deal.II/dofs/dof_tools.h>
+#include <deal.II/fe/fe_q.h>
+#include <deal.II/fe/fe_simplex_p.h>
+#include <deal.II/fe/fe_system.h>
+#include <deal.II/fe/fe_values.h>
+#include <deal.II/fe/mapping_fe.h>
+#include <deal.II/fe/mapping_q.h>
+#include <deal.II/grid/grid_generator.h>
+#include <deal.II/grid/grid_in.h>
+#include <deal.II/grid/grid_tools.h>
+#include <deal.II/grid/tria.h>
+#include <deal.II/lac/affine_constraints.h>
+#include <deal.II/lac/dynamic_sparsity_pattern.h>
+#include <deal.II/lac/full_matrix.h>
+#include <deal.II/lac/petsc_sparse_matrix.h>
+#include <deal.II/lac/sparse_matrix.h>
+#include <deal.II/lac/sparsity_pattern.h>
+#include <deal.II/lac/vector.h>
+#include <deal.II/numerics/vector_tools.h>
+
+#include <gmsh.h>
+#include <petscksp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include "dem/errors.h"
+
+namespace fem {
+
+using namespace dealii;
+
+namespace {
+
+// Boundary ids. A user .msh gives physical surface 1 (particle face) and 2 (back face);
+// deal.II leaves untagged boundary faces at id 0, which is the rim.
+constexpr types::boundary_id kRimId = 0;
+constexpr types::boundary_id kParticleId = 1;
+constexpr types::boundary_id kBackId = 2;
+
+// Coordinates closer than this fraction of the plate diameter are equal (face classification,
+// support points on the rim circle).
+constexpr double kGeomTolRelative = 1e-7;
+
+// Default in-plane element edge: a twentieth of the diameter (3.2 mm for the 63.5 mm box),
+// about 1.6 ball diameters; see docs/fem.md for the cost of finer meshes.
+constexpr double kAutoCellsPerDiameter = 20.0;
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+[[noreturn]] void bad(const std::string& where, const std::string& what) {
+  throw std::invalid_argument(where + ": " + what);
+}
+
+void petsc_check(PetscErrorCode ierr, const char* call) {
+  if (ierr != 0)
+    throw std::runtime_error(std::string("PETSc call ") + call + " failed with error code " +
+                             std::to_string(static_cast<int>(ierr)));
+}
+
+// The callers are plain programs and GoogleTest mains that never initialise PETSc: do it on
+// first use (PETSc initialises MPI when nobody did). PETSc's signal handler is switched off
+// so that the DEM programs keep their own SIGINT / SIGTERM handling (checkpoint on stop).
+void ensure_petsc() {
+  PetscBool initialised = PETSC_FALSE;
+  petsc_check(PetscInitialized(&initialised), "PetscInitialized");
+  if (initialised) return;
+  petsc_check(PetscOptionsSetValue(nullptr, "-no_signal_handler", nullptr), "PetscOptionsSetValue");
+  petsc_check(PetscInitializeNoArguments(), "PetscInitializeNoArguments");
+}
+
+enum class Shape { kFlat, kRibs, kSawtooth };
+
+Shape shape_of(const dem::PlateSpec& p) {
+  if (p.type == "N" || p.type == "F") return Shape::kFlat;
+  if (p.type == "S") return Shape::kSawtooth;
+  if (p.type.size() >= 2 && (p.type[0] == 'R' || p.type[0] == 'T')) return Shape::kRibs;
+  return Shape::kFlat;  // STL: only through mesh_file (checked in validate)
+}
+
+double target_cell_size(const PlateMeshSpec& s) {
+  return s.cell_size > 0.0 ? s.cell_size : s.plate.diameter / kAutoCellsPerDiameter;
+}
+
+// ------------------------------------------------------------------------------------------
+// Meshes
+
+// Flat disc (N, F): deal.II's balanced 2D ball (12 cells of similar size, boundary vertices
+// on the circle) refined until no cell edge exceeds the target size, flattened and extruded
+// to `layers` slices over -thickness <= z <= 0. The mesh is used with a linear mapping, so
+// the rim is the polygon through the boundary vertices and every face is planar.
+void build_flat_hex_mesh(const PlateMeshSpec& s, Triangulation<3>& tria) {
+  const double radius = 0.5 * s.plate.diameter;
+  const double h = target_cell_size(s);
+  Triangulation<2> disc;
+  GridGenerator::hyper_ball_balanced(disc, Point<2>(), radius);
+  for (int level = 0; level < 12; ++level) {
+    double longest = 0.0;
+    for (const auto& cell : disc.active_cell_iterators())
+      for (unsigned int l = 0; l < cell->n_lines(); ++l)
+        longest = std::max(longest, cell->line(l)->diameter());
+    if (longest <= h * (1.0 + 1e-9)) break;
+    disc.refine_global(1);
+  }
+  Triangulation<2> flat;
+  GridGenerator::flatten_triangulation(disc, flat);
+  std::vector<double> z(static_cast<std::size_t>(s.layers) + 1);
+  for (int k = 0; k <= s.layers; ++k)
+    z[static_cast<std::size_t>(k)] = -s.thickness + s.thickness * k / s.layers;
+  GridGenerator::extrude_triangulation(flat, z, tria);
+}
+
+// R, T and S plates: the Gmsh OpenCASCADE kernel builds the disc body with its projections
+// (shapes exactly as dem::make_plate builds them, but on the true circle instead of the
+// 128-gon) and meshes it with linear tetrahedra, which become the deal.II triangulation.
+void build_gmsh_mesh_unguarded(const PlateMeshSpec& s, Triangulation<3>& tria) {
+  const dem::PlateSpec& p = s.plate;
+  const double radius = 0.5 * p.diameter;
+  const double t = s.thickness;
+  const double h = target_cell_size(s);
+  const Shape shape = shape_of(p);
+  // Elements on the projections no larger than their smallest dimension.
+  double feature = h;
+  double height = 0.0;
+  if (shape == Shape::kRibs) {
+    height = dem::projection_height(p);
+    feature = std::min({h, p.rib_width, height});
+  } else {
+    height = p.sawtooth_height;
+    feature = std::min(h, 0.5 * p.sawtooth_base);
+  }
+
+  gmsh::initialize(0, nullptr, false);
+  struct Finalize {
+    ~Finalize() { gmsh::finalize(); }
+  } finalize;
+  gmsh::option::setNumber("General.Terminal", 0);
+  gmsh::option::setNumber("General.Verbosity", 1);
+  gmsh::option::setNumber("General.NumThreads", 1);
+  gmsh::model::add("plate");
+  namespace occ = gmsh::model::occ;
+  gmsh::vectorpair out;
+  std::vector<gmsh::vectorpair> out_map;
+  const double margin = 0.1 * p.diameter;  // tools reach past the disc, then get clipped
+
+  if (shape == Shape::kRibs) {
+    // Ribs centred at x = i * spacing (one on the axis), kept when their whole width lies
+    // inside the disc's x range (dem/box_geometry.cc, build_ribs), clipped to the disc.
+    const double spacing = dem::rib_spacing(p);
+    const int i_max = static_cast<int>(std::floor(radius / spacing)) + 1;
+    gmsh::vectorpair ribs;
+    for (int i = -i_max; i <= i_max; ++i) {
+      const double a = i * spacing - 0.5 * p.rib_width, b = i * spacing + 0.5 * p.rib_width;
+      if (a > -radius && b < radius)
+        ribs.push_back({3, occ::addBox(a, -radius - margin, 0.0, p.rib_width,
+                                       p.diameter + 2 * margin, height)});
+    }
+    const int clip = occ::addCylinder(0, 0, 0, 0, 0, height, radius);
+    occ::intersect(ribs, {{3, clip}}, out, out_map);
+    const int body = occ::addCylinder(0, 0, -t, 0, 0, t, radius);
+    gmsh::vectorpair clipped = out;
+    occ::fuse({{3, body}}, clipped, out, out_map);
+  } else {
+    // Sawtooth: isosceles teeth with peaks (z = height) at x = k * base and valleys (z = 0)
+    // half way (dem/box_geometry.cc, build_sawtooth). The profile, closed at z = -thickness,
+    // is extruded along y and intersected with the disc cylinder: one solid.
+    const double half = 0.5 * p.sawtooth_base;
+    const long k_lo = static_cast<long>(std::floor(-(radius + margin) / half));
+    const long k_hi = static_cast<long>(std::ceil((radius + margin) / half));
+    const double y0 = -radius - margin;
+    std::vector<int> pts;
+    pts.push_back(occ::addPoint(k_lo * half, y0, -t));
+    for (long k = k_lo; k <= k_hi; ++k)
+      pts.push_back(occ::addPoint(k * half, y0, (k % 2 == 0) ? height : 0.0));
+    pts.push_back(occ::addPoint(k_hi * half, y0, -t));
+    std::vector<int> lines;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      lines.push_back(occ::addLine(pts[i], pts[(i + 1) % pts.size()]));
+    const int loop = occ::addCurveLoop(lines);
+    const int face = occ::addPlaneSurface({loop});
+    gmsh::vectorpair ext;
+    occ::extrude({{2, face}}, 0.0, p.diameter + 2 * margin, 0.0, ext);
+    gmsh::vectorpair prism;
+    for (const auto& dt : ext)
+      if (dt.first == 3) prism.push_back(dt);
+    const int clip = occ::addCylinder(0, 0, -t, 0, 0, t + height, radius);
+    occ::intersect(prism, {{3, clip}}, out, out_map);
+  }
+  occ::synchronize();
+
+  // Element size: h on the back face, `feature` from the base face up.
+  gmsh::vectorpair points;
+  gmsh::model::getEntities(points, 0);
+  for (const auto& pt : points) {
+    std::vector<double> c;
+    gmsh::model::getValue(0, pt.second, {}, c);  // the point's x, y, z
+    gmsh::model::mesh::setSize({pt}, c[2] > -0.5 * t ? feature : h);
+  }
+  gmsh::option::setNumber("Mesh.MeshSizeMax", h);
+  gmsh::option::setNumber("Mesh.MeshSizeFromCurvature", 0);
+  gmsh::option::setNumber("Mesh.ElementOrder", 1);
+  gmsh::model::mesh::generate(3);
+
+  std::vector<std::size_t> node_tags;
+  std::vector<double> coords, param;
+  gmsh::model::mesh::getNodes(node_tags, coords, param);
+  std::vector<std::size_t> tet_tags, tet_nodes;
+  gmsh::model::mesh::getElementsByType(4, tet_tags, tet_nodes);
+  if (tet_tags.empty()) throw std::runtime_error("Gmsh produced no tetrahedra for plate " + p.type);
+
+  std::map<std::size_t, std::size_t> raw_index;
+  for (std::size_t i = 0; i < node_tags.size(); ++i) raw_index[node_tags[i]] = i;
+  std::map<std::size_t, unsigned int> used;  // gmsh node tag -> deal.II vertex
+  std::vector<Point<3>> vertices;
+  std::vector<CellData<3>> cells(tet_tags.size(), CellData<3>(4));
+  for (std::size_t e = 0; e < tet_tags.size(); ++e) {
+    for (unsigned int v = 0; v < 4; ++v) {
+      const std::size_t tag = tet_nodes[4 * e + v];
+      auto it = used.find(tag);
+      if (it == used.end()) {
+        const std::size_t i = raw_index.at(tag);
+        vertices.emplace_back(coords[3 * i], coords[3 * i + 1], coords[3 * i + 2]);
+        it = used.emplace(tag, static_cast<unsigned int>(vertices.size() - 1)).first;
+      }
+      cells[e].vertices[v] = it->second;
+    }
+    // deal.II wants positively oriented tetrahedra (Gmsh's are; swap if one is not).
+    const Point<3>& a = vertices[cells[e].vertices[0]];
+    const Tensor<1, 3> e1 = vertices[cells[e].vertices[1]] - a;
+    const Tensor<1, 3> e2 = vertices[cells[e].vertices[2]] - a;
+    const Tensor<1, 3> e3 = vertices[cells[e].vertices[3]] - a;
+    if (scalar_product(cross_product_3d(e1, e2), e3) < 0.0)
+      std::swap(cells[e].vertices[1], cells[e].vertices[2]);
+  }
+  tria.create_triangulation(vertices, cells, SubCellData());
+}
+
+// Gmsh reports errors by exceptions that are not all std::exception: name the plate.
+void build_gmsh_mesh(const PlateMeshSpec& s, Triangulation<3>& tria) {
+  try {
+    build_gmsh_mesh_unguarded(s, tria);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("meshing plate " + s.plate.type + " with Gmsh failed: " + e.what());
+  } catch (...) {
+    throw std::runtime_error("meshing plate " + s.plate.type + " with Gmsh failed");
+  }
+}
+
+void read_mesh_file(const PlateMeshSpec& s, Triangulation<3>& tria) {
+  {
+    std::ifstream probe(s.mesh_file);
+    if (!probe) throw std::runtime_error("plate mesh file '" + s.mesh_file + "': cannot open file");
+  }
+  // deal.II's own reader (MSH 2.2 and 4.1 ASCII): the physical tag of a boundary face becomes
+  // its boundary id; untagged boundary faces get 0 (the rim).
+  try {
+    std::ifstream in(s.mesh_file);
+    GridIn<3> grid_in;
+    grid_in.attach_triangulation(tria);
+    grid_in.read_msh(in);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("plate mesh file '" + s.mesh_file +
+                             "' does not load as a Gmsh volume mesh: " + e.what());
+  } catch (...) {
+    throw std::runtime_error("plate mesh file '" + s.mesh_file +
+                             "' does not load as a Gmsh volume mesh");
+  }
+  if (tria.n_active_cells() == 0)
+    throw std::runtime_error("plate mesh file '" + s.mesh_file + "' holds no volume cells");
+  if (tria.is_mixed_mesh())
+    throw std::runtime_error("plate mesh file '" + s.mesh_file +
+                             "' mixes cell types; use only tetrahedra or only hexahedra");
+}
+
+// Boundary ids by position for the generated meshes: the back face z = -thickness, the rim
+// (faces on the cylinder r = R below the base face) and the particle-facing rest (base face,
+// rib tops and sides, tooth flanks, and the projections' ends on the disc edge, which
+// dem::make_plate also includes).
+void classify_boundary(Triangulation<3>& tria, double radius, double thickness, double tol) {
+  for (const auto& cell : tria.active_cell_iterators())
+    for (const auto f : cell->face_indices()) {
+      if (!cell->face(f)->at_boundary()) continue;
+      const auto face = cell->face(f);
+      bool back = true, rim = true;
+      for (unsigned int v = 0; v < face->n_vertices(); ++v) {
+        const Point<3>& x = face->vertex(v);
+        if (std::fabs(x[2] + thickness) > tol) back = false;
+        if (std::hypot(x[0], x[1]) < radius * (1.0 - 1e-6) - tol || x[2] > tol) rim = false;
+      }
+      face->set_boundary_id(back ? kBackId : rim ? kRimId : kParticleId);
+    }
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+// Materials and specs
+
+bool ElasticMaterial::rigid() const {
+  return std::isinf(youngs_modulus) && youngs_modulus > 0.0;
+}
+
+ElasticMaterial ElasticMaterial::named(const std::string& name) {
+  ElasticMaterial m;
+  m.name = name;
+  if (name == "rigid") {
+    m.youngs_modulus = std::numeric_limits<double>::infinity();
+  } else if (name == "steel") {
+    m.youngs_modulus = 200e9, m.poisson_ratio = 0.3, m.density = 7850.0;
+  } else if (name == "aluminium") {
+    m.youngs_modulus = 70e9, m.poisson_ratio = 0.33, m.density = 2700.0;
+  } else if (name == "gypsum") {  // printed gypsum, Kittu Ch. 5
+    m.youngs_modulus = 2900e6, m.poisson_ratio = 0.27, m.density = 1600.0;
+  } else if (name == "photopolymer") {
+    m.youngs_modulus = 2000e6, m.poisson_ratio = 0.38, m.density = 1180.0;
+  } else {
+    throw std::invalid_argument("material '" + name +
+                                "' is unknown; allowed: rigid, steel, aluminium, gypsum, "
+                                "photopolymer");
+  }
+  return m;
+}
+
+void ElasticMaterial::validate(const std::string& where) const {
+  if (!(youngs_modulus > 0.0))  // also catches NaN
+    bad(where, "material '" + name + "' Young's modulus = " + num(youngs_modulus) +
+                   " Pa must be > 0 (infinity: rigid)");
+  if (!(poisson_ratio > -1.0 && poisson_ratio < 0.5))
+    bad(where,
+        "material '" + name + "' Poisson ratio = " + num(poisson_ratio) + " must be in (-1, 0.5)");
+  if (!(density > 0.0) || !std::isfinite(density))
+    bad(where, "material '" + name + "' density = " + num(density) + " kg/m3 must be > 0");
+}
+
+void PlateMeshSpec::validate(const std::string& where) const {
+  if (!(thickness > 0.0) || !std::isfinite(thickness))
+    bad(where, "thickness = " + num(thickness) + " m must be finite and > 0");
+  if (layers < 1)
+    bad(where, "layers = " + std::to_string(layers) +
+                   " must be >= 1 (elements through the "
+                   "thickness)");
+  if (degree != 1 && degree != 2)
+    bad(where, "degree = " + std::to_string(degree) + " must be 1 or 2");
+  if (!(cell_size >= 0.0) || !std::isfinite(cell_size))
+    bad(where, "cell_size = " + num(cell_size) + " m must be finite and >= 0 (0: automatic)");
+  if (mesh_file.empty()) {
+    if (plate.type == "STL")
+      bad(where,
+          "plate type STL has no generated FE mesh; give mesh_file (a Gmsh .msh volume "
+          "mesh in the plate frame)");
+    try {
+      dem::validate_plate_spec(plate);
+    } catch (const dem::InputError& e) {
+      bad(where, e.what());
+    }
+  }
+}
+
+double kirchhoff_clamped_deflection(double q, double a, double h, double E, double nu) {
+  const double D = E * h * h * h / (12.0 * (1.0 - nu * nu));  // flexural rigidity
+  return q * a * a * a * a / (64.0 * D);  // Timoshenko & Woinowsky-Krieger, Sec. 15, Eq. (62)
+}
+
+double kirchhoff_simply_supported_deflection(double q, double a, double h, double E, double nu) {
+  // Timoshenko & Woinowsky-Krieger, Sec. 16, Eq. (69): (5 + nu) / (1 + nu) x the clamped value
+  return (5.0 + nu) / (1.0 + nu) * kirchhoff_clamped_deflection(q, a, h, E, nu);
+}
+
+// ------------------------------------------------------------------------------------------
+// The plate
+
+struct ElasticPlate::Impl {
+  PlateMeshSpec spec;
+  ElasticMaterial material;
+  PlateSupport support;
+  std::string where;
+  double lambda = 0.0, mu = 0.0;  // Lame parameters
+  bool simplex = false;
+
+  Triangulation<3> tria;
+  std::unique_ptr<FiniteElement<3>> fe;
+  std::unique_ptr<Mapping<3>> mapping;
+  std::unique_ptr<Quadrature<3>> quadrature;
+  std::unique_ptr<Quadrature<2>> face_quadrature;
+  DoFHandler<3> dof_handler;
+  std::vector<Point<3>> support_points;  // of every DoF (plate frame)
+  std::vector<unsigned int> component;   // displacement component of every DoF
+  AffineConstraints<double> constraints;
+
+  SparsityPattern pattern;
+  SparseMatrix<double> stiffness;           // K without supports: reactions, energy
+  PETScWrappers::SparseMatrix constrained;  // K with the supports: factorised once
+  KSP ksp = nullptr;
+  Vec rhs = nullptr, solution = nullptr;
+
+  dem::TriangleMesh surface;
+  std::vector<std::array<types::global_dof_index, 3>> surface_dofs;  // vertex k -> u_x,y,z
+  std::vector<dem::Vec3> surface_u;
+  Vector<double> u, f, residual;
+  PlateSolveInfo info;
+
+  ~Impl() {
+    if (ksp) KSPDestroy(&ksp);
+    if (rhs) VecDestroy(&rhs);
+    if (solution) VecDestroy(&solution);
+  }
+
+  void make_mesh();
+  void setup_system();
+  void assemble_system();
+  void factorise();
+  void extract_surface();
+  const PlateSolveInfo& solve_loads();
+  void cell_vertex_stresses(std::vector<SymmetricTensor<2, 3>>& stress) const;
+};
+
+void ElasticPlate::Impl::make_mesh() {
+  const double radius = 0.5 * spec.plate.diameter;
+  const double tol = kGeomTolRelative * spec.plate.diameter;
+  if (!spec.mesh_file.empty()) {
+    read_mesh_file(spec, tria);
+  } else if (shape_of(spec.plate) == Shape::kFlat) {
+    build_flat_hex_mesh(spec, tria);
+    classify_boundary(tria, radius, spec.thickness, tol);
+  } else {
+    build_gmsh_mesh(spec, tria);
+    classify_boundary(tria, radius, spec.thickness, tol);
+  }
+  simplex = tria.all_reference_cells_are_simplex();
+}
+
+void ElasticPlate::Impl::setup_system() {
+  const unsigned int p = static_cast<unsigned int>(spec.degree);
+  // Linear (iso-parametric in the vertices) mapping: planar faces, so the surface triangles
+  // are the FE faces exactly, and rigid motions lie in the discrete space (exact balance).
+  if (simplex) {
+    fe = std::make_unique<FESystem<3>>(FE_SimplexP<3>(p), 3);
+    mapping = std::make_unique<MappingFE<3>>(FE_SimplexP<3>(1));
+    quadrature = std::make_unique<QGaussSimplex<3>>(p + 1);
+    face_quadrature = std::make_unique<QGaussSimplex<2>>(p + 1);
+  } else {
+    fe = std::make_unique<FESystem<3>>(FE_Q<3>(p), 3);
+    mapping = std::make_unique<MappingQ<3>>(1);
+    quadrature = std::make_unique<QGauss<3>>(p + 1);
+    face_quadrature = std::make_unique<QGauss<2>>(p + 1);
+  }
+  dof_handler.reinit(tria);
+  dof_handler.distribute_dofs(*fe);
+  support_points.resize(dof_handler.n_dofs());
+  DoFTools::map_dofs_to_support_points(*mapping, dof_handler, support_points);
+  component.assign(dof_handler.n_dofs(), 0);
+  {
+    std::vector<types::global_dof_index> dofs(fe->n_dofs_per_cell());
+    for (const auto& cell : dof_handler.active_cell_iterators()) {
+      cell->get_dof_indices(dofs);
+      for (unsigned int i = 0; i < dofs.size(); ++i)
+        component[dofs[i]] = fe->system_to_component_index(i).first;
+    }
+  }
+
+  constraints.clear();
+  const double tol = kGeomTolRelative * spec.plate.diameter;
+  switch (support) {
+    case PlateSupport::back_face_fixed:
+      VectorTools::interpolate_boundary_values(*mapping, dof_handler, kBackId,
+                                               Functions::ZeroFunction<3>(3), constraints);
+      break;
+    case PlateSupport::clamped_rim:
+      VectorTools::interpolate_boundary_values(*mapping, dof_handler, kRimId,
+                                               Functions::ZeroFunction<3>(3), constraints);
+      break;
+    case PlateSupport::simple_rim: {
+      // u_z = 0 at every DoF on the lower rim circle (r = R, z = -thickness). The in-plane
+      // rigid modes are removed by u_x = u_y = 0 at the DoF nearest the back-face centre and
+      // u_y = 0 at the DoF nearest (R, 0, -thickness): three constraints for three modes,
+      // statically determinate, so they carry no load and do not restrain bending.
+      const double radius = 0.5 * spec.plate.diameter;
+      std::vector<types::global_dof_index> cell_dofs(fe->n_dofs_per_cell());
+      std::vector<bool> seen(dof_handler.n_dofs(), false);
+      types::global_dof_index centre = numbers::invalid_dof_index, edge = centre;
+      double d_centre = std::numeric_limits<double>::infinity(), d_edge = d_centre;
+      const Point<3> pc(0, 0, -spec.thickness), pe(radius, 0, -spec.thickness);
+      for (const auto& cell : dof_handler.active_cell_iterators()) {
+        cell->get_dof_indices(cell_dofs);
+        for (unsigned int i = 0; i < cell_dofs.size(); ++i) {
+          const types::global_dof_index d = cell_dofs[i];
+          if (seen[d]) continue;
+          seen[d] = true;
+          const Point<3>& x = support_points[d];
+          const unsigned int c = fe->system_to_component_index(i).first;
+          if (c == 2 && std::fabs(x[2] + spec.thickness) < tol &&
+              std::hypot(x[0], x[1]) > radius * (1.0 - 1e-6) - tol)
+            constraints.add_line(d);
+          if (c == 0 && x.distance(pc) < d_centre) d_centre = x.distance(pc), centre = d;
+          if (c == 0 && x.distance(pe) < d_edge) d_edge = x.distance(pe), edge = d;
+        }
+      }
+      // The y component sits next to the x component in every FESystem<3>(FE, 3) vertex /
+      // support point (same point, consecutive DoF numbers within the node); find it.
+      auto partner = [&](types::global_dof_index dx, unsigned int comp) {
+        for (const auto& cell : dof_handler.active_cell_iterators()) {
+          cell->get_dof_indices(cell_dofs);
+          for (unsigned int i = 0; i < cell_dofs.size(); ++i)
+            if (cell_dofs[i] == dx)
+              for (unsigned int j = 0; j < cell_dofs.size(); ++j)
+                if (fe->system_to_component_index(j).first == comp &&
+                    support_points[cell_dofs[j]].distance(support_points[dx]) < tol)
+                  return cell_dofs[j];
+        }
+        return numbers::invalid_dof_index;
+      };
+      constraints.add_line(centre);
+      constraints.add_line(partner(centre, 1));
+      constraints.add_line(partner(edge, 1));
+      break;
+    }
+  }
+  constraints.close();
+  if (constraints.n_constraints() == 0)
+    throw std::runtime_error(where +
+                             ": the support found no DoFs to constrain (mesh without "
+                             "the support's boundary faces?)");
+
+  // One pattern for both matrices: the full coupling (the constrained matrix only zeroes
+  // rows and columns of the homogeneous constraints).
+  DynamicSparsityPattern dsp(dof_handler.n_dofs());
+  DoFTools::make_sparsity_pattern(dof_handler, dsp);
+  pattern.copy_from(dsp);
+  stiffness.reinit(pattern);
+  constrained.reinit(pattern);
+  u.reinit(dof_handler.n_dofs());
+  f.reinit(dof_handler.n_dofs());
+  residual.reinit(dof_handler.n_dofs());
+}
+
+// Small-strain isotropic elasticity: a(u, v) = int lambda div u div v + 2 mu eps(u) : eps(v).
+void ElasticPlate::Impl::assemble_system() {
+  FEValues<3> fv(*mapping, *fe, *quadrature, update_gradients | update_JxW_values);
+  const FEValuesExtractors::Vector disp(0);
+  const unsigned int n = fe->n_dofs_per_cell();
+  FullMatrix<double> ke(n, n);
+  std::vector<types::global_dof_index> dofs(n);
+  std::vector<SymmetricTensor<2, 3>> eps(n);
+  std::vector<double> div(n);
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    fv.reinit(cell);
+    ke = 0.0;
+    for (unsigned int q = 0; q < fv.n_quadrature_points; ++q) {
+      for (unsigned int i = 0; i < n; ++i) {
+        eps[i] = fv[disp].symmetric_gradient(i, q);
+        div[i] = trace(eps[i]);
+      }
+      const double w = fv.JxW(q);
+      for (unsigned int i = 0; i < n; ++i)
+        for (unsigned int j = 0; j <= i; ++j)
+          ke(i, j) += (lambda * div[i] * div[j] + 2.0 * mu * (eps[i] * eps[j])) * w;
+    }
+    for (unsigned int i = 0; i < n; ++i)
+      for (unsigned int j = i + 1; j < n; ++j) ke(i, j) = ke(j, i);
+    cell->get_dof_indices(dofs);
+    stiffness.add(dofs, ke);
+    constraints.distribute_local_to_global(ke, dofs, constrained);
+  }
+  constrained.compress(VectorOperation::add);
+}
+
+// Sparse direct solver, set up and factorised once: KSPPREONLY + MUMPS (PETSc's own LU
+// where PETSc has no MUMPS).
+void ElasticPlate::Impl::factorise() {
+  petsc_check(KSPCreate(PETSC_COMM_SELF, &ksp), "KSPCreate");
+  petsc_check(KSPSetOperators(ksp, constrained.petsc_matrix(), constrained.petsc_matrix()),
+              "KSPSetOperators");
+  petsc_check(KSPSetType(ksp, KSPPREONLY), "KSPSetType");
+  PC pc;
+  petsc_check(KSPGetPC(ksp, &pc), "KSPGetPC");
+#ifdef PETSC_HAVE_MUMPS
+  // K is symmetric positive definite once the supports remove the rigid modes: MUMPS's
+  // symmetric factorisation (LDL^T) costs about 30 % less than its LU on these plates.
+  petsc_check(MatSetOption(constrained.petsc_matrix(), MAT_SYMMETRIC, PETSC_TRUE), "MatSetOption");
+  petsc_check(PCSetType(pc, PCCHOLESKY), "PCSetType");
+  petsc_check(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS), "PCFactorSetMatSolverType");
+#else
+  petsc_check(PCSetType(pc, PCLU), "PCSetType");
+  petsc_check(PCFactorSetMatSolverType(pc, MATSOLVERPETSC), "PCFactorSetMatSolverType");
+#endif
+  // PETSC_OPTIONS (e.g. "-pc_factor_mat_solver_type petsc -pc_type lu") may override the choice.
+  petsc_check(KSPSetFromOptions(ksp), "KSPSetFromOptions");
+  petsc_check(KSPSetUp(ksp), "KSPSetUp");  // symbolic + numeric factorisation
+  const PetscInt n = static_cast<PetscInt>(dof_handler.n_dofs());
+  petsc_check(VecCreateSeq(PETSC_COMM_SELF, n, &rhs), "VecCreateSeq");
+  petsc_check(VecDuplicate(rhs, &solution), "VecDuplicate");
+}
+
+// Particle-facing boundary faces as triangles wound out of the body; surface vertex k is
+// an FE mesh vertex whose three vertex DoFs are kept.
+void ElasticPlate::Impl::extract_surface() {
+  std::map<unsigned int, std::uint32_t> index;  // triangulation vertex -> surface vertex
+  auto vertex_of = [&](const DoFHandler<3>::active_cell_iterator& cell, unsigned int f,
+                       unsigned int v) {
+    const auto face = cell->face(f);
+    const unsigned int g = face->vertex_index(v);
+    auto it = index.find(g);
+    if (it != index.end()) return it->second;
+    const Point<3>& x = face->vertex(v);
+    const auto k = static_cast<std::uint32_t>(surface.vertices.size());
+    surface.vertices.push_back({x[0], x[1], x[2]});
+    surface_dofs.push_back(
+        {face->vertex_dof_index(v, 0), face->vertex_dof_index(v, 1), face->vertex_dof_index(v, 2)});
+    index.emplace(g, k);
+    return k;
+  };
+  for (const auto& cell : dof_handler.active_cell_iterators())
+    for (const auto f : cell->face_indices()) {
+      const auto face = cell->face(f);
+      if (!face->at_boundary() || face->boundary_id() != kParticleId) continue;
+      const Point<3> centre = face->center(), inside = cell->center();
+      std::array<std::array<std::uint32_t, 3>, 2> tris;
+      std::size_t n_tris = 1;
+      if (face->n_vertices() == 4) {  // deal.II quad order: 0 1 / 2 3 (cycle 0 1 3 2)
+        const std::uint32_t a = vertex_of(cell, f, 0), b = vertex_of(cell, f, 1),
+                            c = vertex_of(cell, f, 2), d = vertex_of(cell, f, 3);
+        tris[0] = {a, b, d};
+        tris[1] = {a, d, c};
+        n_tris = 2;
+      } else {
+        tris[0] = {vertex_of(cell, f, 0), vertex_of(cell, f, 1), vertex_of(cell, f, 2)};
+      }
+      const dem::Vec3 out{centre[0] - inside[0], centre[1] - inside[1], centre[2] - inside[2]};
+      for (std::size_t k = 0; k < n_tris; ++k) {
+        auto& t = tris[k];
+        const dem::Vec3 n = dem::cross(surface.vertices[t[1]] - surface.vertices[t[0]],
+                                       surface.vertices[t[2]] - surface.vertices[t[0]]);
+        if (dem::dot(n, out) < 0.0) std::swap(t[1], t[2]);
+        surface.triangles.push_back(t);
+      }
+    }
+  surface_u.assign(surface.vertices.size(), dem::Vec3{});
+}
+
+// Solves K u = f for the load vector in `f`; reactions from the unconstrained residual.
+const PlateSolveInfo& ElasticPlate::Impl::solve_loads() {
+  PlateSolveInfo s;
+  const std::size_t n = dof_handler.n_dofs();
+  auto add_moment = [&](dem::Vec3& m, std::size_t i, double value) {
+    const Point<3>& x = support_points[i];
+    dem::Vec3 force;
+    (component[i] == 0 ? force.x : component[i] == 1 ? force.y : force.z) = value;
+    m += dem::cross({x[0], x[1], x[2]}, force);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    if (f[i] == 0.0) continue;
+    (component[i] == 0   ? s.applied_force.x
+     : component[i] == 1 ? s.applied_force.y
+                         : s.applied_force.z) += f[i];
+    add_moment(s.applied_moment, i, f[i]);
+  }
+
+  // Right-hand side of the condensed system: the loads on the free DoFs (constraints are
+  // homogeneous, so nothing else enters).
+  auto petsc_solve = [&](const Vector<double>& b, Vector<double>& x) {
+    PetscScalar* a;
+    petsc_check(VecGetArray(rhs, &a), "VecGetArray");
+    for (std::size_t i = 0; i < n; ++i) a[i] = constraints.is_constrained(i) ? 0.0 : b[i];
+    petsc_check(VecRestoreArray(rhs, &a), "VecRestoreArray");
+    petsc_check(KSPSolve(ksp, rhs, solution), "KSPSolve");
+    const PetscScalar* c;
+    petsc_check(VecGetArrayRead(solution, &c), "VecGetArrayRead");
+    for (std::size_t i = 0; i < n; ++i) x[i] = c[i];
+    petsc_check(VecRestoreArrayRead(solution, &c), "VecRestoreArrayRead");
+    constraints.distribute(x);
+  };
+  auto free_residual = [&]() {
+    stiffness.vmult(residual, u);
+    residual -= f;
+    double r2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (!constraints.is_constrained(i)) r2 += residual[i] * residual[i];
+    return std::sqrt(r2);
+  };
+  petsc_solve(f, u);
+  const double f_norm = f.l2_norm();
+  double r = free_residual();
+  // One step of iterative refinement with the same factors when round-off in the direct
+  // solve left more than 1e-13 |f| on the free DoFs (it tightens the reaction balance).
+  if (f_norm > 0.0 && r > 1e-13 * f_norm) {
+    Vector<double> correction(n), minus_r(residual);
+    minus_r *= -1.0;
+    petsc_solve(minus_r, correction);
+    u += correction;
+    r = free_residual();
+  }
+  s.residual = f_norm > 0.0 ? r / f_norm : 0.0;
+  // Support reactions R = K u - f on the constrained DoFs (K u = f + R there).
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!constraints.is_constrained(i)) continue;
+    (component[i] == 0   ? s.reaction_force.x
+     : component[i] == 1 ? s.reaction_force.y
+                         : s.reaction_force.z) += residual[i];
+    add_moment(s.reaction_moment, i, residual[i]);
+  }
+  Vector<double> ku(n);
+  stiffness.vmult(ku, u);
+  s.strain_energy = 0.5 * (u * ku);  // 0.5 u . K u
+  for (std::size_t k = 0; k < surface_dofs.size(); ++k)
+    surface_u[k] = {u[surface_dofs[k][0]], u[surface_dofs[k][1]], u[surface_dofs[k][2]]};
+  info = s;
+  return info;
+}
+
+// Stress sigma = lambda tr(eps) I + 2 mu eps at every vertex of every cell, in cell-vertex
+// order (cell by cell).
+void ElasticPlate::Impl::cell_vertex_stresses(std::vector<SymmetricTensor<2, 3>>& stress) const {
+  const auto& base = fe->base_element(0);
+  const unsigned int nv = tria.begin_active()->n_vertices();
+  std::vector<Point<3>> ref(base.get_unit_support_points().begin(),
+                            base.get_unit_support_points().begin() + nv);  // vertices first
+  const Quadrature<3> at_vertices(ref);
+  FEValues<3> fv(*mapping, *fe, at_vertices, update_gradients);
+  const FEValuesExtractors::Vector disp(0);
+  std::vector<SymmetricTensor<2, 3>> eps(nv);
+  stress.clear();
+  for (const auto& cell : dof_handler.active_cell_iterators()) {
+    fv.reinit(cell);
+    fv[disp].get_function_symmetric_gradients(u, eps);
+    for (unsigned int v = 0; v < nv; ++v)
+      stress.push_back(lambda * trace(eps[v]) * unit_symmetric_tensor<3>() + 2.0 * mu * eps[v]);
+  }
+}
+
+// Checks the input and initialises PETSc before any PETSc object (the matrix in Impl) exists.
+static void prepare(const PlateMeshSpec& spec, const ElasticMaterial& material,
+                    const std::string& where) {
+  spec.validate(where);
+  material.validate(where);
+  if (material.rigid())
+    bad(where, "material '" + material.name + "' is rigid: no FE body is built for it");
+  ensure_petsc();
+}
+
+ElasticPlate::ElasticPlate(const PlateMeshSpec& spec, const ElasticMaterial& material,
+                           PlateSupport support, const std::string& where)
+    : impl_((prepare(spec, material, where), std::make_unique<Impl>())) {
+  Impl& m = *impl_;
+  m.spec = spec;
+  m.material = material;
+  m.support = support;
+  m.where = where;
+  const double E = material.youngs_modulus, nu = material.poisson_ratio;
+  m.lambda = E * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));  // Lame's first parameter
+  m.mu = E / (2.0 * (1.0 + nu));                        // shear modulus
+  m.make_mesh();
+  m.setup_system();
+  m.assemble_system();
+  m.factorise();
+  m.extract_surface();
+}
+
+ElasticPlate::~ElasticPlate() = default;
+
+const dem::TriangleMesh& ElasticPlate::surface() const {
+  return impl_->surface;
+}
+std::size_t ElasticPlate::n_dofs() const {
+  return impl_->dof_handler.n_dofs();
+}
+std::size_t ElasticPlate::n_cells() const {
+  return impl_->tria.n_active_cells();
+}
+const std::vector<dem::Vec3>& ElasticPlate::surface_displacements() const {
+  return impl_->surface_u;
+}
+const PlateSolveInfo& ElasticPlate::last_solve() const {
+  return impl_->info;
+}
+
+const PlateSolveInfo& ElasticPlate::solve(const std::vector<dem::Vec3>& vertex_forces) {
+  Impl& m = *impl_;
+  if (vertex_forces.size() != m.surface_dofs.size())
+    throw std::invalid_argument(m.where + ": solve() got " + std::to_string(vertex_forces.size()) +
+                                " vertex forces for " + std::to_string(m.surface_dofs.size()) +
+                                " surface vertices");
+  // A vertex DoF's shape function is 1 at its vertex and 0 at the other nodes (Q1, Q2, P1,
+  // P2), so a force on the three vertex DoFs is the exact point load there.
+  m.f = 0.0;
+  for (std::size_t k = 0; k < vertex_forces.size(); ++k)
+    for (int c = 0; c < 3; ++c)
+      m.f[m.surface_dofs[k][static_cast<std::size_t>(c)]] += vertex_forces[k][c];
+  return m.solve_loads();
+}
+
+const PlateSolveInfo& ElasticPlate::solve_uniform_pressure(double p) {
+  Impl& m = *impl_;
+  // Consistent nodal loads f_i = int_{z=0} phi_i . (-p e_z) dA over the flat base face.
+  FEFaceValues<3> fv(*m.mapping, *m.fe, *m.face_quadrature,
+                     update_values | update_JxW_values | update_normal_vectors);
+  const FEValuesExtractors::Vector disp(0);
+  const unsigned int n = m.fe->n_dofs_per_cell();
+  std::vector<types::global_dof_index> dofs(n);
+  const double tol = kGeomTolRelative * m.spec.plate.diameter;
+  m.f = 0.0;
+  for (const auto& cell : m.dof_handler.active_cell_iterators())
+    for (const auto f : cell->face_indices()) {
+      const auto face = cell->face(f);
+      if (!face->at_boundary() || face->boundary_id() != kParticleId) continue;
+      bool flat = true;
+      for (unsigned int v = 0; v < face->n_vertices(); ++v)
+        if (std::fabs(face->vertex(v)[2]) > tol) flat = false;
+      if (!flat) continue;
+      fv.reinit(cell, f);
+      cell->get_dof_indices(dofs);
+      for (unsigned int q = 0; q < fv.n_quadrature_points; ++q)
+        for (unsigned int i = 0; i < n; ++i)
+          m.f[dofs[i]] += -p * fv[disp].value(i, q)[2] * fv.JxW(q);
+    }
+  return m.solve_loads();
+}
+
+dem::Vec3 ElasticPlate::displacement_at(const dem::Vec3& point) const {
+  const Impl& m = *impl_;
+  const Point<3> p(point.x, point.y, point.z);
+  std::pair<DoFHandler<3>::active_cell_iterator, Point<3>> found;
+  try {
+    found = GridTools::find_active_cell_around_point(*m.mapping, m.dof_handler, p);
+  } catch (...) {
+    found.first = m.dof_handler.end();
+  }
+  if (found.first == m.dof_handler.end() ||
+      !found.first->reference_cell().contains_point(found.second, 1e-9))
+    throw std::out_of_range(m.where + ": point (" + num(point.x) + ", " + num(point.y) + ", " +
+                            num(point.z) + ") m is outside the plate body");
+  const Quadrature<3> q(std::vector<Point<3>>{found.second});
+  FEValues<3> fv(*m.mapping, *m.fe, q, update_values);
+  fv.reinit(found.first);
+  std::vector<Vector<double>> value(1, Vector<double>(3));
+  fv.get_function_values(m.u, value);
+  return {value[0][0], value[0][1], value[0][2]};
+}
+
+void ElasticPlate::write_vtu(const std::string& path, const std::array<double, 9>& R,
+                             const dem::Vec3& t) const {
+  const Impl& m = *impl_;
+  const unsigned int nv_cell = m.tria.begin_active()->n_vertices();
+  const std::size_t nv = m.tria.n_vertices();
+  // Nodal averages of the cell-vertex stresses.
+  std::vector<SymmetricTensor<2, 3>> cs;
+  m.cell_vertex_stresses(cs);
+  std::vector<SymmetricTensor<2, 3>> sigma(nv);
+  std::vector<int> count(nv, 0);
+  std::vector<Tensor<1, 3>> disp(nv);
+  std::size_t k = 0;
+  for (const auto& cell : m.dof_handler.active_cell_iterators())
+    for (unsigned int v = 0; v < nv_cell; ++v, ++k) {
+      const unsigned int g = cell->vertex_index(v);
+      sigma[g] += cs[k];
+      ++count[g];
+      for (unsigned int c = 0; c < 3; ++c) disp[g][c] = m.u[cell->vertex_dof_index(v, c)];
+    }
+  // Used vertices get compact VTK point numbers.
+  std::vector<long> vtk_id(nv, -1);
+  std::vector<unsigned int> order;
+  for (std::size_t g = 0; g < nv; ++g)
+    if (count[g] > 0) {
+      vtk_id[g] = static_cast<long>(order.size());
+      order.push_back(static_cast<unsigned int>(g));
+    }
+  auto rot = [&](const double* x) {
+    return std::array<double, 3>{R[0] * x[0] + R[1] * x[1] + R[2] * x[2],
+                                 R[3] * x[0] + R[4] * x[1] + R[5] * x[2],
+                                 R[6] * x[0] + R[7] * x[1] + R[8] * x[2]};
+  };
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out) throw std::runtime_error("cannot write '" + tmp + "'");
+    out.precision(10);
+    const std::size_t nc = m.tria.n_active_cells();
+    out << "<?xml version=\"1.0\"?>\n"
+        << "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
+           "header_type=\"UInt64\">\n<UnstructuredGrid>\n<Piece NumberOfPoints=\""
+        << order.size() << "\" NumberOfCells=\"" << nc << "\">\n";
+    out << "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+    for (const unsigned int g : order) {
+      const Point<3>& x = m.tria.get_vertices()[g];
+      const double xp[3] = {x[0], x[1], x[2]};
+      const auto w = rot(xp);
+      out << w[0] + t.x << ' ' << w[1] + t.y << ' ' << w[2] + t.z << '\n';
+    }
+    out << "</DataArray>\n</Points>\n<Cells>\n"
+        << "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
+    // deal.II hexahedron vertices are lexicographic; VTK_HEXAHEDRON goes round each face.
+    const unsigned int hex_to_vtk[8] = {0, 1, 3, 2, 4, 5, 7, 6};
+    for (const auto& cell : m.tria.active_cell_iterators()) {
+      for (unsigned int v = 0; v < nv_cell; ++v)
+        out << vtk_id[cell->vertex_index(nv_cell == 8 ? hex_to_vtk[v] : v)] << ' ';
+      out << '\n';
+    }
+    out << "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
+    for (std::size_t c = 1; c <= nc; ++c) out << c * nv_cell << '\n';
+    out << "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
+    const int type = nv_cell == 8 ? 12 : 10;  // VTK_HEXAHEDRON, VTK_TETRA
+    for (std::size_t c = 0; c < nc; ++c) out << type << '\n';
+    out << "</DataArray>\n</Cells>\n<PointData Vectors=\"displacement\" Scalars=\"von_mises\">\n"
+        << "<DataArray type=\"Float64\" Name=\"displacement\" NumberOfComponents=\"3\" "
+           "format=\"ascii\">\n";
+    for (const unsigned int g : order) {
+      const double up[3] = {disp[g][0], disp[g][1], disp[g][2]};
+      const auto w = rot(up);
+      out << w[0] << ' ' << w[1] << ' ' << w[2] << '\n';
+    }
+    out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"von_mises\" format=\"ascii\">\n";
+    for (const unsigned int g : order) {
+      const SymmetricTensor<2, 3> s = sigma[g] / static_cast<double>(count[g]);
+      const SymmetricTensor<2, 3> dev = deviator(s);
+      out << std::sqrt(1.5 * (dev * dev)) << '\n';  // sqrt(3/2 s_dev : s_dev)
+    }
+    out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"sigma_zz\" format=\"ascii\">\n";
+    for (const unsigned int g : order) {
+      const SymmetricTensor<2, 3> s = sigma[g] / static_cast<double>(count[g]);
+      // World zz of R sigma R^T: sum_ij R_zi sigma_ij R_zj.
+      double zz = 0.0;
+      for (unsigned int i = 0; i < 3; ++i)
+        for (unsigned int j = 0; j < 3; ++j) zz += R[6 + i] * s[i][j] * R[6 + j];
+      out << zz << '\n';
+    }
+    out << "</DataArray>\n</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
+    out.close();
+    if (!out) throw std::runtime_error("writing '" + tmp + "' failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "'");
+}
+
+}  // namespace fem
