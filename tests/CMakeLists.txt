@@ -159,3 +159,39 @@ if(COUPLING_TEST_SOURCES)
   target_link_libraries(coupling_tests PRIVATE coupling GTest::gtest GTest::gtest_main)
   gtest_discover_tests(coupling_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS coupling)
 endif()
+
+# Compliant plates and a free-tilting cap: a small coupled run finishes and its series load;
+# bad compliant input is refused before the run starts.
+if(TARGET direct_shear)
+  file(READ ${GB_IN}/ds_compliant.prm GB_COMPLIANT)
+  string(REPLACE "include ds_restart.prm" "include ${GB_IN}/ds_restart.prm" GB_COMPLIANT "${GB_COMPLIANT}")
+  file(WRITE ${GB_TEST_WORK}/ds_compliant_run.prm
+       "${GB_COMPLIANT}subsection Output\n  set folder = ds_compliant_out\nend\n")
+  add_test(NAME direct_shear.compliant.runs COMMAND ${DS} ds_compliant_run.prm WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.compliant.runs PROPERTIES FIXTURES_SETUP ds_compliant LABELS "scenario;coupling" TIMEOUT 900)
+  foreach(series scene walls)
+    add_test(NAME direct_shear.compliant.vtk_loads.${series}
+             COMMAND check_vtk_series ${GB_TEST_WORK}/ds_compliant_out/${series}.pvd 2)
+    set_tests_properties(direct_shear.compliant.vtk_loads.${series} PROPERTIES FIXTURES_REQUIRED ds_compliant LABELS scenario)
+  endforeach()
+  add_test(NAME direct_shear.compliant.plate_deflects
+           COMMAND check_csv_band ${GB_TEST_WORK}/ds_compliant_out/shear.csv plate_max_displacement_um max 1e-6 100)
+  set_tests_properties(direct_shear.compliant.plate_deflects PROPERTIES FIXTURES_REQUIRED ds_compliant LABELS scenario)
+  # name | setting | expected error
+  set(GB_COMPLIANT_BAD
+      "zero_thickness|thickness = 0|Boundary/thickness = 0.000000 m is not allowed: the plate thickness must be > 0"
+      "poisson|Poisson's ratio = 0.5|Boundary.*Poisson ratio = 0.5 must be in .-1, 0.5."
+      "mesh_file|mesh file = no_such_plate.msh|no_such_plate.msh"
+      "interval|coupling interval = 500|Boundary/coupling interval = 500 steps breaks the stability limit")
+  foreach(bad ${GB_COMPLIANT_BAD})
+    string(REPLACE "|" ";" b "${bad}")
+    list(GET b 0 name)
+    list(GET b 1 setting)
+    list(GET b 2 regex)
+    file(WRITE ${GB_TEST_WORK}/ds_compliant_bad_${name}.prm
+         "${GB_COMPLIANT}subsection Boundary\n  set ${setting}\nend\n"
+         "subsection Output\n  set folder = ds_compliant_bad_out\nend\n")
+    gb_bad_input(ds_compliant_${name} "${regex}"
+                 --no-folder ds_compliant_bad_out -- ${DS} ${GB_TEST_WORK}/ds_compliant_bad_${name}.prm)
+  endforeach()
+endif()

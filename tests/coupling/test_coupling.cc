@@ -278,9 +278,9 @@ TEST(Coupling, SpherOnBlockFollowsHertzPlusFeCompliance) {
 
 // (e) Interface energy balance over a load-unload cycle of a bed pressed by a piston onto the
 // plate: the work of the contact loads on the surface deformation against the FE strain
-// energy, both counted from the settled bed. After unloading the plate is back to the bed's
-// weight, so work minus stored energy is the interface error of the cycle; it must stay
-// under 1 % of the largest work, and grows with the sub-cycling ratio.
+// energy, both counted from the preloaded bed. After unloading the plate is back to the
+// preload, so work minus stored energy is the interface error of the cycle; it must stay
+// under 1 % of the largest work at the default ratio (10) and below, and grows with it.
 TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
   std::printf("[ measured ] interval  max work (J)  end work (J)  end energy (J)  |W - E| / W_max\n");
   std::vector<double> errors;
@@ -309,13 +309,19 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
       f_hold += b.sim->body(k).force().z / 20;
     }
     ASSERT_NEAR(f_hold, 0.05, 0.025) << "the piston must rest on the bed";
+    // Preload to 0.5 N (the bed jams and rearranges here), then cycle 0.5 -> 2.5 -> 0.5 N.
+    for (int s = 0; s < 10000; s += 50) {
+      b.sim->body(k).servo(2).target_force = 0.05 + 0.45 * s / 10000.0;
+      b.sim->run(50);
+    }
+    b.sim->run(10000);
     const double w0 = b.link->interface_work(), e0 = b.link->strain_energy();
-    // Load: the piston force rises linearly to 2 N (600 times the bed's weight) and falls back.
+    // Load: the piston force rises linearly to 2.5 N (15 times the bed's weight) and falls back.
     double w_max = 0.0;
     const int ramp = 10000;
-    const double f_max = 2.0;
+    const double f_min = 0.5, f_max = 2.5;
     for (int s = 0; s <= 2 * ramp; s += 50) {
-      const double f = 0.05 + (f_max - 0.05) * (s <= ramp ? s : 2 * ramp - s) / ramp;
+      const double f = f_min + (f_max - f_min) * (s <= ramp ? s : 2 * ramp - s) / ramp;
       b.sim->body(k).servo(2).target_force = f;
       b.sim->run(50);
       w_max = std::max(w_max, b.link->interface_work() - w0);
@@ -323,7 +329,7 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
         std::printf("s %d target %.3f piston %.3e z %.4e W %.4e E %.4e Fz plate %.4e\n", s, f, b.sim->body(k).force().z, b.sim->body(k).position().z, b.link->interface_work() - w0,
                     b.link->strain_energy() - e0, b.sim->wall(b.wall).force().z);
     }
-    b.sim->run(5000);  // rest at the bed's weight
+    b.sim->run(5000);  // rest at the preload
     const double w_end = b.link->interface_work() - w0;
     const double e_end = b.link->strain_energy() - e0;
     const double err = std::fabs(w_end - e_end) / w_max;
