@@ -14,14 +14,6 @@ namespace coupling {
 using dem::Vec3;
 
 namespace {
-Vec3 mul(const std::array<double, 9>& m, const Vec3& v) {
-  return {m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
-          m[6] * v.x + m[7] * v.y + m[8] * v.z};
-}
-Vec3 mul_t(const std::array<double, 9>& m, const Vec3& v) {
-  return {m[0] * v.x + m[3] * v.y + m[6] * v.z, m[1] * v.x + m[4] * v.y + m[7] * v.z,
-          m[2] * v.x + m[5] * v.y + m[8] * v.z};
-}
 // Plate frame <-> body frame: identity, or the turn by pi about x (y -> -y, z -> -z), which
 // is its own inverse.
 Vec3 flip(const Vec3& v, bool f) { return f ? Vec3{v.x, -v.y, -v.z} : v; }
@@ -62,7 +54,7 @@ bool PlateCoupling::step(dem::Simulation& sim) {
   const auto& rates = b.deformation_rate(attach_);
   if (!rates.empty()) {
     double power = 0.0;
-    for (std::size_t v = 0; v < f.size(); ++v) power += dot(f[v], mul(b.rotation(), rates[v]));
+    for (std::size_t v = 0; v < f.size(); ++v) power += dot(f[v], mat_vec(b.rotation(), rates[v]));
     work_ += power * sim.dt();
   }
   if (++count_ < interval_) return false;
@@ -81,8 +73,8 @@ void PlateCoupling::couple(dem::Simulation& sim) {
     const Vec3 mean = load_sum_[v] / static_cast<double>(interval_);
     last_load_ += mean;
     // Moment about the world origin at the undeformed vertex (the FE reference configuration).
-    last_load_moment_ += cross(b.position() + mul(b.rotation(), rigid[v]), mean);
-    f[v] = flip(mul_t(b.rotation(), mean), flipped_);  // world -> body -> plate frame
+    last_load_moment_ += cross(b.position() + mat_vec(b.rotation(), rigid[v]), mean);
+    f[v] = flip(mat_t_vec(b.rotation(), mean), flipped_);  // world -> body -> plate frame
     load_sum_[v] = Vec3{};
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -93,8 +85,8 @@ void PlateCoupling::couple(dem::Simulation& sim) {
   energy_ = info.strain_energy;
   const std::array<double, 9> r = plate_rotation(sim);
   const Vec3 t = plate_translation(sim);
-  last_reaction_ = mul(r, info.reaction_force);
-  last_reaction_moment_ = mul(r, info.reaction_moment) + cross(t, last_reaction_);
+  last_reaction_ = mat_vec(r, info.reaction_force);
+  last_reaction_moment_ = mat_vec(r, info.reaction_moment) + cross(t, last_reaction_);
   // Move the surface from where it is to u over the next interval.
   const std::vector<Vec3>& u = plate_.surface_displacements();
   std::vector<Vec3> off = b.deformation(attach_);

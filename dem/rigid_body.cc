@@ -12,14 +12,6 @@
 namespace dem {
 
 namespace {
-Vec3 mul(const std::array<double, 9>& m, const Vec3& v) {
-  return {m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
-          m[6] * v.x + m[7] * v.y + m[8] * v.z};
-}
-Vec3 mul_transposed(const std::array<double, 9>& m, const Vec3& v) {
-  return {m[0] * v.x + m[3] * v.y + m[6] * v.z, m[1] * v.x + m[4] * v.y + m[7] * v.z,
-          m[2] * v.x + m[5] * v.y + m[8] * v.z};
-}
 // Rotation by angle |phi| about phi/|phi| (Rodrigues' formula).
 std::array<double, 9> rotation_matrix(const Vec3& phi) {
   const double a = norm(phi);
@@ -51,7 +43,7 @@ void RigidBody::attach_wall(const Simulation& sim, std::size_t k) {
   walls_.push_back(k);
   std::vector<Vec3> local;
   if (const auto* m = dynamic_cast<const MeshWall*>(&w)) {
-    for (const Vec3& x : m->mesh().vertices) local.push_back(mul_transposed(rotation_, x - position_));
+    for (const Vec3& x : m->mesh().vertices) local.push_back(mat_t_vec(rotation_, x - position_));
   }
   body_vertices_.push_back(std::move(local));
   offsets_.emplace_back();
@@ -189,7 +181,7 @@ void RigidBody::apply_kinematics(Simulation& sim) {
       const auto& off = offsets_[a];
       std::vector<Vec3> pos(local.size()), vel(local.size());
       for (std::size_t v = 0; v < local.size(); ++v) {
-        const Vec3 r = mul(rotation_, off.empty() ? local[v] : local[v] + off[v]);
+        const Vec3 r = mat_vec(rotation_, off.empty() ? local[v] : local[v] + off[v]);
         pos[v] = position_ + r;
         vel[v] = velocity_ + cross(omega_, r);
         // The deformation rate is not part of the wall velocity the contact law sees: the

@@ -1,5 +1,6 @@
 #pragma once
 // Small 3-vector used at interfaces and in kernels; bulk storage is structure-of-arrays.
+#include <array>
 #include <cmath>
 
 namespace dem {
@@ -37,5 +38,15 @@ constexpr Vec3 cross(const Vec3& a, const Vec3& b) {
 }
 inline double norm(const Vec3& a) { return std::sqrt(dot(a, a)); }
 constexpr double norm2(const Vec3& a) { return dot(a, a); }
+
+// Row-major 3x3 matrix (e.g. a rotation) times a vector, and its transpose times a vector.
+inline Vec3 mat_vec(const std::array<double, 9>& m, const Vec3& v) {
+  return {m[0] * v.x + m[1] * v.y + m[2] * v.z, m[3] * v.x + m[4] * v.y + m[5] * v.z,
+          m[6] * v.x + m[7] * v.y + m[8] * v.z};
+}
+inline Vec3 mat_t_vec(const std::array<double, 9>& m, const Vec3& v) {
+  return {m[0] * v.x + m[3] * v.y + m[6] * v.z, m[1] * v.x + m[4] * v.y + m[7] * v.z,
+          m[2] * v.x + m[5] * v.y + m[8] * v.z};
+}
 
 }  // namespace dem

@@ -6,12 +6,14 @@
 # folder (default output/compliance-study-<date-time>; an existing folder is refused).
 #
 #   bash scripts/compliance_study.sh [OUTPUT_FOLDER]
+#   bash scripts/compliance_study.sh OUTPUT_FOLDER --resume   # run the cases not yet done
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 gb_install_missing
 gb_build "$GB_ROOT/build"
 out=${1:-$GB_ROOT/output/compliance-study-$(date +%Y%m%d-%H%M%S)}
-if [ -e "$out" ]; then
-  echo "compliance_study.sh: error: '$out' exists; give a new folder" >&2
+resume=${2:-}
+if [ -e "$out" ] && [ "$resume" != --resume ]; then
+  echo "compliance_study.sh: error: '$out' exists; give a new folder (or add --resume)" >&2
   exit 2
 fi
 mkdir -p "$out"
@@ -23,6 +25,11 @@ run_case() {
   local name=$1 material=$2 tilt=$3 specimen=${4:-} modulus=${5:-0}
   local nu=-2
   [ "$material" = custom ] && nu=0.35
+  if [ -f "$out/$name.log" ] && grep -q "^direct_shear: done" "$out/$name.log"; then
+    echo "== $name: done before"
+    return 0
+  fi
+  rm -rf "${out:?}/$name"
   cat > "$out/$name.prm" <<PRM
 include $GB_ROOT/scenarios/direct_shear/compliance_study.prm
 subsection Boundary
@@ -46,7 +53,7 @@ PRM
 }
 
 start=$(date +%s)
-run_case rigid_fixed rigid fixed
+run_case rigid_fixed rigid fixed || { echo "compliance_study.sh: the baseline failed" >&2; exit 1; }
 spec="$out/rigid_fixed/specimen.ckpt"
 # The other seven shear the same specimen, two at a time.
 pids=()
@@ -54,14 +61,14 @@ for material in rigid steel gypsum soft; do
   for tilt in fixed free; do
     [ "$material/$tilt" = rigid/fixed ] && continue
     case $material in
-      soft) run_case "${material}_${tilt}" custom "$tilt" "$spec" 5e8 & ;;
-      *) run_case "${material}_${tilt}" "$material" "$tilt" "$spec" & ;;
+      soft) run_case "${material}_${tilt}" custom "$tilt" "$spec" 5e8 || true & ;;
+      *) run_case "${material}_${tilt}" "$material" "$tilt" "$spec" || true & ;;
     esac
     pids+=($!)
-    if [ ${#pids[@]} -ge 2 ]; then wait "${pids[0]}"; pids=("${pids[@]:1}"); fi
+    if [ ${#pids[@]} -ge 2 ]; then wait "${pids[0]}" || true; pids=("${pids[@]:1}"); fi
   done
 done
-for p in "${pids[@]}"; do wait "$p"; done
+for p in "${pids[@]}"; do wait "$p" || true; done
 echo "== study wall time $(( $(date +%s) - start )) s"
 args=()
 for name in rigid_fixed rigid_free steel_fixed steel_free gypsum_fixed gypsum_free soft_fixed soft_free; do

@@ -8,6 +8,7 @@
 #include <deal.II/base/parameter_handler.h>
 #include <deal.II/base/patterns.h>
 
+#include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -415,7 +416,15 @@ int main(int argc, char** argv) {
       std::cout << "direct_shear: shearing the prepared specimen " << specimen << std::endl;
     }
     if (!restart) running = &test.simulation();  // "stop at step" applies to the first run only
-    if (!test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart)) return 4;
+    const auto wall_start = std::chrono::steady_clock::now();
+    const bool finished = test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart);
+    if (compliant) {
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+      std::cout << "direct_shear: compliant plates: " << compliant->n_solves() << " FE solves, "
+                << compliant->solve_seconds() << " s of " << wall << " s wall time ("
+                << 100.0 * compliant->solve_seconds() / std::max(wall, 1e-9) << " %)" << std::endl;
+    }
+    if (!finished) return 4;
     report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout);
     std::cout << "direct_shear: done; " << out.folder << "/shear.csv, " << out.folder
               << "/scene.pvd" << std::endl;

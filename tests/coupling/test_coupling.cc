@@ -278,9 +278,9 @@ TEST(Coupling, SpherOnBlockFollowsHertzPlusFeCompliance) {
 
 // (e) Interface energy balance over a load-unload cycle of a bed pressed by a piston onto the
 // plate: the work of the contact loads on the surface deformation against the FE strain
-// energy, both counted from the preloaded bed. After unloading the plate is back to the
-// preload, so work minus stored energy is the interface error of the cycle; it must stay
-// under 1 % of the largest work at the default ratio (10) and below, and grows with it.
+// energy, both counted from the start of the cycle. After unloading the plate is back to the
+// starting load, so work minus stored energy is the interface error of the cycle; it must
+// stay under 1 % of the largest work at the default ratio (10) and below.
 TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
   std::printf("[ measured ] interval  max work (J)  end work (J)  end energy (J)  |W - E| / W_max\n");
   std::vector<double> errors;
@@ -309,17 +309,22 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
       f_hold += b.sim->body(k).force().z / 20;
     }
     ASSERT_NEAR(f_hold, 0.05, 0.025) << "the piston must rest on the bed";
-    // Preload to 0.5 N (the bed jams and rearranges here), then cycle 0.5 -> 2.5 -> 0.5 N.
-    for (int s = 0; s < 10000; s += 50) {
-      b.sim->body(k).servo(2).target_force = 0.05 + 0.45 * s / 10000.0;
-      b.sim->run(50);
-    }
+    // Preload to 3 N and back to 1 N (the bed jams and rearranges here, once), so that the
+    // measured cycle 1 -> 2.5 -> 1 N stays below the largest past load and is close to elastic.
+    auto ramp_to = [&](double from, double to, int steps) {
+      for (int s = 0; s < steps; s += 50) {
+        b.sim->body(k).servo(2).target_force = from + (to - from) * (s + 50) / steps;
+        b.sim->run(50);
+      }
+    };
+    ramp_to(0.05, 3.0, 10000);
+    ramp_to(3.0, 1.0, 6000);
     b.sim->run(10000);
     const double w0 = b.link->interface_work(), e0 = b.link->strain_energy();
-    // Load: the piston force rises linearly to 2.5 N (15 times the bed's weight) and falls back.
+    // The cycle: the piston force rises linearly to 2.5 N (15 times the bed's weight) and falls back.
     double w_max = 0.0;
     const int ramp = 10000;
-    const double f_min = 0.5, f_max = 2.5;
+    const double f_min = 1.0, f_max = 2.5;
     for (int s = 0; s <= 2 * ramp; s += 50) {
       const double f = f_min + (f_max - f_min) * (s <= ramp ? s : 2 * ramp - s) / ramp;
       b.sim->body(k).servo(2).target_force = f;

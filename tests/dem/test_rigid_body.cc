@@ -175,6 +175,8 @@ TEST(RigidBody, SpringMountedCapTiltsByMomentOverStiffness) {
   }
   EXPECT_NEAR(fz, force, 0.02 * force) << "the servo holds the resultant";
   const double expected = -force * e / k;
+  std::printf("[ measured ] spring-mounted cap: tilt %.6e rad, M/k %.6e rad (%.3f %%), force %.4f N\n", theta,
+              expected, 100.0 * (theta / expected - 1.0), fz);
   EXPECT_NEAR(theta, expected, 0.02 * std::fabs(expected)) << "tilt M / k";
   EXPECT_NEAR(sim.body(b).angles().x, 0.0, 1e-12) << "no moment about x, prescribed zero";
 }
