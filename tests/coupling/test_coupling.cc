@@ -288,7 +288,7 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
   if (std::getenv("GB_IV")) intervals = {std::atoi(std::getenv("GB_IV"))};
   for (int interval : intervals) {
     Bed b = make_bed(1e9, 1e9, true, interval, -9.81 * 50, 60);
-    b.sim->run(20000);  // settle
+    b.sim->run(12000);  // settle
     double top = 0.0;
     const ParticleData& p = b.sim->particles();
     for (std::size_t i = 0; i < p.size(); ++i) top = std::max(top, p.z[i] + p.radius[i]);
@@ -297,12 +297,12 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
     pb->attach_wall(*b.sim, piston);
     ServoSettings servo;
     servo.target_force = 0.05;
-    servo.max_speed = 0.02;
+    servo.max_speed = 0.05;
     pb->set_servo(2, servo);
     const std::size_t k = b.sim->add_body(std::move(pb));
-    // Piston down onto the bed (at most 1 mm at the servo's speed limit), held at 0.05 N.
+    // Piston down onto the bed (at most 1.2 mm at the servo's speed limit), held at 0.05 N.
     b.sim->body(k).servo(2).target_force = 0.05;
-    b.sim->run(40000);
+    b.sim->run(20000);
     double f_hold = 0.0;
     for (int s = 0; s < 2000; s += 100) {
       b.sim->run(100);
@@ -317,13 +317,13 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
         b.sim->run(50);
       }
     };
-    ramp_to(0.05, 3.0, 10000);
-    ramp_to(3.0, 1.0, 6000);
-    b.sim->run(10000);
+    ramp_to(0.05, 3.0, 8000);
+    ramp_to(3.0, 1.0, 5000);
+    b.sim->run(5000);
     const double w0 = b.link->interface_work(), e0 = b.link->strain_energy();
     // The cycle: the piston force rises linearly to 2.5 N (15 times the bed's weight) and falls back.
     double w_max = 0.0;
-    const int ramp = 10000;
+    const int ramp = 8000;
     const double f_min = 1.0, f_max = 2.5;
     for (int s = 0; s <= 2 * ramp; s += 50) {
       const double f = f_min + (f_max - f_min) * (s <= ramp ? s : 2 * ramp - s) / ramp;
@@ -334,7 +334,7 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
         std::printf("s %d target %.3f piston %.3e z %.4e W %.4e E %.4e Fz plate %.4e\n", s, f, b.sim->body(k).force().z, b.sim->body(k).position().z, b.link->interface_work() - w0,
                     b.link->strain_energy() - e0, b.sim->wall(b.wall).force().z);
     }
-    b.sim->run(5000);  // rest at the preload
+    b.sim->run(3000);  // rest at the starting load
     const double w_end = b.link->interface_work() - w0;
     const double e_end = b.link->strain_energy() - e0;
     const double err = std::fabs(w_end - e_end) / w_max;
