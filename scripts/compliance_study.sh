@@ -20,9 +20,11 @@ mkdir -p "$out"
 out=$(cd "$out" && pwd)
 bin="$GB_ROOT/build/scenarios/direct_shear/direct_shear"
 
-# run_case NAME MATERIAL TILT [SPECIMEN] [E]
+# run_case NAME MATERIAL TILT [SPECIMEN] [E] [CONTACT_E CONTACT_NU]
+# CONTACT_E / CONTACT_NU set the particle-plate contact material of a rigid plate (the
+# contact alone, without the FE body).
 run_case() {
-  local name=$1 material=$2 tilt=$3 specimen=${4:-} modulus=${5:-0}
+  local name=$1 material=$2 tilt=$3 specimen=${4:-} modulus=${5:-0} contact_e=${6:-} contact_nu=${7:-}
   local nu=-2
   [ "$material" = custom ] && nu=0.35
   if [ -f "$out/$name.log" ] && grep -q "^direct_shear: done" "$out/$name.log"; then
@@ -47,6 +49,10 @@ subsection Output
   set folder = $out/$name
 end
 PRM
+  if [ -n "$contact_e" ]; then
+    printf 'subsection Material plate\n  set Young'"'"'s modulus = %s\n  set Poisson'"'"'s ratio = %s\nend\n' \
+      "$contact_e" "$contact_nu" >> "$out/$name.prm"
+  fi
   echo "== $name: plate $material${modulus:+ (E = $modulus Pa)}, cap tilt $tilt"
   "$bin" "$out/$name.prm" > "$out/$name.log" 2>&1 || { echo "== $name failed: see $out/$name.log" >&2; return 1; }
   grep -E "^analysis: peak" "$out/$name.log" || true
@@ -69,9 +75,13 @@ for material in rigid steel gypsum soft; do
   done
 done
 for p in "${pids[@]}"; do wait "$p" || true; done
+# The gypsum contact stiffness on a rigid plate: separates the local (Hertz) part of the
+# gypsum plates' effect from the FE body's.
+run_case rigid_gypsum_contact_fixed rigid fixed "$spec" 0 2.9e9 0.27 || true
 echo "== study wall time $(( $(date +%s) - start )) s"
 args=()
-for name in rigid_fixed rigid_free steel_fixed steel_free gypsum_fixed gypsum_free soft_fixed soft_free; do
+for name in rigid_fixed rigid_free steel_fixed steel_free gypsum_fixed gypsum_free soft_fixed soft_free \
+  rigid_gypsum_contact_fixed; do
   args+=("$name=$out/$name/shear.csv")
 done
 /usr/bin/python3 "$GB_ROOT/scripts/compliance_table.py" --out "$out" "${args[@]}"
