@@ -96,7 +96,8 @@ if(TARGET direct_shear)
     set_tests_properties(direct_shear.vtk_loads.${series} PROPERTIES FIXTURES_REQUIRED ds_quick LABELS scenario)
   endforeach()
   set(DSQ ${GB_TEST_WORK}/direct_shear_quick_out/shear.csv)
-  # name column statistic lo hi. Bands: +-20 % about the peak (27.2 kPa), the void ratio
+  # name column statistic lo hi. Bands: +-20 % about the peak (27.2 kPa; 29.6 kPa since the
+  # mesh-contact fix of docs/validation.md, still inside), the void ratio
   # (0.674) and the final dilation (0.20 mm) measured on 2026-12-13; sigma_n within 2 %.
   set(GB_DS_BANDS
       "peak_shear_stress shear_stress_kPa max 21.8 32.6"
