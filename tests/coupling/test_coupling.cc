@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -71,6 +70,20 @@ struct Bed {
   std::size_t wall = 0, body = 0;
 };
 
+// The plate wall (the FE surface), carried by a static base body, and with `coupled` the FE
+// plate coupled to it every `interval` steps.
+void mount_plate(Bed& b, int material, bool coupled, int interval) {
+  b.wall = b.sim->add_wall(std::make_unique<MeshWall>("plate", material, b.plate->surface()));
+  auto body = std::make_unique<RigidBody>("base", Vec3{0, 0, 0}, 0.0, Vec3{});
+  body->attach_wall(*b.sim, b.wall);
+  b.body = b.sim->add_body(std::move(body));
+  if (coupled) {
+    b.link = std::make_unique<coupling::PlateCoupling>(*b.plate, *b.sim, b.wall, b.body, 0, false, interval);
+    coupling::PlateCoupling* link = b.link.get();
+    b.sim->add_step_hook([link](Simulation& sim) { link->step(sim); });
+  }
+}
+
 Bed make_bed(double e_contact, double e_fe, bool coupled, int interval, double gravity, int n = 80) {
   Bed b;
   b.plate = std::make_unique<fem::ElasticPlate>(plate_spec(16e-3, 3e-3, 1.2e-3), fe_material(e_fe),
@@ -92,16 +105,8 @@ Bed make_bed(double e_contact, double e_fe, bool coupled, int interval, double g
   s.dt = choose_time_step(0.0, 0.2, rayleigh_time_step(p, mt), "time step");
   s.gravity = {0, 0, gravity};
   b.sim = std::make_unique<Simulation>(std::move(p), std::move(mt), s);
-  b.wall = b.sim->add_wall(std::make_unique<MeshWall>("plate", mp, b.plate->surface()));
+  mount_plate(b, mp, coupled, interval);
   b.sim->add_wall(std::make_unique<CylinderWall>("ring", mp, 0.0, 0.0, 6e-3));
-  auto body = std::make_unique<RigidBody>("base", Vec3{0, 0, 0}, 0.0, Vec3{});
-  body->attach_wall(*b.sim, b.wall);
-  b.body = b.sim->add_body(std::move(body));
-  if (coupled) {
-    b.link = std::make_unique<coupling::PlateCoupling>(*b.plate, *b.sim, b.wall, b.body, 0, false, interval);
-    coupling::PlateCoupling* link = b.link.get();
-    b.sim->add_step_hook([link](Simulation& sim) { link->step(sim); });
-  }
   return b;
 }
 }  // namespace
@@ -156,16 +161,7 @@ Bed make_rain(double e_fe, bool coupled) {
   s.dt = 0.2 * rayleigh_time_step(p, mt);
   s.gravity = {0, 0, -9.81 * 200};
   b.sim = std::make_unique<Simulation>(std::move(p), std::move(mt), s);
-  b.wall = b.sim->add_wall(std::make_unique<MeshWall>("plate", mp, b.plate->surface()));
-  auto body = std::make_unique<RigidBody>("base", Vec3{0, 0, 0}, 0.0, Vec3{});
-  body->attach_wall(*b.sim, b.wall);
-  b.body = b.sim->add_body(std::move(body));
-  if (coupled) {
-    const int iv = std::getenv("GB_IV") ? std::atoi(std::getenv("GB_IV")) : 10;
-    b.link = std::make_unique<coupling::PlateCoupling>(*b.plate, *b.sim, b.wall, b.body, 0, false, iv);
-    coupling::PlateCoupling* link = b.link.get();
-    b.sim->add_step_hook([link](Simulation& sim) { link->step(sim); });
-  }
+  mount_plate(b, mp, coupled, 10);
   return b;
 }
 }  // namespace
@@ -184,19 +180,6 @@ TEST(Coupling, StiffPlateReproducesRigidWall) {
     peak = std::max(peak, std::fabs(fr));
     worst = std::max(worst, std::fabs(stiff.sim->wall(stiff.wall).force().z - fr));
     worst_soft = std::max(worst_soft, std::fabs(soft.sim->wall(soft.wall).force().z - fr));
-    if (std::getenv("GB_DEBUG") && k % 200 == 0)
-      std::printf("k %d fr %.6e fs %.6e umax stiff %.3e soft %.3e\n", k, fr, stiff.sim->wall(stiff.wall).force().z,
-                  stiff.link->max_displacement(), soft.link->max_displacement());
-  }
-  if (std::getenv("GB_DEBUG")) {
-    const ParticleData& q = stiff.sim->particles();
-    const auto& wm = dynamic_cast<const MeshWall&>(stiff.sim->wall(stiff.wall));
-    for (std::size_t i = 0; i < q.size(); ++i) {
-      double dmin = 1e9;
-      for (const Vec3& v : wm.mesh().vertices) dmin = std::min(dmin, std::hypot(v.x - q.x[i], v.y - q.y[i]));
-      std::printf("sphere %zu x %.4e y %.4e vz %.3e |v| %.3e nearest vertex %.3e\n", i, q.x[i], q.y[i], q.vz[i],
-                  std::sqrt(q.vx[i] * q.vx[i] + q.vy[i] * q.vy[i] + q.vz[i] * q.vz[i]), dmin);
-    }
   }
   ASSERT_GT(peak, 0.0);
   std::printf("[ measured ] rigid limit: largest force difference %.2e of the peak %.3e N "
@@ -210,21 +193,11 @@ TEST(Coupling, StiffPlateReproducesRigidWall) {
 // raised gravity) sinks by the Hertz approach with the combined E* of sphere and block plus
 // the FE compliance of the block at the contact (a static solve of the same vertex loads):
 // within 5 %.
-TEST(Coupling, SpherOnBlockFollowsHertzPlusFeCompliance) {
+TEST(Coupling, SphereOnBlockFollowsHertzPlusFeCompliance) {
   const double e_block = 2e9, nu = 0.3, r = 2e-3;
   fem::PlateMeshSpec spec = plate_spec(20e-3, 10e-3, 1.5e-3);
   spec.layers = 4;
   fem::ElasticPlate block(spec, fe_material(e_block), fem::PlateSupport::back_face_fixed);
-  if (std::getenv("GB_DEBUG")) {
-    double zmin = 1e9, zmax = -1e9, rmax = 0;
-    for (const Vec3& v : block.surface().vertices) {
-      zmin = std::min(zmin, v.z);
-      zmax = std::max(zmax, v.z);
-      rmax = std::max(rmax, std::hypot(v.x, v.y));
-    }
-    std::printf("block surface: %zu vertices z %.3e..%.3e r %.3e, %zu triangles\n", block.surface().vertices.size(),
-                zmin, zmax, rmax, block.surface().n_triangles());
-  }
   MaterialTable mt;
   Material sphere = grain_material();
   sphere.youngs_modulus = 2e11;
@@ -249,12 +222,7 @@ TEST(Coupling, SpherOnBlockFollowsHertzPlusFeCompliance) {
   const std::size_t bi = sim.add_body(std::move(body));
   coupling::PlateCoupling link(block, sim, w, bi, 0, false, 5);
   sim.add_step_hook([&link](Simulation& x) { link.step(x); });
-  for (int k = 0; k < 20; ++k) {
-    sim.run(1000);
-    if (std::getenv("GB_DEBUG"))
-      std::printf("step %d z %.6e x %.3e vz %.3e fz %.3e umax %.3e\n", (k + 1) * 1000, sim.particles().z[0],
-                  sim.particles().x[0], sim.particles().vz[0], sim.wall(w).force().z, link.max_displacement());
-  }
+  sim.run(20000);  // settle on the block
   double z = 0.0;
   const int n = 2000;
   for (int k = 0; k < n; ++k) {
@@ -284,9 +252,7 @@ TEST(Coupling, SpherOnBlockFollowsHertzPlusFeCompliance) {
 TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
   std::printf("[ measured ] interval  max work (J)  end work (J)  end energy (J)  |W - E| / W_max\n");
   std::vector<double> errors;
-  std::vector<int> intervals = {2, 5, 10, 20};
-  if (std::getenv("GB_IV")) intervals = {std::atoi(std::getenv("GB_IV"))};
-  for (int interval : intervals) {
+  for (int interval : {2, 5, 10, 20}) {
     Bed b = make_bed(1e9, 1e9, true, interval, -9.81 * 50, 60);
     b.sim->run(12000);  // settle
     double top = 0.0;
@@ -330,9 +296,6 @@ TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
       b.sim->body(k).servo(2).target_force = f;
       b.sim->run(50);
       w_max = std::max(w_max, b.link->interface_work() - w0);
-      if (std::getenv("GB_DEBUG") && s % 2000 == 0)
-        std::printf("s %d target %.3f piston %.3e z %.4e W %.4e E %.4e Fz plate %.4e\n", s, f, b.sim->body(k).force().z, b.sim->body(k).position().z, b.link->interface_work() - w0,
-                    b.link->strain_energy() - e0, b.sim->wall(b.wall).force().z);
     }
     b.sim->run(3000);  // rest at the starting load
     const double w_end = b.link->interface_work() - w0;
