@@ -32,7 +32,7 @@ double read_hex(std::istream& in) {
 
 PlateCoupling::PlateCoupling(fem::ElasticPlate& plate, dem::Simulation& sim, std::size_t wall,
                              std::size_t body, std::size_t attach_index, bool flipped, int interval)
-    : plate_(plate), wall_(wall), body_(body), attach_(attach_index), flipped_(flipped), interval_(interval) {
+    : plate_(plate), mesh_wall_(dynamic_cast<const dem::MeshWall*>(&sim.wall(wall))), wall_(wall), body_(body), attach_(attach_index), flipped_(flipped), interval_(interval) {
   if (interval < 1) throw std::invalid_argument("coupling interval must be >= 1 step");
   auto* w = dynamic_cast<dem::MeshWall*>(&sim.wall(wall));
   const std::size_t n = plate.surface().vertices.size();
@@ -46,7 +46,7 @@ PlateCoupling::PlateCoupling(fem::ElasticPlate& plate, dem::Simulation& sim, std
 }
 
 bool PlateCoupling::step(dem::Simulation& sim) {
-  const auto& f = dynamic_cast<const dem::MeshWall&>(sim.wall(wall_)).vertex_forces();
+  const auto& f = mesh_wall_->vertex_forces();  // no dynamic_cast on the per-step path
   const dem::RigidBody& b = sim.body(body_);
   for (std::size_t v = 0; v < f.size(); ++v) load_sum_[v] += f[v];
   // Work of the contact loads on the surface deformation (the body's rigid motion excluded:

@@ -60,6 +60,7 @@ class PlateCoupling {
   void couple(dem::Simulation& sim);
 
   fem::ElasticPlate& plate_;
+  const dem::MeshWall* mesh_wall_;  // the wall of index wall_, checked in the constructor
   std::size_t wall_, body_, attach_;
   bool flipped_;
   int interval_, count_ = 0;

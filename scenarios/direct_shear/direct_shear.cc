@@ -317,6 +317,7 @@ int main(int argc, char** argv) {
     // and the particle-plate contact takes the FE material's E and nu.
     dem::DirectShearConfig cfg_run = cfg;
     std::unique_ptr<coupling::CompliantBoundary> compliant;
+    const std::string where = prm_file.empty() ? std::string("defaults") : prm_file;
     const auto bs = parse_boundary(prm, prm_dir, prm_file);
     if (bs && mohr)
       throw dem::InputError("--mohr-coulomb shears with the rigid boundary model only (Boundary/model = rigid)");
@@ -328,9 +329,9 @@ int main(int argc, char** argv) {
       try {
         compliant = std::make_unique<coupling::CompliantBoundary>(*bs, cfg_run);
       } catch (const std::invalid_argument& e) {
-        throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": " + e.what());
+        throw dem::InputError(where + ": " + e.what());
       } catch (const std::runtime_error& e) {
-        throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": " + e.what());
+        throw dem::InputError(where + ": " + e.what());
       }
       compliant->configure(cfg_run);
     }
@@ -339,7 +340,7 @@ int main(int argc, char** argv) {
       try {
         compliant->attach(test);
       } catch (const std::invalid_argument& e) {
-        throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": " + e.what());
+        throw dem::InputError(where + ": " + e.what());
       }
       const auto& st = compliant->stability();
       std::cout << "direct_shear: compliant plates (" << compliant->n_plates() << "), coupling every "
