@@ -1,6 +1,7 @@
 add_subdirectory(settle)
 if(TARGET analysis)
   add_subdirectory(direct_shear)
+  add_subdirectory(characterize)
 endif()
 if(GB_BUILD_BENCHMARKS)
   add_subdirectory(benchmark)

@@ -196,3 +196,57 @@ if(TARGET direct_shear)
                  --no-folder ds_compliant_bad_out -- ${DS} ${GB_TEST_WORK}/ds_compliant_bad_${name}.prm)
   endforeach()
 endif()
+
+# Particle characterisation (Chapter 5)
+# The DEM virtual compression test is fitted with the analysis library.
+if(TARGET analysis)
+  target_link_libraries(dem_tests PRIVATE analysis)
+endif()
+# characterize on the shipped (synthetic) example writes the fit, its summary and the PNG;
+# the virtual test runs and reports its fit (the 2 % recovery is PlatenCompression.* in
+# dem_tests); malformed lab curves are refused naming the line.
+if(TARGET characterize)
+  set(CH $<TARGET_FILE:characterize>)
+  set(CHS ${PROJECT_SOURCE_DIR}/scenarios/characterize)
+  add_test(NAME characterize.example_runs
+           COMMAND sh -c "rm -rf characterize_specimen1 && \"$0\" \"$1\"" ${CH} ${CHS}/specimen1_synthetic.prm
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(characterize.example_runs PROPERTIES FIXTURES_SETUP char_example LABELS scenario)
+  foreach(f fit.csv fit_summary.csv hertz_fit.png shape.csv parameters.prm)
+    add_test(NAME characterize.example_writes.${f}
+             COMMAND sh -c "test -s \"$0\"" ${GB_TEST_WORK}/characterize_specimen1/${f})
+    set_tests_properties(characterize.example_writes.${f} PROPERTIES FIXTURES_REQUIRED char_example LABELS scenario)
+  endforeach()
+  add_test(NAME characterize.virtual_runs
+           COMMAND sh -c "rm -rf characterize_virtual && \"$0\" \"$1\"" ${CH} ${CHS}/virtual_specimen1.prm
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(characterize.virtual_runs PROPERTIES LABELS scenario
+                       PASS_REGULAR_EXPRESSION "input E 2400 MPa, fitted [0-9.]+ MPa")
+  gb_bad_input(char_missing_column "char_missing_column\\.csv: line 2: missing column 'load_N'"
+               --no-folder char_bad_out -- ${CH} ${GB_IN}/char_missing_column.prm)
+  gb_bad_input(char_non_numeric "char_non_numeric\\.csv: line 5: column 'load_N': '2O\\.6' is not a finite number"
+               --no-folder char_bad_out -- ${CH} ${GB_IN}/char_non_numeric.prm)
+  gb_bad_input(char_decreasing "char_decreasing\\.csv: line 6: column 'displacement_mm' decreases from 0\\.03 to 0\\.025"
+               --no-folder char_bad_out -- ${CH} ${GB_IN}/char_decreasing.prm)
+  gb_bad_input(char_missing_file "Test/curve file = '.*no_such_curve\\.csv': no such file"
+               --no-folder char_bad_out -- ${CH} ${GB_IN}/char_missing_file.prm)
+endif()
+# Each material card of data/materials is accepted by direct_shear as its particle material
+# (geometry preview of the quick scenario); the time step printed is the card's Rayleigh step
+# (0.2 dt_R of the 1.19 mm spheres), which shows that the card's G and density were taken.
+if(TARGET direct_shear)
+  set(GB_CARDS "steel_balls|1\\.261[0-9]*e-07" "steel_balls_chapter4|2\\.458[0-9]*e-07"
+               "printed_gypsum|4\\.807[0-9]*e-07" "photopolymer|5\\.135[0-9]*e-07")
+  foreach(card ${GB_CARDS})
+    string(REPLACE "|" ";" c "${card}")
+    list(GET c 0 name)
+    list(GET c 1 dt)
+    file(WRITE ${GB_TEST_WORK}/card_${name}.prm
+         "include ${PROJECT_SOURCE_DIR}/scenarios/direct_shear/quick.prm\n"
+         "include ${PROJECT_SOURCE_DIR}/data/materials/${name}.prm\n"
+         "subsection Output\n  set folder = card_${name}_out\n  set overwrite = true\nend\n")
+    add_test(NAME material_card.${name} COMMAND $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/card_${name}.prm --preview
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    set_tests_properties(material_card.${name} PROPERTIES LABELS scenario PASS_REGULAR_EXPRESSION "dt = ${dt} s")
+  endforeach()
+endif()

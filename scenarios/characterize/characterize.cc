@@ -1,0 +1,310 @@
+// characterize: particle characterisation of Kittu, Chapter 5. Fits Hertz above the
+// Greenwood-Tripp threshold to the load-displacement curve of one sphere compressed between
+// two platens (a lab CSV, or the DEM virtual test), reports E, E*, the Hertzian constant,
+// N_GT, the plastic offset and the hardness, and optionally the shape descriptors of a
+// diameter table.
+//   characterize file.prm               run as the file says
+//   characterize --print-parameters     print the full parameter reference
+#include <deal.II/base/parameter_handler.h>
+#include <deal.II/base/patterns.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "analysis/characterization.h"
+#include "dem/errors.h"
+#include "dem/output.h"
+#include "dem/parameters.h"
+#include "dem/platen_compression.h"
+
+namespace {
+
+namespace P = dealii::Patterns;
+
+void declare(dealii::ParameterHandler& prm) {
+  prm.enter_subsection("Specimen");
+  prm.declare_entry("diameter", "0.01198", P::Double(1e-6, 1), "Sphere diameter d (m); R = d/2.");
+  prm.declare_entry(
+      "flattened roughness", "2e-6", P::Double(0, 1e-3),
+      "Flattened RMS roughness RMS_f of the surface (m; Table 5.2) for N_GT (Eq. 2.12).");
+  prm.declare_entry("Poisson's ratio", "0.27", P::Double(-0.99, 0.499),
+                    "Particle Poisson's ratio nu (-).");
+  prm.leave_subsection();
+  prm.enter_subsection("Platen");
+  prm.declare_entry("Young's modulus", "2e11", P::Double(1e3, 1e13),
+                    "Platen E_p (Pa); Ch. 5: steel, 200 GPa.");
+  prm.declare_entry("Poisson's ratio", "0.27", P::Double(-0.99, 0.499),
+                    "Platen nu_p (-); Ch. 5 used 0.27, which reproduces its printed E*.");
+  prm.leave_subsection();
+  prm.enter_subsection("Test");
+  prm.declare_entry("source", "lab", P::Selection("lab|virtual"),
+                    "lab: fit the CSV of 'curve file'; virtual: run the DEM compression of "
+                    "'Virtual test' and fit it.");
+  prm.declare_entry(
+      "curve file", "", P::Anything(),
+      "Load-displacement CSV with columns displacement_mm (platen approach) and load_N; "
+      "a relative path is taken from the .prm file's folder.");
+  prm.declare_entry(
+      "contacts", "2", P::Integer(1, 2),
+      "Contacts whose overlaps add up to the displacement: 2 for a sphere between two "
+      "platens, 1 if the displacement is one contact's.");
+  prm.leave_subsection();
+  prm.enter_subsection("Virtual test");
+  prm.declare_entry("Young's modulus", "2.4e9", P::Double(1e3, 1e13),
+                    "Particle E given to the DEM (Pa).");
+  prm.declare_entry("density", "1600", P::Double(1, 1e5),
+                    "Particle density (kg/m3; Ch. 5 gypsum 1600).");
+  prm.declare_entry("restitution", "0.5", P::Double(0.01, 1),
+                    "Coefficient of restitution of the contact (-).");
+  prm.declare_entry("gap", "1e-5", P::Double(0, 1e-2),
+                    "Initial clearance between each platen and the sphere (m).");
+  prm.declare_entry("approach", "8e-4", P::Double(1e-9, 1),
+                    "Total platen approach at the end (m).");
+  prm.declare_entry("platen speed", "0.005", P::Double(1e-9, 100), "Speed of each platen (m/s).");
+  prm.declare_entry("time step", "0", P::Double(0, 1),
+                    "DEM time step (s); 0: 0.2 x the Rayleigh step.");
+  prm.declare_entry("record interval", "20", P::Integer(1, 1000000),
+                    "Steps between recorded samples.");
+  prm.leave_subsection();
+  prm.enter_subsection("Shape");
+  prm.declare_entry(
+      "table", "", P::Anything(),
+      "Optional diameter table (columns table, material, nominal_diameter_mm, specimen, "
+      "d1_mm, d2_mm, d3_mm, as data/characterization/shape_tables.csv): writes shape.csv.");
+  prm.leave_subsection();
+  prm.enter_subsection("Output");
+  prm.declare_entry("folder", "characterize_out", P::Anything(),
+                    "Output folder (created if missing).");
+  prm.declare_entry("overwrite", "false", P::Bool(),
+                    "Allow writing into a non-empty output folder.");
+  prm.declare_entry(
+      "plot", "true", P::Bool(),
+      "Plot the fit over the data (hertz_fit.png) with /usr/bin/python3 and matplotlib.");
+  prm.leave_subsection();
+}
+
+std::string from_prm_dir(const std::string& dir, const std::string& path) {
+  return path.empty() || path.front() == '/' ? path : dir + path;
+}
+
+std::string quote(const std::string& s) {  // for the shell: '...' with ' escaped
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+struct SummaryRow {
+  const char* quantity;
+  const char* symbol;
+  double value;
+  const char* unit;
+};
+
+std::vector<SummaryRow> summary_rows(const analysis::CompressionSetup& s,
+                                     const analysis::HertzFit& f) {
+  return {{"Size", "d", s.diameter_mm, "mm"},
+          {"Flattened roughness", "RMS_f", s.rms_f_mm, "mm"},
+          {"Poisson ratio", "nu", s.poisson_ratio, ""},
+          {"Platen Young's modulus", "E_p", s.platen_modulus_MPa, "MPa"},
+          {"Platen Poisson ratio", "nu_p", s.platen_poisson_ratio, ""},
+          {"Contacts in series", "n", static_cast<double>(s.contacts), ""},
+          {"Young's modulus", "E", f.youngs_modulus_MPa, "MPa"},
+          {"Equivalent Young's modulus", "E*", f.e_star_MPa, "MPa"},
+          {"Relative radius", "R", f.radius_mm, "mm"},
+          {"Hertzian constant", "K", f.hertz_constant, "MPa mm^0.5"},
+          {"Hertzian threshold", "N_GT", f.n_gt_N, "N"},
+          {"Plastic offset of the curve", "delta_p", f.plastic_offset_mm, "mm"},
+          {"Plastic displacement per contact", "delta_pm", f.delta_pm_mm, "mm"},
+          {"Surface hardness", "H", f.hardness_MPa, "MPa"},
+          {"Hardness over modulus squared", "(H/E)^2", f.h_over_e_squared, ""},
+          {"Crushing load (largest load)", "N_max", f.n_max_N, "N"},
+          {"Samples fitted", "n_fit", static_cast<double>(f.n_used), ""},
+          {"RMS residual", "rms", f.rms_residual_N, "N"},
+          {"Coefficient of determination", "R^2", f.r_squared, ""}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  dealii::ParameterHandler prm;
+  declare(prm);
+  std::string prm_file;
+  for (int a = 1; a < argc; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--print-parameters") {
+      dem::print_parameter_reference(prm, std::cout);
+      return 0;
+    } else if (arg == "--help" || arg == "-h") {
+      std::cout << "usage: characterize [file.prm] | --print-parameters\n";
+      return 0;
+    } else if (!arg.empty() && arg[0] == '-') {
+      std::cerr << "characterize: error: unknown option '" << arg << "'\n";
+      return 2;
+    } else {
+      prm_file = arg;
+    }
+  }
+  try {
+    if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
+    const std::string where = prm_file.empty() ? std::string("defaults") : prm_file;
+    const std::string dir =
+        prm_file.find('/') == std::string::npos ? "" : prm_file.substr(0, prm_file.rfind('/') + 1);
+
+    analysis::CompressionSetup setup;
+    prm.enter_subsection("Specimen");
+    setup.diameter_mm = prm.get_double("diameter") * 1e3;
+    setup.rms_f_mm = prm.get_double("flattened roughness") * 1e3;
+    setup.poisson_ratio = prm.get_double("Poisson's ratio");
+    prm.leave_subsection();
+    prm.enter_subsection("Platen");
+    setup.platen_modulus_MPa = prm.get_double("Young's modulus") * 1e-6;
+    setup.platen_poisson_ratio = prm.get_double("Poisson's ratio");
+    prm.leave_subsection();
+    prm.enter_subsection("Test");
+    const std::string source = prm.get("source");
+    const std::string curve_file = from_prm_dir(dir, prm.get("curve file"));
+    setup.contacts = static_cast<int>(prm.get_integer("contacts"));
+    prm.leave_subsection();
+    dem::PlatenCompressionConfig vt;
+    vt.radius = 0.5e-3 * setup.diameter_mm;
+    prm.enter_subsection("Virtual test");
+    vt.particle.youngs_modulus = prm.get_double("Young's modulus");
+    vt.particle.poisson_ratio = setup.poisson_ratio;
+    vt.particle.density = prm.get_double("density");
+    vt.particle.restitution = prm.get_double("restitution");
+    vt.platen.restitution = vt.particle.restitution;
+    vt.gap = prm.get_double("gap");
+    vt.approach = prm.get_double("approach");
+    vt.speed = prm.get_double("platen speed");
+    vt.time_step = prm.get_double("time step");
+    vt.record_every = static_cast<std::size_t>(prm.get_integer("record interval"));
+    prm.leave_subsection();
+    vt.platen.youngs_modulus = setup.platen_modulus_MPa * 1e6;
+    vt.platen.poisson_ratio = setup.platen_poisson_ratio;
+    prm.enter_subsection("Shape");
+    const std::string shape_file = from_prm_dir(dir, prm.get("table"));
+    prm.leave_subsection();
+    prm.enter_subsection("Output");
+    const std::string folder = prm.get("folder");
+    const bool overwrite = prm.get_bool("overwrite");
+    const bool plot = prm.get_bool("plot");
+    prm.leave_subsection();
+    if (source == "lab" && curve_file.empty())
+      throw dem::InputError(where +
+                            ": Test/curve file is empty; a lab run needs a load-displacement CSV");
+    if (source == "lab" && !std::ifstream(curve_file))
+      throw dem::InputError(where + ": Test/curve file = '" + curve_file + "': no such file");
+    try {
+      setup.validate();
+    } catch (const analysis::InputError& e) {
+      throw dem::InputError(where + ": " + e.what());
+    }
+
+    // Everything is read and checked (the curve, the fit, the shape table) before any output.
+    analysis::LoadCurve curve;
+    if (source == "lab") {
+      curve = analysis::read_load_curve_csv(curve_file);
+    } else {
+      for (const auto& s : dem::run_platen_compression(vt)) {
+        curve.displacement_mm.push_back(s.approach_m * 1e3);
+        curve.load_N.push_back(s.load_N);
+      }
+    }
+    const analysis::HertzFit fit = analysis::fit_hertz(curve, setup);
+    std::vector<analysis::ShapeMeasurement> shapes;
+    if (!shape_file.empty()) shapes = analysis::read_shape_table(shape_file);
+
+    dem::prepare_output_folder(folder, overwrite);
+    dem::write_resolved_parameters(prm, folder + "/parameters.prm");
+    if (source == "virtual") {
+      std::ofstream out(folder + "/curve.csv");
+      out << "# DEM virtual compression: E " << vt.particle.youngs_modulus * 1e-6 << " MPa, nu "
+          << vt.particle.poisson_ratio << ", d " << setup.diameter_mm << " mm, platen E "
+          << setup.platen_modulus_MPa << " MPa, nu " << setup.platen_poisson_ratio << "\n"
+          << "displacement_mm,load_N\n"
+          << std::setprecision(10);
+      for (std::size_t i = 0; i < curve.load_N.size(); ++i)
+        out << curve.displacement_mm[i] << "," << curve.load_N[i] << "\n";
+    }
+    {
+      std::ofstream out(folder + "/fit.csv");
+      out << "displacement_mm,load_N,load_fit_N,fitted\n" << std::setprecision(10);
+      std::size_t peak = 0;
+      for (std::size_t i = 0; i < curve.load_N.size(); ++i)
+        if (curve.load_N[i] > curve.load_N[peak]) peak = i;
+      for (std::size_t i = 0; i < curve.load_N.size(); ++i) {
+        const double d = curve.displacement_mm[i];
+        const bool used = i <= peak && curve.load_N[i] > fit.n_gt_N;
+        out << d << "," << curve.load_N[i] << "," << analysis::hertz_load(fit, setup.contacts, d)
+            << "," << (used ? 1 : 0) << "\n";
+      }
+    }
+    const auto rows = summary_rows(setup, fit);
+    {
+      std::ofstream out(folder + "/fit_summary.csv");
+      out << "quantity,symbol,value,unit\n" << std::setprecision(10);
+      for (const auto& r : rows)
+        out << r.quantity << "," << r.symbol << "," << r.value << "," << r.unit << "\n";
+    }
+    std::cout << "characterize: "
+              << (source == "lab" ? curve_file : std::string("DEM virtual test")) << ", "
+              << curve.load_N.size() << " samples; Hertz fit above N_GT (" << fit.iterations
+              << " threshold updates)\n";
+    for (const auto& r : rows)
+      std::cout << "  " << std::left << std::setw(34) << r.quantity << std::setw(9) << r.symbol
+                << std::setprecision(6) << r.value << (*r.unit ? " " : "") << r.unit << "\n";
+    if (source == "virtual")
+      std::cout << "characterize: input E " << vt.particle.youngs_modulus * 1e-6 << " MPa, fitted "
+                << fit.youngs_modulus_MPa << " MPa (" << std::showpos << std::setprecision(3)
+                << 100.0 * (fit.youngs_modulus_MPa / (vt.particle.youngs_modulus * 1e-6) - 1.0)
+                << std::noshowpos
+                << " %); the offset is the two initial gaps, so H is no "
+                   "material property here\n";
+
+    if (!shapes.empty()) {
+      std::ofstream out(folder + "/shape.csv");
+      out << "table,material,nominal_diameter_mm,specimen,d1_mm,d2_mm,d3_mm,aspect_ratio,"
+             "sphericity,"
+             "circularity_12,circularity_13,circularity_23,circularity_mean\n"
+          << std::setprecision(6);
+      for (const auto& m : shapes) {
+        const auto s = analysis::shape_descriptors(m.d_mm[0], m.d_mm[1], m.d_mm[2]);
+        out << m.table << "," << m.material << "," << m.nominal_mm << "," << m.specimen << ","
+            << m.d_mm[0] << "," << m.d_mm[1] << "," << m.d_mm[2] << "," << s.aspect_ratio << ","
+            << s.sphericity << "," << s.circularity[0] << "," << s.circularity[1] << ","
+            << s.circularity[2] << "," << s.circularity_mean << "\n";
+      }
+      std::cout << "characterize: shape descriptors of " << shapes.size() << " particles in "
+                << folder << "/shape.csv\n";
+    }
+    if (plot) {
+      const std::string cmd =
+          "/usr/bin/python3 " + quote(std::string(GB_SOURCE_DIR) + "/scripts/plot_hertz_fit.py") +
+          " " + quote(folder + "/fit.csv") + " --summary " + quote(folder + "/fit_summary.csv") +
+          " --out " + quote(folder + "/hertz_fit.png");
+      if (std::system(cmd.c_str()) != 0)
+        std::cerr << "characterize: warning: the plot was not written (" << cmd << ")\n";
+    }
+    std::cout << "characterize: done; " << folder << "/fit.csv, " << folder << "/fit_summary.csv"
+              << (plot ? ", " + folder + "/hertz_fit.png" : std::string()) << std::endl;
+  } catch (const dem::InputError& e) {
+    std::cerr << "characterize: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const analysis::InputError& e) {
+    std::cerr << "characterize: error: " << e.what() << std::endl;
+    return 2;
+  } catch (const dem::SimulationError& e) {
+    std::cerr << "characterize: simulation failed: " << e.what() << std::endl;
+    return 3;
+  } catch (const std::exception& e) {
+    std::cerr << "characterize: error: " << e.what() << std::endl;
+    return 1;
+  }
+  return 0;
+}
