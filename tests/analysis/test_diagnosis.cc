@@ -1,0 +1,231 @@
+// Sim-to-real gap diagnosis (analysis/diagnosis*.h): features against analytic curves, input
+// errors, calibration of a known signature, and the blind harness on an analytic model whose
+// hidden effects are known exactly.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+
+#include "analysis/diagnosis.h"
+#include "analysis/diagnosis_run.h"
+
+namespace {
+using namespace analysis;
+namespace fs = std::filesystem;
+
+std::string temp_dir(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("gb_diagnosis_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+std::string write(const std::string& dir, const std::string& name, const std::string& text) {
+  const std::string p = dir + "/" + name;
+  std::ofstream(p) << text;
+  return p;
+}
+
+// Piecewise-linear stress: slope k up to the peak P at x_p, then straight down to R at x_end.
+// Vertical: straight down by c to x_c, then up at rate r.
+struct Shape {
+  double k = 100, P = 30, xp = 0.6, R = 24, c = 0.05, xc = 0.2, r = 0.2, x_end = 2.0;
+};
+ShearCurve shape_curve(const Shape& s, std::size_t n = 401) {
+  ShearCurve c;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = s.x_end * static_cast<double>(i) / (n - 1);
+    const double xk = s.P / s.k;  // stress reaches P at P / k, flat until x_p
+    double tau = x < xk ? s.k * x : (x < s.xp ? s.P : s.P + (s.R - s.P) * (x - s.xp) / (s.x_end - s.xp));
+    const double v = x < s.xc ? -s.c * x / s.xc : -s.c + s.r * (x - s.xc);
+    c.displacement_mm.push_back(x);
+    c.shear_stress_kPa.push_back(tau);
+    c.vertical_mm.push_back(v);
+  }
+  return c;
+}
+
+double feature(const std::vector<double>& v, const std::string& name) {
+  const auto& n = curve_feature_names();
+  return v[static_cast<std::size_t>(std::find(n.begin(), n.end(), name) - n.begin())];
+}
+
+TEST(DiagnosisFeatures, PiecewiseLinearCurveGivesItsOwnParameters) {
+  Shape s;
+  FeatureSettings fs;
+  fs.stiffness_window_mm = 0.2;
+  fs.residual_window_mm = 0.2;
+  fs.dilation_window_mm = 0.5;
+  fs.smoothing_mm = 0.0;  // exact features of the samples
+  const auto f = curve_feature_values(shape_curve(s), fs);
+  EXPECT_NEAR(feature(f, "initial_stiffness"), s.k, 1e-9 * s.k);
+  EXPECT_NEAR(feature(f, "peak"), s.P, 1e-9);
+  EXPECT_NEAR(feature(f, "displacement_at_peak"), s.P / s.k, 5e-3 + 1e-9);  // first sample at the plateau
+  EXPECT_NEAR(feature(f, "softening_drop"), s.P - s.R, 1e-9);
+  EXPECT_NEAR(feature(f, "residual"), s.R + 0.5 * (s.P - s.R) * 0.2 / 1.4, 0.02);  // mean of a straight line
+  EXPECT_NEAR(feature(f, "max_contraction"), s.c, 1e-9);
+  EXPECT_NEAR(feature(f, "displacement_at_max_contraction"), s.xc, 1e-9);
+  EXPECT_NEAR(feature(f, "max_dilation_rate"), s.r, 1e-9);
+  EXPECT_NEAR(feature(f, "total_dilation"), s.r * (s.x_end - s.xc), 1e-9);
+  // Softening slope: the whole post-peak curve is not one straight line (plateau then drop);
+  // over the drop alone it is (R - P) / (x_end - x_p).
+  Shape sharp = s;
+  sharp.xp = s.P / s.k;
+  const auto g = curve_feature_values(shape_curve(sharp), fs);
+  EXPECT_NEAR(feature(g, "softening_slope"), (s.R - s.P) / (s.x_end - sharp.xp), 1e-6);
+}
+
+TEST(DiagnosisFeatures, CurveShorterThanTheWindowsIsRefused) {
+  Shape s;
+  s.x_end = 0.1;
+  EXPECT_THROW(curve_feature_values(shape_curve(s), FeatureSettings{}), InputError);
+}
+
+TEST(DiagnosisLab, BadCurvesGetMessagesNamingFileAndProblem) {
+  const std::string d = temp_dir("bad");
+  const std::string good = "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,normal_stress_kPa\n"
+                           "0,0,0,50\n0.1,5,-0.01,50\n0.2,9,-0.02,50\n";
+  auto expect_error = [&](const std::vector<std::string>& files, const std::vector<double>& s, const std::string& what) {
+    try {
+      read_lab_groups(files, s);
+      FAIL() << "no error for " << what;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_error({write(d, "missing.csv", "shear_displacement_mm,vertical_displacement_mm\n0,0\n1,1\n")}, {50},
+               "missing.csv: missing column 'shear_stress_kPa'");
+  expect_error({write(d, "text.csv", "shear_displacement_mm,shear_stress_kPa\n0,0\n0.1,abc\n")}, {50}, "text.csv");
+  expect_error({write(d, "back.csv", "shear_displacement_mm,shear_stress_kPa\n0,0\n0.2,1\n0.1,2\n")}, {50}, "back.csv");
+  expect_error({write(d, "flat.csv", "shear_displacement_mm,shear_stress_kPa\n0,0\n0.2,1\n0.2,2\n")}, {50},
+               "does not increase");
+  const std::string a = write(d, "a.csv", good);
+  std::string other = good;
+  for (std::size_t p; (p = other.find(",50\n")) != std::string::npos;) other.replace(p, 4, ",100\n");
+  const std::string b = write(d, "b.csv", other);
+  expect_error({a, b}, {50}, "b.csv: normal_stress_kPa averages 100 kPa, but 50 kPa is declared");
+  const auto groups = read_lab_groups({a, b}, {50, 100});
+  ASSERT_EQ(groups.size(), 2u);
+  EXPECT_EQ(groups[1].normal_stress_kPa, 100);
+}
+
+TEST(DiagnosisEffects, LibraryErrorsNameFileLineAndRule) {
+  const std::string d = temp_dir("lib");
+  auto expect_error = [&](const std::string& text, const std::string& what) {
+    const std::string f = write(d, "e.lib", text);
+    try {
+      read_effect_library(f);
+      FAIL() << "no error for " << what;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_error("effect a\n parameter = X/y\n prior = -0.1, 0.5\n bounds = 0, 10\nend\n",
+               "line 1: effect a: prior -0.1, 0.5 lies outside the physical bounds 0, 10 of X/y");
+  expect_error("effect a\n parameter = X/y\n prior = 0, 5\n scale = log\nend\n", "log-scale prior needs a positive low end");
+  expect_error("effect a\n parameter = X/y\n prior = 1, 5\n colour = red\nend\n", "line 4: unknown key 'colour'");
+  expect_error("effect a\n prior = 1, 5\nend\n", "effect a: no 'parameter'");
+  const std::string ok = write(d, "ok.lib", "effect a\n parameter = X/y\n prior = 1, 5\n set X/on = true\nend\n");
+  const auto lib = read_effect_library(ok);
+  ASSERT_EQ(lib.size(), 1u);
+  EXPECT_EQ(lib[0].settings.size(), 1u);
+  try {
+    select_effects(lib, {"cap_tlit"}, "run.prm: Diagnosis/effects");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown effect 'cap_tlit'. known: a"), std::string::npos) << e.what();
+  }
+  // The shipped library reads.
+  EXPECT_GE(read_effect_library(std::string(GB_SOURCE_DIR) + "/scenarios/diagnose/effects.lib").size(), 8u);
+}
+
+TEST(DiagnosisCalibration, RecoversTheMagnitudeOfALinearSignature) {
+  Effect e;
+  e.name = "lin";
+  e.prior_low = 1.0;
+  e.prior_high = 100.0;
+  e.log_scale = true;
+  EffectScan scan;
+  scan.effect = &e;
+  for (double u : {0.0, 1.0 / 3, 2.0 / 3, 1.0}) {
+    scan.magnitudes.push_back(e.from_unit(u));
+    scan.features.push_back({{"peak @ 50 kPa", 20 + 10 * u}, {"residual @ 50 kPa", 18.0}});
+  }
+  Target peak{50, "peak", 25.0, 1.0, 3, "replicates"}, res{50, "residual", 18.0, 1.0, 3, "replicates"};
+  const std::vector<Target> t{peak, res};
+  const GapReport before = gaps(t, {{"peak @ 50 kPa", 20.0}, {"residual @ 50 kPa", 18.0}});
+  const auto c = calibrate(scan, t, before);
+  ASSERT_TRUE(c);
+  EXPECT_NEAR(e.to_unit(c->magnitude), 0.5, 0.003);  // 10 at u = 0.5 of 1..100 on log scale
+  // chi2 = (10 du)^2 / (1 + 1/3) <= 1: |du| <= 0.115
+  EXPECT_NEAR(e.to_unit(c->high) - e.to_unit(c->magnitude), std::sqrt(4.0 / 3.0) / 10, 0.005);
+  EXPECT_NEAR(c->after.overall, 0.0, 0.02);
+  EXPECT_FALSE(c->flat);
+}
+
+// An analytic "simulation": each effect moves one or two shape parameters by a known amount,
+// and each seed shifts the specimen a little (a realisation).
+class AnalyticRunner : public SimulationRunner {
+ public:
+  std::vector<std::optional<ShearCurve>> run(const std::vector<RunSpec>& runs) override {
+    std::vector<std::optional<ShearCurve>> out;
+    for (const RunSpec& r : runs) {
+      Shape s;
+      std::mt19937_64 g(r.seed);
+      std::normal_distribution<double> n(0.0, 1.0);
+      s.P += 0.3 * n(g), s.k += 3 * n(g), s.c += 0.002 * n(g), s.r += 0.005 * n(g), s.R += 0.3 * n(g);
+      for (const auto& [p, v] : r.settings) {
+        const double m = std::stod(v);
+        if (p == "Cap/tilt stiffness") s.r -= 0.1 * (1 - std::log10(m));  // 0.1 .. 10 -> r 0.2 .. 0.0
+        if (p == "Material plate/friction") s.P += 10 * m, s.R += 10 * m;
+        if (p == "Box/lateral") s.k /= (1 + 3 * m);
+        if (p == "Preparation/friction") s.c += 0.1 * m, s.P -= 4 * m;
+      }
+      out.push_back(shape_curve(s, 201));
+    }
+    return out;
+  }
+};
+
+Effect make_effect(const std::string& name, const std::string& param, double lo, double hi, bool log) {
+  Effect e;
+  e.name = name;
+  e.parameter = param;
+  e.prior_low = lo;
+  e.prior_high = hi;
+  e.log_scale = log;
+  return e;
+}
+
+TEST(DiagnosisBlind, AnalyticModelEffectsAreIdentified) {
+  DiagnosisSetup base;
+  base.effects = {make_effect("tilt", "Cap/tilt stiffness", 0.1, 1.0, true),
+                  make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                  make_effect("lateral", "Box/lateral", 0.1, 1.0, false),
+                  make_effect("looser", "Preparation/friction", 0.2, 1.0, false)};
+  base.grid_points = 5;
+  base.features.stiffness_window_mm = 0.1;
+  base.features.residual_window_mm = 0.2;
+  base.features.dilation_window_mm = 0.3;
+  base.features.smoothing_mm = 0.02;
+  BlindSettings b;
+  b.cases = 10;  // each effect twice, "none" twice
+  b.replicates = 4;
+  b.noise.stress_kPa = 0.1;
+  b.noise.vertical_mm = 0.001;
+  AnalyticRunner runner;
+  auto cases = draw_blind_cases(base.effects, b);
+  ASSERT_EQ(cases.size(), 10u);
+  std::ostringstream log;
+  const BlindScores s = run_blind(cases, base, b, runner, temp_dir("blind"), log);
+  EXPECT_EQ(s.effect_cases, 8u);
+  EXPECT_EQ(s.none_cases, 2u);
+  EXPECT_GE(s.top1(), 0.8) << blind_table_markdown(cases, s);
+  EXPECT_LE(s.false_rate(), 0.5) << blind_table_markdown(cases, s);
+  EXPECT_LT(s.median_magnitude_error, 0.15) << blind_table_markdown(cases, s);
+}
+
+}  // namespace
