@@ -77,17 +77,60 @@ void RigidBody::set_servo(int k, const ServoSettings& s) {
   if (!(s.max_speed > 0.0)) throw InputError("rigid body '" + name_ + "': servo speed limit must be positive");
   mode_.at(k) = DofMode::servo;
   servo_.at(k) = s;
+  integral_.at(k) = 0.0;
+}
+
+void RigidBody::set_servo_frame(int k, double stiffness, double damping) {
+  if (k < 0 || k > 2 || mode_.at(k) != DofMode::servo)
+    throw InputError("rigid body '" + name_ + "': a series frame spring needs a servo-controlled translation");
+  if (!(stiffness >= 0.0) || !(damping >= 0.0))
+    throw InputError("rigid body '" + name_ + "': frame spring stiffness and damping must be >= 0");
+  if (stiffness > 0.0 && !(mass_ > 0.0))
+    throw InputError("rigid body '" + name_ + "': a series frame spring needs a positive mass");
+  frame_k_[k] = stiffness;
+  frame_c_[k] = damping;
+}
+
+double RigidBody::frame_force(int k) const {
+  const Vec3 x = position_;
+  return frame_k_.at(k) * ((k == 0 ? x.x : (k == 1 ? x.y : x.z)) - actuator_[k]);
+}
+
+void RigidBody::drive(Simulation& sim, int k, double v) {
+  set_prescribed(k, v);
+  if (k < 3) comp(velocity_, k) = v;
+  else comp(omega_, k - 3) = v;
+  apply_kinematics(sim);
+}
+
+void RigidBody::restore_motion(const Vec3& position, const Vec3& velocity) {
+  position_ = position;
+  velocity_ = velocity;
 }
 
 void RigidBody::set_spring(int k, double stiffness, double damping) {
-  if (k < 3 || k > 5) throw InputError("rigid body '" + name_ + "': springs are for rotations only");
-  if (!(inertia_[k - 3] > 0.0))
-    throw InputError("rigid body '" + name_ + "': a rotational spring needs a positive inertia");
+  if (k < 0 || k > 5) throw InputError("rigid body '" + name_ + "': degree of freedom " + std::to_string(k) + " is not 0..5");
+  if (k < 3 ? !(mass_ > 0.0) : !(inertia_[k - 3] > 0.0))
+    throw InputError("rigid body '" + name_ + "': a spring needs a positive mass / inertia");
   if (!(stiffness >= 0.0) || !(damping >= 0.0))
-    throw InputError("rigid body '" + name_ + "': rotational spring stiffness and damping must be >= 0");
+    throw InputError("rigid body '" + name_ + "': spring stiffness and damping must be >= 0");
   mode_.at(k) = DofMode::spring;
-  spring_k_[k - 3] = stiffness;
-  spring_c_[k - 3] = damping;
+  if (k < 3) {
+    tspring_k_[k] = stiffness;
+    tspring_c_[k] = damping;
+  } else {
+    spring_k_[k - 3] = stiffness;
+    spring_c_[k - 3] = damping;
+  }
+}
+
+double RigidBody::servo_speed(int k, double err, double resistance) {
+  // Proportional-integral: the integral is frozen while the speed limit holds.
+  const ServoSettings& s = servo_[k];
+  const double ki = s.integral_steps > 0.0 ? 1.0 / s.integral_steps : 0.0;
+  const double trial = s.gain_factor * (err + integral_[k] + ki * err) / resistance;
+  if (std::fabs(trial) < s.max_speed) integral_[k] += ki * err;
+  return std::clamp(s.gain_factor * (err + integral_[k]) / resistance, -s.max_speed, s.max_speed);
 }
 
 void RigidBody::update(Simulation& sim, bool advance) {
@@ -126,21 +169,40 @@ void RigidBody::update(Simulation& sim, bool advance) {
     switch (mode_[k]) {
       case DofMode::prescribed: v = prescribed_[k]; break;
       case DofMode::free: v += dt * (comp(force_, k) + applied_[k]) / mass_; break;
-      case DofMode::spring: break;  // rotations only (set_spring)
+      case DofMode::spring: {
+        // Spring and dashpot taken implicitly (stable for any stiffness and damping):
+        // m (v' - v) / dt = F - k u' - c v', u' = u + v' dt (u: displacement since construction).
+        const double kk = tspring_k_[k], cc = tspring_c_[k];
+        const double u = comp(position_, k) - (k == 0 ? start_.x : (k == 1 ? start_.y : start_.z));
+        v = (mass_ * v + dt * (comp(force_, k) + applied_[k] - kk * u)) / (mass_ + dt * (cc + kk * dt));
+        break;
+      }
       case DofMode::servo: {
+        const ServoSettings& s = servo_[k];
+        if (frame_k_[k] > 0.0) {
+          // Servo through a series spring k_f and dashpot c_f (a compliant loading frame):
+          // the actuator moves at v_a = g (F_f - F_target), F_f = k_f (x - x_a) the force the
+          // frame's load cell reads, with g = alpha / (k_f dt): the rule of the direct servo,
+          // F_f responding to v_a through k_f dt at once (alpha of the error per step, so the
+          // servo is as fast as without the frame and only the frame's compliance differs).
+          // The body follows implicitly, the dashpot on its velocity relative to the actuator:
+          // m (v' - v) / dt = F - k_f (x + v' dt - x_a') - c_f (v' - v_a), x_a' = x_a + v_a dt.
+          const double kf = frame_k_[k], cf = frame_c_[k];
+          const double x = comp(position_, k);
+          const double va = servo_speed(k, kf * (x - actuator_[k]) - s.target_force, kf * dt);
+          actuator_[k] += va * dt;
+          v = (mass_ * v + dt * (comp(force_, k) + applied_[k] - kf * (x - actuator_[k]) + cf * va)) /
+              (mass_ + dt * (cf + kf * dt));
+          break;
+        }
         // Velocity servo: v = g (F - F_target) with g = alpha / (K dt + C), K and C the
         // contacts' stiffness and damping (the force error would vanish in one step for
         // alpha = 1; C keeps the loop stable where the force responds to the velocity), and
         // |v| <= v_max.
-        // Proportional-integral: the integral is frozen while the speed limit holds.
-        const ServoSettings& s = servo_[k];
         const double err = comp(force_, k) - s.target_force;
         const double resistance = stiffness_ * dt + damping_;
         if (resistance > 0.0) {
-          const double ki = s.integral_steps > 0.0 ? 1.0 / s.integral_steps : 0.0;
-          const double trial = s.gain_factor * (err + integral_[k] + ki * err) / resistance;
-          if (std::fabs(trial) < s.max_speed) integral_[k] += ki * err;
-          v = std::clamp(s.gain_factor * (err + integral_[k]) / resistance, -s.max_speed, s.max_speed);
+          v = servo_speed(k, err, resistance);
         } else {
           integral_[k] = 0.0;
           v = err > 0.0 ? s.max_speed : (err < 0.0 ? -s.max_speed : 0.0);

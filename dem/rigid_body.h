@@ -1,9 +1,10 @@
 #pragma once
 // A rigid body that carries walls (and fixed "glued" particles): the top cap, or the moving
 // lower half of the shear box. Six degrees of freedom; each is prescribed (a set velocity,
-// zero to hold it), free (driven by the particle loads and an applied load), or, for
-// translations, under servo control to a target force, or, for rotations, held by a
-// rotational spring with viscous damping (a tilting top cap on a compliant mounting).
+// zero to hold it), free (driven by the particle loads and an applied load), held by a
+// spring with viscous damping (a tilting top cap on a compliant mounting, a box half held
+// by a compliant load cell), or, for translations, under servo control to a target force,
+// either directly or through a spring in series (a compliant loading frame).
 #include <array>
 #include <cstdint>
 #include <string>
@@ -54,10 +55,35 @@ class RigidBody {
   // DOF k: 0..2 translation along x, y, z; 3..5 rotation about x, y, z (body reference).
   void set_prescribed(int k, double velocity);
   void set_free(int k, double applied_load);  // applied force (N) or moment (N m)
+  // Starts a servo loop (with an empty integral).
   void set_servo(int k, const ServoSettings& s);
   // Rotation k (3..5) resists its angle with moment -stiffness * angle - damping * rate
-  // (N m / rad, N m s / rad) besides the particles' moment; needs a positive inertia.
+  // (N m / rad, N m s / rad), translation k (0..2) its displacement since construction with
+  // force -stiffness * u - damping * velocity (N/m, N s/m), besides the particles' load and
+  // the applied load (set_applied); needs a positive inertia / mass. The spring and dashpot
+  // are integrated implicitly (stable for any stiffness and damping).
   void set_spring(int k, double stiffness, double damping);
+  // Applied load of a free or spring DOF (N or N m), e.g. the load another body hands on.
+  void set_applied(int k, double load) { applied_.at(k) = load; }
+  // Puts a spring (N/m) and a dashpot (N s/m) in series between the servo of translation k and
+  // the body (a compliant loading frame): the servo then moves an actuator so that the spring
+  // force stiffness (x - x_a) holds the target force, and the DOF moves under the particles'
+  // load, the applied load and the spring and dashpot (the dashpot on the velocity relative to
+  // the actuator), integrated implicitly. Stiffness 0: the servo moves the body directly.
+  // Needs a positive mass. The actuator is placed with set_actuator.
+  void set_servo_frame(int k, double stiffness, double damping);
+  double servo_frame_stiffness(int k) const { return frame_k_.at(k); }
+  // Actuator position x_a of translation k (m, world coordinates), and the spring force
+  // stiffness (x - x_a) the load cell of the frame reads (N).
+  double actuator(int k) const { return actuator_.at(k); }
+  void set_actuator(int k, double position) { actuator_.at(k) = position; }
+  double frame_force(int k) const;
+  // Prescribes DOF k at velocity v from the coming step on (the current velocity too, handed
+  // to the walls at once): a DOF that follows another body's motion.
+  void drive(Simulation& sim, int k, double velocity);
+  // Sets position and velocity of the reference point without touching the walls (restoring
+  // the state of a body kept outside a simulation's checkpoint).
+  void restore_motion(const Vec3& position, const Vec3& velocity);
   DofMode mode(int k) const { return mode_.at(k); }
   ServoSettings& servo(int k) { return servo_.at(k); }
 
@@ -85,6 +111,9 @@ class RigidBody {
   // Moves the body (and what it carries) instantly to a new reference position, at rest.
   void move_to(Simulation& sim, const Vec3& position);
 
+  // save / load: checkpoint format 2 holds the rotational springs but not the translational
+  // springs, the series spring of a servo nor the actuator position: whoever sets those
+  // applies them again after load (DirectShear keeps them in its own checkpoint state).
   void save(std::ostream& out) const;
   // format: checkpoint format (1 lacks the springs and angles).
   void load(std::istream& in, int format = 2);
@@ -101,6 +130,9 @@ class RigidBody {
   std::array<ServoSettings, 6> servo_{};
   std::array<double, 3> spring_k_{}, spring_c_{};  // rotational springs (N m/rad, N m s/rad)
   Vec3 angle_;                                      // integrated rotation (rad)
+  std::array<double, 3> tspring_k_{}, tspring_c_{};  // translational springs (N/m, N s/m)
+  std::array<double, 3> frame_k_{}, frame_c_{};      // servo series springs (N/m, N s/m)
+  std::array<double, 3> actuator_{};                 // servo actuator positions (m)
   std::array<double, 3> integral_{};  // servo error sums (N)
   std::vector<std::size_t> walls_;
   std::vector<std::vector<Vec3>> body_vertices_;  // mesh vertices in body coordinates
@@ -108,6 +140,9 @@ class RigidBody {
   std::uint8_t particle_tag_ = 0;
   Vec3 force_, moment_;
   double stiffness_ = 0.0, damping_ = 0.0;
+
+  // PI servo speed for the force error err of DOF k with the loop's resistance (N s/m).
+  double servo_speed(int k, double err, double resistance);
 };
 
 }  // namespace dem

@@ -164,7 +164,8 @@ TEST(RigidBody, SpringMountedCapTiltsByMomentOverStiffness) {
   cap->set_servo(2, servo);
   cap->set_spring(4, k, 0.05);  // damping near critical for the spring and the contact
   const std::size_t b = sim.add_body(std::move(cap));
-  EXPECT_THROW(sim.body(b).set_spring(2, k, 0.0), InputError) << "springs are for rotations";
+  EXPECT_THROW(sim.body(b).set_spring(4, -k, 0.0), InputError) << "a negative stiffness is refused";
+  EXPECT_THROW(sim.body(b).set_spring(6, k, 0.0), InputError) << "there are six degrees of freedom";
   sim.run(40000);
   double theta = 0.0, fz = 0.0;
   const int n = 2000;
@@ -179,4 +180,30 @@ TEST(RigidBody, SpringMountedCapTiltsByMomentOverStiffness) {
               expected, 100.0 * (theta / expected - 1.0), fz);
   EXPECT_NEAR(theta, expected, 0.02 * std::fabs(expected)) << "tilt M / k";
   EXPECT_NEAR(sim.body(b).angles().x, 0.0, 1e-12) << "no moment about x, prescribed zero";
+}
+
+// A translational spring and dashpot (a box half on a compliant load cell): under a constant
+// applied load F the body settles at u = F / k; the implicit spring-dashpot stays stable at a
+// time step far above the explicit limit 2 / omega.
+TEST(RigidBody, TranslationalSpringSettlesAtLoadOverStiffness) {
+  for (const double dt : {1e-5, 1e-2}) {
+    MaterialTable mt;
+    mt.add(soft("grain", 0.3));
+    ParticleData p;
+    p.add(0, {0.0, 0.0, 1.0}, 1e-3, 2500, 0);  // far from the body
+    SimulationSettings s;
+    s.dt = dt;
+    s.gravity = {0, 0, 0};
+    Simulation sim(std::move(p), std::move(mt), s);
+    const double m = 2.0, k = 1e6, force = 30.0;
+    auto body = std::make_unique<RigidBody>("box", Vec3{0, 0, 0.5}, m, Vec3{});
+    body->set_spring(0, k, 2.0 * std::sqrt(k * m));  // critical damping
+    body->set_applied(0, force);
+    const std::size_t b = sim.add_body(std::move(body));
+    const double omega = std::sqrt(k / m);
+    sim.run(static_cast<std::size_t>(std::ceil(40.0 / omega / dt)) + 200);
+    EXPECT_NEAR(sim.body(b).displacement().x, force / k, 1e-6 * force / k) << "dt = " << dt;
+    EXPECT_EQ(sim.body(b).displacement().y, 0.0);
+    EXPECT_LT(std::fabs(sim.body(b).velocity().x), 1e-9);
+  }
 }
