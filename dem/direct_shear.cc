@@ -24,6 +24,12 @@ void require(bool ok, const std::string& what) {
   if (!ok) throw InputError(what);
 }
 
+std::string num(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
+}
+
 // Volume under the plate's particle-facing surface above its base plane (m3): the sum over
 // the surface's facing triangles of height times projected area (the mesh is a height field).
 double projection_volume(const PlateGeometry& g) {
@@ -52,6 +58,8 @@ std::string DirectShearState::serialise() const {
   o << std::setprecision(17) << phase << ' ' << phase_start_time << ' ' << shear_start_x << ' '
     << next_record << ' ' << next_frame << ' ' << next_profile << ' ' << initial_void_ratio << ' '
     << cap_start_z;
+  if (has_upper_box) o << " upper_box " << upper_box_x << ' ' << upper_box_v;
+  if (has_actuator) o << " actuator " << actuator_z;
   return o.str();
 }
 
@@ -61,6 +69,21 @@ DirectShearState DirectShearState::parse(const std::string& s) {
   in >> st.phase >> st.phase_start_time >> st.shear_start_x >> st.next_record >> st.next_frame >>
       st.next_profile >> st.initial_void_ratio >> st.cap_start_z;
   if (!in) throw InputError("checkpoint: the direct shear state is unreadable");
+  // Optional records (absent in checkpoints of runs without loading-frame compliance); an
+  // add-on's state, if any, follows them.
+  std::string tag;
+  while (in >> tag) {
+    if (tag == "upper_box") {
+      in >> st.upper_box_x >> st.upper_box_v;
+      st.has_upper_box = true;
+    } else if (tag == "actuator") {
+      in >> st.actuator_z;
+      st.has_actuator = true;
+    } else {
+      break;
+    }
+    if (!in) throw InputError("checkpoint: the direct shear state's '" + tag + "' record is unreadable");
+  }
   return st;
 }
 
@@ -88,7 +111,34 @@ DirectShear::DirectShear(const DirectShearConfig& c) : cfg_(c) {
   require(cfg_.target_void_ratio == 0.0 || cfg_.target_void_ratio >= kRandomCloseVoidRatio,
           "Preparation/target void ratio = " + std::to_string(cfg_.target_void_ratio) +
               " is below the random close packing of spheres (e = 0.5625); allowed: 0 (none) or >= 0.5625");
+  require(cfg_.ring_lateral_stiffness >= 0.0,
+          "Box/ring lateral stiffness = " + num(cfg_.ring_lateral_stiffness) +
+              " N/m is not allowed: it must be >= 0 (0: the upper box is held rigidly)");
+  require(cfg_.upper_box_mass > 0.0, "Box/upper box mass = " + num(cfg_.upper_box_mass) + " kg is not allowed: it must be > 0");
+  require(cfg_.frame_stiffness >= 0.0, "Cap/frame stiffness = " + num(cfg_.frame_stiffness) +
+                                           " N/m is not allowed: it must be >= 0 (0: the servo moves the cap directly)");
   build_box();
+  check_frame();
+  if (cfg_.ring_lateral_stiffness > 0.0) sim_->add_step_hook([this](Simulation& s) { step_upper_box(s); });
+}
+
+void DirectShear::check_frame() const {
+  // The frame springs are integrated implicitly, which is stable for any stiffness; a time step
+  // above the explicit limit dt < 2 / omega, omega = sqrt(k / m), would still not resolve
+  // the frame's oscillation (the implicit step damps it away), so such input is refused: a
+  // frame that stiff is rigid for the specimen (use 0).
+  const double dt = sim_->dt();
+  auto check = [&](double k, double m, const std::string& what, const std::string& mass_name) {
+    if (!(k > 0.0)) return;
+    const double omega = std::sqrt(k / m);  // natural frequency of the spring-mass (rad/s)
+    require(dt * omega < 2.0, what + " = " + num(k) + " N/m with a moving mass of " + num(m) + " kg (" + mass_name +
+                                  ") gives omega = sqrt(k/m) = " + num(omega) + " rad/s: the time step " + num(dt) +
+                                  " s must be below 2/omega = " + num(2.0 / omega) +
+                                  " s (lower the stiffness, raise the mass, or set 0 for a rigid frame)");
+  };
+  check(cfg_.ring_lateral_stiffness, cfg_.upper_box_mass + cfg_.cap_mass, "Box/ring lateral stiffness",
+        "Box/upper box mass + Cap/mass");
+  check(cfg_.frame_stiffness, cfg_.cap_mass, "Cap/frame stiffness", "Cap/mass");
 }
 
 void DirectShear::build_box() {
@@ -209,6 +259,11 @@ void DirectShear::build_box() {
   cap->attach_particles(kCapTag);
   b_lower_ = sim_->add_body(std::move(lower));
   b_cap_ = sim_->add_body(std::move(cap));
+  // Upper box: the upper ring (and, through the cap, the cap's lateral load), on the load
+  // cell's spring along x while shearing with Box/ring lateral stiffness > 0. It moves as a
+  // whole with the cap, whose mass it includes.
+  upper_ = std::make_unique<RigidBody>("upper_box", Vec3{0, 0, 0}, cfg_.upper_box_mass + cfg_.cap_mass, Vec3{});
+  upper_->attach_wall(*sim_, w_upper_);
   z_bottom_face_ = 0.0;
 }
 
@@ -243,6 +298,13 @@ double DirectShear::shear_force() const {
   return sim_->wall(w_upper_).force().x + sim_->body(b_cap_).force().x;
 }
 
+double DirectShear::upper_box_displacement() const { return upper_->displacement().x; }
+
+double DirectShear::frame_compression() const {
+  const RigidBody& cap = sim_->body(b_cap_);
+  return cap.servo_frame_stiffness(2) > 0.0 ? cap.position().z - cap.actuator(2) : 0.0;
+}
+
 double DirectShear::corrected_area() const {
   return overlap_area(cfg_.diameter, shear_displacement()) * area_ / (0.25 * kPi * cfg_.diameter * cfg_.diameter);
 }
@@ -257,6 +319,7 @@ double DirectShear::inertial_number() const {
 void DirectShear::check_containment() const {
   const ParticleData& p = sim_->particles();
   const Vec3 lower = sim_->body(b_lower_).position();
+  const double upper = upper_->position().x;
   const double r_box = 0.5 * cfg_.diameter, tol = d_max_;
   const bool capped = state_.phase >= kPhaseConsolidate;
   std::size_t out = 0;
@@ -266,7 +329,7 @@ void DirectShear::check_containment() const {
     const Vec3 x = p.position(i);
     const double split = 0.5 * cfg_.height;
     // Below the split plane particles belong to the lower ring, above it to the upper one.
-    const double cx = x.z < split ? lower.x : 0.0, cy = x.z < split ? lower.y : 0.0;
+    const double cx = x.z < split ? lower.x : upper, cy = x.z < split ? lower.y : 0.0;
     bool outside = std::hypot(x.x - cx, x.y - cy) > r_box + tol && std::hypot(x.x - lower.x, x.y - lower.y) > r_box + tol;
     outside = outside || x.z < z_bottom_face_ - tol || (capped && x.z > cap_height() + tol);
     if (outside) {
@@ -323,13 +386,70 @@ void DirectShear::start_shear(std::ostream& log) {
   state_.next_frame = 0.0;
   sim.body(b_lower_).set_prescribed(0, cfg_.shear_velocity);
   sim.body(b_lower_).apply_kinematics(sim);
+  start_frame();
   log << "direct_shear: consolidated at " << normal_stress() * 1e-3 << " kPa, void ratio "
       << state_.initial_void_ratio << "; shearing at " << cfg_.shear_velocity << " m/s to "
       << cfg_.shear_displacement * 1e3 << " mm" << std::endl;
+  if (cfg_.ring_lateral_stiffness > 0.0 || cfg_.frame_stiffness > 0.0)
+    log << "direct_shear: compliant loading frame: lateral " << cfg_.ring_lateral_stiffness << " N/m, vertical "
+        << cfg_.frame_stiffness << " N/m" << std::endl;
+}
+
+void DirectShear::start_frame() {
+  // Both springs act from the start of shearing: during preparation the servo holds the cap
+  // directly (in equilibrium a frame spring moves only the actuator, not the specimen), so one
+  // specimen can be sheared with and without compliance from the same state.
+  const double kl = cfg_.ring_lateral_stiffness, kv = cfg_.frame_stiffness;
+  // Critical damping of a spring-mass: c = 2 sqrt(k m).
+  if (kl > 0.0) upper_->set_spring(0, kl, 2.0 * std::sqrt(kl * (cfg_.upper_box_mass + cfg_.cap_mass)));
+  if (kv > 0.0) {
+    RigidBody& cap = sim_->body(b_cap_);
+    const ServoSettings s = cap.servo(2);
+    cap.set_servo(2, s);  // a new loop: the integral restarts
+    cap.set_servo_frame(2, kv, 2.0 * std::sqrt(kv * cfg_.cap_mass));
+    // The actuator starts where the spring carries the particles' present load (no jump):
+    // k (z_cap - z_actuator) = F.
+    cap.set_actuator(2, cap.position().z - cap.force().z / kv);
+  }
+}
+
+void DirectShear::restore_frame() {
+  if (state_.phase < kPhaseShear) return;
+  const double kl = cfg_.ring_lateral_stiffness, kv = cfg_.frame_stiffness;
+  require(state_.has_upper_box == (kl > 0.0),
+          std::string("checkpoint: it was written ") + (kl > 0.0 ? "without" : "with") +
+              " a lateral frame spring (Box/ring lateral stiffness), unlike this run");
+  require(state_.has_actuator == (kv > 0.0), std::string("checkpoint: it was written ") + (kv > 0.0 ? "without" : "with") +
+                                                 " a vertical frame spring (Cap/frame stiffness), unlike this run");
+  if (kl > 0.0) {
+    upper_->set_spring(0, kl, 2.0 * std::sqrt(kl * (cfg_.upper_box_mass + cfg_.cap_mass)));
+    upper_->restore_motion({state_.upper_box_x, 0, 0}, {state_.upper_box_v, 0, 0});
+  }
+  if (kv > 0.0) {
+    RigidBody& cap = sim_->body(b_cap_);
+    cap.set_servo_frame(2, kv, 2.0 * std::sqrt(kv * cfg_.cap_mass));
+    cap.set_actuator(2, state_.actuator_z);
+  }
+}
+
+void DirectShear::step_upper_box(Simulation& sim) {
+  if (state_.phase < kPhaseShear) return;
+  // The cap sits in the upper ring: its lateral load goes to the upper box, whose x motion it
+  // follows.
+  RigidBody& cap = sim.body(b_cap_);
+  upper_->set_applied(0, cap.force().x);
+  upper_->update(sim, true);
+  cap.drive(sim, 0, upper_->velocity().x);
 }
 
 std::string DirectShear::checkpoint_extra() const {
-  std::string s = state_.serialise();
+  DirectShearState st = state_;
+  st.has_upper_box = st.phase >= kPhaseShear && cfg_.ring_lateral_stiffness > 0.0;
+  st.upper_box_x = upper_->position().x;
+  st.upper_box_v = upper_->velocity().x;
+  st.has_actuator = st.phase >= kPhaseShear && cfg_.frame_stiffness > 0.0;
+  st.actuator_z = sim_->body(b_cap_).actuator(2);
+  std::string s = st.serialise();
   if (add_on_) s += "\n@add-on\n" + add_on_->save_state();
   return s;
 }
@@ -346,6 +466,11 @@ void DirectShear::apply_checkpoint_extra(const std::string& extra) {
 
 void DirectShear::load_checkpoint(const std::string& path) {
   apply_checkpoint_extra(sim_->load_checkpoint(path));
+  try {
+    restore_frame();
+  } catch (const InputError& e) {
+    throw InputError("'" + path + "': " + e.what());
+  }
 }
 
 void DirectShear::set_cap_tilt() {
@@ -367,6 +492,12 @@ void DirectShear::load_specimen(const std::string& path) {
     for (int j = 0; j < n; ++j) mu[i * n + j] = sim.materials().pair(i, j).friction;
   const std::string extra = sim.load_checkpoint(path);
   state_ = DirectShearState::parse(extra);  // a specimen is taken without add-on state
+  // The frame springs start with the shear (start_shear); a specimen that is already being
+  // sheared would carry the motion of the frame it was sheared with.
+  const bool frame = cfg_.ring_lateral_stiffness > 0.0 || cfg_.frame_stiffness > 0.0;
+  require(state_.phase < kPhaseShear || (!frame && !state_.has_upper_box && !state_.has_actuator),
+          "Checkpoint/specimen = '" + path + "' was written while shearing; with a compliant loading frame " +
+              "(Box/ring lateral stiffness, Cap/frame stiffness) take the specimen.ckpt written before shearing");
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) sim.set_pair_friction(i, j, mu[i * n + j]);
   set_normal_stress(cfg_.normal_stress);
@@ -409,6 +540,10 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
       cols.push_back("ms" + std::to_string(k + 1) + "_" + q);
   if (add_on_)
     for (const std::string& c : add_on_->csv_columns()) cols.push_back(c);
+  // Loading-frame compliance: columns at the end, only where used.
+  const bool lateral = cfg_.ring_lateral_stiffness > 0.0, vertical = cfg_.frame_stiffness > 0.0;
+  if (lateral) cols.push_back("upper_box_displacement_mm");
+  if (vertical) cols.push_back("frame_compression_mm");
   if (add_on_)
     vtk.set_extra_frame_writer([this](const std::string& f, const std::string& stem, std::size_t k) {
       return add_on_->write_frame(f, stem, k);
@@ -443,6 +578,8 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
     }
     if (add_on_)
       for (double v : add_on_->csv_values()) row.push_back(v);
+    if (lateral) row.push_back(upper_box_displacement() * 1e3);
+    if (vertical) row.push_back(frame_compression() * 1e3);
     csv->row(row);
     csv->flush();
   };

@@ -24,6 +24,16 @@ struct DirectShearConfig {
   double ring_gap = 0.0;           // opening between the rings
   double ring_wall = 10e-3;        // radial wall thickness of the rings
   double cap_clearance = 0.25e-3;  // radial clearance between cap plate and upper ring
+  // Loading-frame compliance, acting while shearing (0: rigid, the baseline).
+  // Lateral: the upper ring and the cap are held along x by a spring to the frame (the load
+  // cell and its mounting) instead of rigidly; the upper box (mass upper_box_mass + cap_mass)
+  // is a spring-mass-dashpot DOF with critical damping 2 sqrt(k m).
+  double ring_lateral_stiffness = 0.0;  // N/m
+  double upper_box_mass = 1.0;          // kg, upper ring and its frame parts (the cap's is added)
+  // Vertical: a spring in series between the servo's actuator and the cap; the servo holds the
+  // spring force at the target and the cap moves under the particles, the spring and a dashpot
+  // 2 sqrt(k cap_mass) (critical).
+  double frame_stiffness = 0.0;         // N/m
   std::string top_plate = "N", bottom_plate = "N";
   PlateSpec plate_defaults;        // rib sizes, sawtooth, F balls, STL (type ignored)
   // Particles.
@@ -92,6 +102,11 @@ struct DirectShearState {
   std::size_t next_profile = 0;
   double initial_void_ratio = 0.0;
   double cap_start_z = 0.0;
+  // Loading-frame compliance while shearing (written only when used, so that runs without it
+  // keep their checkpoint text): upper box x position and velocity, cap actuator position.
+  bool has_upper_box = false, has_actuator = false;
+  double upper_box_x = 0.0, upper_box_v = 0.0;  // m, m/s
+  double actuator_z = 0.0;                      // m
   std::string serialise() const;
   static DirectShearState parse(const std::string& s);
 };
@@ -102,6 +117,9 @@ class DirectShear {
   // parameter on bad input (plate that does not fit, particles that do not fit the cloud
   // cylinder, negative velocity, ...).
   explicit DirectShear(const DirectShearConfig& c);
+  // The simulation's step hook refers to this object.
+  DirectShear(const DirectShear&) = delete;
+  DirectShear& operator=(const DirectShear&) = delete;
 
   Simulation& simulation() { return *sim_; }
   const Simulation& simulation() const { return *sim_; }
@@ -136,6 +154,13 @@ class DirectShear {
   double shear_displacement() const;  // lower ring displacement since shearing began (m)
   double normal_stress() const;     // force of the particles on the cap / area (Pa)
   double shear_force() const;       // x-force on upper ring + cap (N)
+  // Displacement of the upper box along x since shearing began (m; 0 with a rigid frame).
+  double upper_box_displacement() const;
+  // Compression z_cap - z_actuator of the vertical frame spring (m; 0 with a rigid frame).
+  double frame_compression() const;
+  // The upper box (upper ring, spring-mounted along x) when Box/ring lateral stiffness > 0;
+  // it is not one of simulation()'s bodies (its state is kept in DirectShearState).
+  const RigidBody& upper_box() const { return *upper_; }
   double corrected_area() const;    // ASTM D3080 overlap area of the two halves (m2)
   double inertial_number() const;   // I = gamma_dot d50 sqrt(rho / sigma_n)
   std::size_t n_mobile() const { return n_mobile_; }
@@ -159,6 +184,10 @@ class DirectShear {
   std::string checkpoint_extra() const;
   void apply_checkpoint_extra(const std::string& extra);
   void set_cap_tilt();
+  void check_frame() const;
+  void start_frame();
+  void restore_frame();
+  void step_upper_box(Simulation& sim);
   void write_profile(const std::string& folder, std::size_t k) const;
 
   DirectShearConfig cfg_;
@@ -168,6 +197,7 @@ class DirectShear {
   double area_ = 0.0, z_bottom_face_ = 0.0, projection_volume_ = 0.0;
   std::size_t w_bottom_ = 0, w_lower_ = 0, w_upper_ = 0, w_column_ = 0, w_cap_ = 0;
   std::size_t b_lower_ = 0, b_cap_ = 0;
+  std::unique_ptr<RigidBody> upper_;  // upper box: driven by a step hook, outside the checkpoint
   int m_particle_ = 0, m_box_ = 0, m_plate_ = 0;
   std::size_t n_mobile_ = 0;
   double d50_ = 0.0, d_max_ = 0.0;

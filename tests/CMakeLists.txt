@@ -81,6 +81,10 @@ if(TARGET direct_shear)
                --no-folder ds_target_too_dense_out -- ${DS} ${GB_IN}/ds_target_too_dense.prm)
   gb_bad_input(ds_restart_without_checkpoint "--restart: no checkpoint '.*checkpoint.ckpt'"
                -- ${DS} ${GB_IN}/ds_negative_velocity.prm --restart)
+  gb_bad_input(ds_negative_lateral_stiffness "Box/ring lateral stiffness = -100000 N/m is not allowed: it must be >= 0"
+               --no-folder ds_negative_lateral_stiffness_out -- ${DS} ${GB_IN}/ds_negative_lateral_stiffness.prm)
+  gb_bad_input(ds_frame_too_stiff "Cap/frame stiffness = 1e.20 N/m .*the time step .* s must be below 2/omega"
+               --no-folder ds_frame_too_stiff_out -- ${DS} ${GB_IN}/ds_frame_too_stiff.prm)
 
   # The quick scenario as a regression test with tolerance bands (a few minutes).
   file(WRITE ${GB_TEST_WORK}/ds_regression.prm

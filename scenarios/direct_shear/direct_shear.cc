@@ -53,6 +53,13 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("specimen height", "0.03175", P::Double(1e-4, 10), "Specimen height H; the rings split at H/2 (m).");
   prm.declare_entry("ring gap", "0", P::Double(0, 1), "Opening between the two rings (m).");
   prm.declare_entry("cap clearance", "0.00025", P::Double(0, 0.01), "Radial clearance between cap plate and ring (m).");
+  prm.declare_entry("ring lateral stiffness", "0", P::Double(),
+                    "Lateral stiffness of the load cell and its mounting that hold the upper ring and the cap "
+                    "along x while shearing (N/m, >= 0; 0: held rigidly). Under the shear force F the upper box "
+                    "moves u = F / k along +x; critically damped (docs/user_guide.md).");
+  prm.declare_entry("upper box mass", "1.0", P::Double(1e-6, 1e6),
+                    "Mass of the upper ring and the frame parts moving with it (kg; the cap's mass is added); "
+                    "used with ring lateral stiffness > 0.");
   prm.leave_subsection();
   prm.enter_subsection("Plates");
   prm.declare_entry("top", "N", P::Anything(), "Top plate: N, R1.5, R4.8, T1.5, T4.8, S, F or STL.");
@@ -100,6 +107,11 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("tilt damping", "0", P::Double(0, 1e12), "Rotational damping per axis (N m s/rad; tilt = spring).");
   prm.declare_entry("mass", "0.5", P::Double(1e-6, 1e3), "Cap mass (kg); the tilt inertia is that of a disc of the cap's diameter.");
   prm.declare_entry("thickness", "0.01", P::Double(1e-4, 1), "Cap thickness for the tilt inertia (m).");
+  prm.declare_entry("frame stiffness", "0", P::Double(),
+                    "Vertical stiffness of the loading frame between the servo actuator and the cap while "
+                    "shearing (N/m, >= 0; 0: the servo moves the cap directly). The servo holds the spring "
+                    "force at the target; the cap (Cap/mass) moves under the particles and the spring, "
+                    "critically damped (docs/user_guide.md).");
   prm.leave_subsection();
   prm.enter_subsection("Boundary");
   prm.declare_entry("model", "rigid", P::Selection("rigid|compliant"),
@@ -148,6 +160,8 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.height = prm.get_double("specimen height");
   c.ring_gap = prm.get_double("ring gap");
   c.cap_clearance = prm.get_double("cap clearance");
+  c.ring_lateral_stiffness = prm.get_double("ring lateral stiffness");
+  c.upper_box_mass = prm.get_double("upper box mass");
   prm.leave_subsection();
   prm.enter_subsection("Plates");
   c.top_plate = prm.get("top");
@@ -192,6 +206,7 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.cap_tilt_damping = prm.get_double("tilt damping");
   c.cap_mass = prm.get_double("mass");
   c.cap_thickness = prm.get_double("thickness");
+  c.frame_stiffness = prm.get_double("frame stiffness");
   prm.leave_subsection();
   return c;
 }

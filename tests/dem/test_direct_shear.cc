@@ -1,12 +1,18 @@
-// DirectShear set-up: a prepared specimen sheared with another boundary friction.
+// DirectShear set-up: a prepared specimen sheared with another boundary friction; the
+// compliant loading frame.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include <unistd.h>
 
 #include "dem/direct_shear.h"
+#include "dem/errors.h"
+#include "dem/parameters.h"
 
 using namespace dem;
 
@@ -57,4 +63,205 @@ TEST(DirectShearSpecimen, LoadTakesTheNewBoundaryFriction) {
   EXPECT_NEAR(m.pair(mp, mb).friction, 0.176, 1e-12);
   EXPECT_NEAR(m.pair(mp, mp).friction, b.particle.friction, 1e-12);
   EXPECT_DOUBLE_EQ(second.config().normal_stress, 100e3);
+}
+
+// Loading-frame compliance. One small specimen (soft grains, for a ten times larger time
+// step) is prepared per test process and sheared with and without the frame springs.
+namespace {
+DirectShearConfig frame_box() {
+  DirectShearConfig c;
+  c.diameter = 12e-3;
+  c.height = 6e-3;
+  c.n_particles = 200;
+  c.cloud_height_factor = 1.5;
+  c.measurement_radius = 0.0;
+  c.profile_at.clear();
+  for (Material* m : {&c.particle, &c.box, &c.plate}) m->youngs_modulus = 5.46e8;
+  c.preparation_friction = 0.0;
+  c.settle_time_max = 0.08;
+  c.settle_kinetic_energy = 1e-10;
+  c.consolidation_time = 0.004;
+  c.servo_max_speed = 0.1;
+  c.shear_velocity = 0.02;
+  c.shear_displacement = 0.3e-3;
+  c.record_interval = 0.05e-3;
+  c.frame_interval = 1.0;
+  c.cap_mass = 0.05;
+  c.upper_box_mass = 0.05;
+  return c;
+}
+
+OutputParameters quiet_output() {
+  OutputParameters o;
+  o.vtk_interval = 1e9;
+  o.write_contacts = false;
+  o.progress_interval = 0.0;
+  return o;
+}
+
+class DirectShearFrame : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    root_ = (std::filesystem::temp_directory_path() / ("gb_frame_" + std::to_string(getpid()))).string();
+    std::filesystem::create_directories(root_ + "/prep");
+    DirectShearConfig c = frame_box();
+    c.shear_displacement = c.record_interval;  // stop right after consolidation
+    DirectShear prep(c);
+    std::ostringstream log;
+    ASSERT_TRUE(prep.run(root_ + "/prep", quiet_output(), 0.0, nullptr, log, false)) << log.str();
+  }
+  static void TearDownTestSuite() { std::filesystem::remove_all(root_); }
+  static std::string specimen() { return root_ + "/prep/specimen.ckpt"; }
+  // Shears the specimen with configuration c to c.shear_displacement in folder `name`.
+  static void shear(DirectShear& t, const std::string& name) {
+    t.load_specimen(specimen());
+    std::filesystem::create_directories(root_ + "/" + name);
+    std::ostringstream log;
+    ASSERT_TRUE(t.run(root_ + "/" + name, quiet_output(), 0.0, nullptr, log, false)) << log.str();
+  }
+  static std::string root_;
+};
+std::string DirectShearFrame::root_;
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+}  // namespace
+
+// A spring-mounted upper box: under the shear force F it moves u = F / k along +x. In steady
+// shearing the time means agree within 2 % (the mass and dashpot terms average out).
+TEST_F(DirectShearFrame, UpperBoxMovesByShearForceOverStiffness) {
+  DirectShearConfig c = frame_box();
+  c.ring_lateral_stiffness = 1e6;  // N/m
+  DirectShear t(c);
+  shear(t, "lateral");
+  Simulation& sim = t.simulation();
+  const int n = 4000;
+  double u = 0.0, f = 0.0;
+  for (int i = 0; i < n; ++i) {
+    sim.step();
+    u += t.upper_box_displacement() / n;
+    f += t.shear_force() / n;
+  }
+  const double expected = f / c.ring_lateral_stiffness;
+  std::printf("[ measured ] lateral frame spring: upper box %.4e m, F/k %.4e m (%.3f %%), F = %.4f N\n", u,
+              expected, 100.0 * (u / expected - 1.0), f);
+  EXPECT_GT(f, 0.0) << "the particles push the upper box along +x";
+  EXPECT_NEAR(u, expected, 0.02 * expected);
+  EXPECT_DOUBLE_EQ(sim.body(t.cap_body()).position().x, t.upper_box().position().x)
+      << "the cap moves with the upper box";
+  const std::string csv = read_text(root_ + "/lateral/shear.csv");
+  EXPECT_NE(csv.find("cap_tilt_y_rad,upper_box_displacement_mm\n"), std::string::npos)
+      << "the upper box column comes last";
+}
+
+// A spring in series between the servo's actuator and the cap: the servo still holds sigma_n
+// within 2 %, and the spring's compression is the particles' force over k_v within 2 %.
+TEST_F(DirectShearFrame, ServoHoldsNormalStressThroughFrameSpring) {
+  DirectShearConfig c = frame_box();
+  c.frame_stiffness = 1e6;  // N/m
+  DirectShear t(c);
+  shear(t, "vertical");
+  Simulation& sim = t.simulation();
+  const int n = 4000;
+  double sigma = 0.0, comp = 0.0, fz = 0.0;
+  for (int i = 0; i < n; ++i) {
+    sim.step();
+    sigma += t.normal_stress() / n;
+    comp += t.frame_compression() / n;
+    fz += sim.body(t.cap_body()).force().z / n;
+  }
+  const double expected = fz / c.frame_stiffness;
+  std::printf("[ measured ] vertical frame spring: sigma_n %.3f kPa (target %.1f, %.3f %%), compression "
+              "%.4e m, F/k %.4e m (%.3f %%)\n", sigma * 1e-3, c.normal_stress * 1e-3,
+              100.0 * (sigma / c.normal_stress - 1.0), comp, expected, 100.0 * (comp / expected - 1.0));
+  EXPECT_NEAR(sigma, c.normal_stress, 0.02 * c.normal_stress);
+  EXPECT_NEAR(comp, expected, 0.02 * expected);
+  EXPECT_NEAR(comp, c.normal_stress * t.area() / c.frame_stiffness, 0.02 * expected);
+  EXPECT_EQ(sim.body(t.cap_body()).mode(2), DofMode::servo);
+  const std::string csv = read_text(root_ + "/vertical/shear.csv");
+  EXPECT_NE(csv.find("cap_tilt_y_rad,frame_compression_mm\n"), std::string::npos);
+}
+
+// Zero stiffness is the rigid frame of before: the upper ring and the cap stay at x = 0, the
+// cap is servo-controlled directly, the CSV has the old columns only and the checkpoint state
+// has the old eight fields.
+TEST_F(DirectShearFrame, ZeroStiffnessIsTheRigidFrame) {
+  DirectShearConfig c = frame_box();
+  DirectShear t(c);
+  shear(t, "rigid");
+  EXPECT_EQ(t.upper_box_displacement(), 0.0);
+  EXPECT_EQ(t.frame_compression(), 0.0);
+  EXPECT_EQ(t.simulation().body(t.cap_body()).position().x, 0.0);
+  EXPECT_EQ(t.simulation().body(t.cap_body()).servo_frame_stiffness(2), 0.0);
+  const std::string csv = read_text(root_ + "/rigid/shear.csv");
+  EXPECT_NE(csv.find("cap_tilt_y_rad\n"), std::string::npos);
+  EXPECT_EQ(csv.find("upper_box"), std::string::npos);
+  EXPECT_EQ(csv.find("frame_compression"), std::string::npos);
+  std::istringstream fields(t.state().serialise());
+  int count = 0;
+  for (std::string w; fields >> w;) ++count;
+  EXPECT_EQ(count, 8);
+}
+
+// With both frame springs, a run restored from its checkpoint continues bit for bit (the
+// upper box and the actuator are kept in the direct shear state); an older checkpoint state
+// without the records still parses.
+TEST_F(DirectShearFrame, CheckpointRestoresFrameState) {
+  DirectShearConfig c = frame_box();
+  c.ring_lateral_stiffness = 1e6;
+  c.frame_stiffness = 1e6;
+  c.shear_displacement = 0.1e-3;
+  DirectShear a(c);
+  shear(a, "restart");
+  DirectShear b(c);
+  b.load_checkpoint(root_ + "/restart/checkpoint.ckpt");
+  for (int i = 0; i < 500; ++i) {
+    a.simulation().step();
+    b.simulation().step();
+  }
+  EXPECT_EQ(a.shear_force(), b.shear_force());
+  EXPECT_EQ(a.normal_stress(), b.normal_stress());
+  EXPECT_EQ(a.upper_box_displacement(), b.upper_box_displacement());
+  EXPECT_EQ(a.frame_compression(), b.frame_compression());
+  EXPECT_GT(a.upper_box_displacement(), 0.0);
+
+  // A checkpoint of the rigid frame does not restore into a compliant run.
+  DirectShearConfig r = c;
+  r.ring_lateral_stiffness = 0.0;
+  DirectShear rigid(r);
+  EXPECT_THROW(rigid.load_checkpoint(root_ + "/restart/checkpoint.ckpt"), InputError);
+
+  const DirectShearState old = DirectShearState::parse("2 0.5 0.001 0.0001 0.001 0 0.7 0.006\n@add-on\nx");
+  EXPECT_FALSE(old.has_upper_box);
+  EXPECT_FALSE(old.has_actuator);
+  EXPECT_DOUBLE_EQ(old.cap_start_z, 0.006);
+}
+
+// Negative stiffness and a frame too stiff for the time step are refused, naming the parameter.
+TEST(DirectShearFrameInput, BadStiffnessNamesTheParameter) {
+  auto message = [](const DirectShearConfig& c) {
+    try {
+      DirectShear t(c);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  DirectShearConfig c = small_box();
+  c.ring_lateral_stiffness = -1.0;
+  EXPECT_NE(message(c).find("Box/ring lateral stiffness = -1 N/m is not allowed"), std::string::npos) << message(c);
+  c = small_box();
+  c.frame_stiffness = -5e5;
+  EXPECT_NE(message(c).find("Cap/frame stiffness = -500000 N/m is not allowed"), std::string::npos) << message(c);
+  c = small_box();
+  c.frame_stiffness = 1e20;
+  EXPECT_NE(message(c).find("Cap/frame stiffness = 1e+20 N/m"), std::string::npos) << message(c);
+  EXPECT_NE(message(c).find("must be below 2/omega"), std::string::npos) << message(c);
+  c = small_box();
+  c.ring_lateral_stiffness = 1e6;
+  EXPECT_EQ(message(c), "");
 }
