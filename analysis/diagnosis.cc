@@ -199,7 +199,7 @@ std::vector<LabGroup> read_lab_groups(const std::vector<std::string>& files, con
       const double m = mean_of(ns.shear_stress_kPa);
       if (std::abs(m - s) > 0.05 * s)
         throw InputError(f + ": normal_stress_kPa averages " + fmt(m) + " kPa, but " + fmt(s) +
-                         " kPa is declared for it (more than 5 % apart)");
+                         " kPa is declared for it (more than 5 % apart; replicates must share one normal stress)");
     }
     auto g = std::find_if(groups.begin(), groups.end(),
                           [&](const LabGroup& x) { return std::abs(x.normal_stress_kPa - s) <= 1e-9 * s; });

@@ -254,3 +254,49 @@ if(TARGET direct_shear)
     set_tests_properties(material_card.${name} PROPERTIES LABELS scenario PASS_REGULAR_EXPRESSION "dt = ${dt} s")
   endforeach()
 endif()
+
+# Sim-to-real gap diagnosis: bad input, the small blind set (every effect once and a no-effect
+# case at reduced size; prints its scores), and the shipped example with its report and plots.
+if(TARGET diagnose)
+  set(DG $<TARGET_FILE:diagnose>)
+  set(DGI ${GB_IN}/diagnose)
+  gb_bad_input(diag_missing_column "missing_column\\.csv: missing column 'shear_stress_kPa'"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/missing_column.prm)
+  gb_bad_input(diag_non_numeric "non_numeric\\.csv.*line 4.*twenty"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/non_numeric.prm)
+  gb_bad_input(diag_backwards "backwards\\.csv.*(decreas|does not increase)"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/backwards.prm)
+  gb_bad_input(diag_mismatched_stress "at_100\\.csv: normal_stress_kPa averages 100 kPa, but 50 kPa is declared"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/mismatched.prm)
+  gb_bad_input(diag_unknown_effect "Diagnosis/effects: unknown effect 'cap_tlit'. known: cap_tilt"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/unknown_effect.prm)
+  gb_bad_input(diag_prior_out_of_bounds "bad_prior\\.lib: line 1: effect plate_friction: prior -0\\.2, 0\\.5 lies outside the physical bounds 0, 10"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_prior.prm)
+
+  set(DGS ${PROJECT_SOURCE_DIR}/scenarios/diagnose)
+  file(WRITE ${GB_TEST_WORK}/diagnose_blind_small.prm
+       "include ${DGS}/blind_small.prm\n"
+       "subsection Diagnosis\n  set baseline = ${DGS}/blind_tiny.prm\n  set effect library = ${DGS}/effects.lib\n"
+       "  set cache folder = ${GB_TEST_WORK}/diagnose_cache\nend\n"
+       "subsection Output\n  set folder = diagnose_blind_small\n  set overwrite = true\nend\n")
+  add_test(NAME diagnose.blind_small
+           COMMAND ${DG} ${GB_TEST_WORK}/diagnose_blind_small.prm --blind --require-false-rate 0
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(diagnose.blind_small PROPERTIES LABELS "scenario;slow" TIMEOUT 1200 RUN_SERIAL TRUE)
+  # The shipped example (its baseline and effect runs are the blind set's, from the cache).
+  set(DGX ${PROJECT_SOURCE_DIR}/data/diagnosis_example)
+  file(WRITE ${GB_TEST_WORK}/diagnose_example.prm
+       "include ${DGS}/example_curves.prm\n"
+       "subsection Diagnosis\n  set baseline = ${DGS}/blind_tiny.prm\n  set effect library = ${DGS}/effects.lib\n"
+       "  set cache folder = ${GB_TEST_WORK}/diagnose_cache\nend\n"
+       "subsection Lab\n  set curves = ${DGX}/lab_1.csv, ${DGX}/lab_2.csv, ${DGX}/lab_3.csv\nend\n"
+       "subsection Output\n  set folder = diagnose_example\n  set overwrite = true\nend\n")
+  add_test(NAME diagnose.example_runs COMMAND ${DG} ${GB_TEST_WORK}/diagnose_example.prm WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(diagnose.example_runs PROPERTIES FIXTURES_SETUP diag_example DEPENDS diagnose.blind_small
+                       LABELS scenario TIMEOUT 900 RUN_SERIAL TRUE)
+  foreach(f report.md curves.png gaps.png)
+    add_test(NAME diagnose.example_writes.${f} COMMAND sh -c "test -s diagnose_example/${f}"
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    set_tests_properties(diagnose.example_writes.${f} PROPERTIES FIXTURES_REQUIRED diag_example LABELS scenario)
+  endforeach()
+endif()
