@@ -2,6 +2,7 @@
 // compliant loading frame.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -131,8 +132,10 @@ std::string read_text(const std::string& path) {
 }
 }  // namespace
 
-// A spring-mounted upper box: under the shear force F it moves u = F / k along +x. In steady
-// shearing the time means agree within 2 % (the mass and dashpot terms average out).
+// A spring-mounted upper box: under the shear force F it moves u = F / k along +x. Averaged
+// over a window, m a + c v + k u = F gives mean(u) = (mean(F) - m dv / T - c du / T) / k: the
+// mass and dashpot terms are the box's change of velocity and position over the window, which
+// do not vanish when the force drifts (their size depends on the specimen's trajectory).
 TEST_F(DirectShearFrame, UpperBoxMovesByShearForceOverStiffness) {
   DirectShearConfig c = frame_box();
   c.ring_lateral_stiffness = 1e6;  // N/m
@@ -141,12 +144,18 @@ TEST_F(DirectShearFrame, UpperBoxMovesByShearForceOverStiffness) {
   Simulation& sim = t.simulation();
   const int n = 4000;
   double u = 0.0, f = 0.0;
+  const double u0 = t.upper_box_displacement(), v0 = t.upper_box().velocity().x;
   for (int i = 0; i < n; ++i) {
     sim.step();
     u += t.upper_box_displacement() / n;
     f += t.shear_force() / n;
   }
-  const double expected = f / c.ring_lateral_stiffness;
+  const double k = c.ring_lateral_stiffness, m = c.upper_box_mass + c.cap_mass;
+  const double damping = 2.0 * std::sqrt(k * m), window = n * sim.dt();  // critical: 2 sqrt(k m)
+  const double du = t.upper_box_displacement() - u0, dv = t.upper_box().velocity().x - v0;
+  const double expected = (f - m * dv / window - damping * du / window) / k;
+  std::printf("[ measured ] lateral frame spring: mean F/k %.4e m, inertia and dashpot terms %.4e m\n", f / k,
+              expected - f / k);
   std::printf("[ measured ] lateral frame spring: upper box %.4e m, F/k %.4e m (%.3f %%), F = %.4f N\n", u,
               expected, 100.0 * (u / expected - 1.0), f);
   EXPECT_GT(f, 0.0) << "the particles push the upper box along +x";
