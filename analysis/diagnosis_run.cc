@@ -85,6 +85,15 @@ ProcessRunner::ProcessRunner(std::string executable, std::string baseline_prm, s
   fs::create_directories(cache_);
 }
 
+std::string ProcessRunner::cache_key(const std::string& text) const {
+  // The key leaves out where the baseline and the cache lie, so a moved checkout or cache
+  // folder keeps its finished runs.
+  std::string t = text;
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{cache_, "@cache"}, {baseline_, "@baseline"}})
+    for (std::size_t p = 0; (p = t.find(from, p)) != std::string::npos; p += to.size()) t.replace(p, from.size(), to);
+  return fnv1a_hex(baseline_text_ + t);
+}
+
 std::string ProcessRunner::parameter_text(const RunSpec& r, const std::string& specimen) const {
   std::ostringstream s;
   s << "# one simulation of a diagnosis (generated; the cache key is a hash of this text and the baseline's)\n"
@@ -181,7 +190,7 @@ std::vector<std::optional<ShearCurve>> ProcessRunner::run(const std::vector<RunS
     p.normal_stress_kPa = runs[k].normal_stress_kPa;
     p.settings = {{"Shear/displacement", "1e-5"}, {"Shear/record interval", "5e-6"}};
     const std::string text = parameter_text(p, "");
-    const std::string hash = fnv1a_hex(baseline_text_ + text);
+    const std::string hash = cache_key(text);
     specimen[k] = cache_ + "/" + hash + "/specimen.ckpt";
     if (seen.emplace(hash, true).second) preps.push_back({hash, text, "specimen.ckpt"});
   }
@@ -194,7 +203,7 @@ std::vector<std::optional<ShearCurve>> ProcessRunner::run(const std::vector<RunS
     if (!specimen[k].empty() && !prep_good[specimen[k]]) continue;
     const std::string text = parameter_text(runs[k], specimen[k]);
     job_of[k] = jobs.size();
-    jobs.push_back({fnv1a_hex(baseline_text_ + text), text, "shear.csv"});
+    jobs.push_back({cache_key(text), text, "shear.csv"});
   }
   const auto ok = execute(jobs, "simulations");
   std::vector<std::optional<ShearCurve>> out(runs.size());

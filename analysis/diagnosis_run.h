@@ -40,6 +40,8 @@ class ProcessRunner : public SimulationRunner {
   std::vector<std::optional<ShearCurve>> run(const std::vector<RunSpec>& runs) override;
   // The .prm text of a run (without its output folder), as hashed.
   std::string parameter_text(const RunSpec& r, const std::string& specimen) const;
+  // The cache key of a run's parameter text: a hash of it and of the baseline's text.
+  std::string cache_key(const std::string& text) const;
   std::size_t runs_started() const { return started_; }
   std::size_t runs_cached() const { return cached_; }
 

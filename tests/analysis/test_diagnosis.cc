@@ -8,6 +8,7 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <sstream>
 
 #include "analysis/diagnosis.h"
 #include "analysis/diagnosis_run.h"
@@ -164,6 +165,25 @@ TEST(DiagnosisCalibration, RecoversTheMagnitudeOfALinearSignature) {
   EXPECT_NEAR(e.to_unit(c->high) - e.to_unit(c->magnitude), std::sqrt(4.0 / 3.0) / 10, 0.005);
   EXPECT_NEAR(c->after.overall, 0.0, 0.02);
   EXPECT_FALSE(c->flat);
+}
+
+TEST(DiagnosisCache, KeyIgnoresWhereCacheAndBaselineLie) {
+  const std::string a = temp_dir("cache_a"), b = temp_dir("cache_b");
+  const std::string base_a = write(a, "base.prm", "subsection Box\n  set diameter = 0.02\nend\n");
+  const std::string base_b = write(b, "base.prm", "subsection Box\n  set diameter = 0.02\nend\n");
+  std::ostringstream log;
+  ProcessRunner ra("/bin/true", base_a, a + "/cache", 1, log), rb("/bin/true", base_b, b + "/cache", 1, log);
+  RunSpec r;
+  r.settings = {{"Cap/tilt stiffness", "0.5"}};
+  const std::string ka = ra.cache_key(ra.parameter_text(r, a + "/cache/0123/specimen.ckpt"));
+  EXPECT_EQ(ka, rb.cache_key(rb.parameter_text(r, b + "/cache/0123/specimen.ckpt")));
+  r.settings = {{"Cap/tilt stiffness", "0.6"}};
+  EXPECT_NE(ka, ra.cache_key(ra.parameter_text(r, a + "/cache/0123/specimen.ckpt")));
+  const std::string base_c = write(b, "other.prm", "subsection Box\n  set diameter = 0.03\nend\n");
+  ProcessRunner rc("/bin/true", base_c, b + "/cache", 1, log);
+  r.settings = {{"Cap/tilt stiffness", "0.5"}};
+  EXPECT_NE(ka, rc.cache_key(rc.parameter_text(r, b + "/cache/0123/specimen.ckpt")))
+      << "a changed baseline is a new run";
 }
 
 // An analytic "simulation": each effect moves one or two shape parameters by a known amount,
