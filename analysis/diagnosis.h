@@ -213,8 +213,9 @@ struct Diagnosis {
   std::vector<std::string> explanation;  // sentences from the best effect's signature
 };
 
-// Ranks calibrated effects by Akaike weights exp(-(chi2 + 2 k) / 2), k = 1 parameter per
-// effect and 0 for "no effect", and writes the verdict: the best effect, "no single effect
+// Ranks calibrated effects by Akaike-type weights exp(-(chi2 + p) / 2), p = 0 for "no effect"
+// and, per calibrated parameter, the chi-square(1) quantile exceeded with probability
+// 5 % / (number of effects) (a Bonferroni penalty), and writes the verdict: the best effect, "no single effect
 // explains it" when the best closes less than half the gap and leaves more than 2 sd overall,
 // "not identifiable: A and B are confounded" when the second has more than a third of the
 // first's weight, or "no effect needed" when the baseline is within the scatter.
