@@ -104,10 +104,9 @@ std::vector<ShapeMeasurement> read_shape_table(const std::string& path) {
     const std::string where = path + ": line " + std::to_string(line_no) + ": ";
     if (!have_header) {
       for (std::size_t c = 0; c < kN; ++c) {
-        const auto it = std::find(fields.begin(), fields.end(), std::string_view(kColumns[c]));
-        if (it == fields.end())
+        index[c] = csv::column_index(fields, kColumns[c]);
+        if (index[c] == std::string_view::npos)
           throw InputError(where + "missing column '" + kColumns[c] + "' in the header");
-        index[c] = static_cast<std::size_t>(it - fields.begin());
         needed = std::max(needed, index[c] + 1);
       }
       have_header = true;

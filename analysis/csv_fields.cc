@@ -1,11 +1,17 @@
 #include "analysis/csv_fields.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cstdio>
 #include <cmath>
 #include <system_error>
 
 namespace analysis::csv {
+
+std::size_t column_index(const std::vector<std::string_view>& header, std::string_view name) {
+  const auto it = std::find(header.begin(), header.end(), name);
+  return it == header.end() ? std::string_view::npos : static_cast<std::size_t>(it - header.begin());
+}
 
 std::string_view trim(std::string_view s) {
   const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };

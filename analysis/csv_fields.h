@@ -13,6 +13,8 @@ std::vector<std::string_view> split_fields(std::string_view line);
 // The fields of line number line_no of a CSV file (a UTF-8 byte-order mark on line 1 is
 // dropped); false for a blank line or a '#' comment.
 bool data_fields(std::string_view line, std::size_t line_no, std::vector<std::string_view>& fields);
+// Position of the column called name in a header line's fields, or npos if it has none.
+std::size_t column_index(const std::vector<std::string_view>& header, std::string_view name);
 // Parses the whole field as a finite double (a leading '+' allowed); false otherwise.
 bool parse_double(std::string_view s, double& value);
 // Shortest readable form of a number for messages ("%.10g").

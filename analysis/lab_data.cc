@@ -77,10 +77,9 @@ std::vector<LabRow> read_lab_table(const std::string& path) {
 
     if (!have_header) {
       for (std::size_t c = 0; c < kNumColumns; ++c) {
-        const auto it = std::find(fields.begin(), fields.end(), std::string_view(kColumns[c]));
-        if (it == fields.end())
+        index[c] = csv::column_index(fields, kColumns[c]);
+        if (index[c] == std::string_view::npos)
           throw InputError(where + "missing column '" + kColumns[c] + "' in the header");
-        index[c] = static_cast<std::size_t>(it - fields.begin());
       }
       header_fields = fields.size();
       have_header = true;

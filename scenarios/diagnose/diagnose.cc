@@ -288,11 +288,7 @@ int main(int argc, char** argv) {
     if (baseline.empty()) throw InputError(where + ": Diagnosis/baseline is empty; give the baseline direct_shear .prm");
     if (!fs::exists(baseline)) throw InputError(where + ": Diagnosis/baseline = '" + baseline + "': no such file");
     if (exe.empty()) exe = GB_DIRECT_SHEAR_EXE;
-    try {
-      setup.effects = select_effects(read_effect_library(library), names, where + ": Diagnosis/effects");
-    } catch (const InputError& e) {
-      throw;
-    }
+    setup.effects = select_effects(read_effect_library(library), names, where + ": Diagnosis/effects");
     prm.enter_subsection("Features");
     setup.features.stiffness_window_mm = prm.get_double("stiffness window");
     setup.features.residual_window_mm = prm.get_double("residual window");
