@@ -106,23 +106,25 @@ std::string ProcessRunner::parameter_text(const RunSpec& r, const std::string& s
   return s.str();
 }
 
-std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs, const std::string& what) {
-  std::vector<bool> ok(jobs.size(), false);
+std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
+  std::vector<bool> ok(jobs.size(), false), finished(jobs.size(), false);
   std::vector<std::size_t> todo;
   std::map<std::string, std::size_t> first;  // identical jobs run once
+  std::vector<std::size_t> same(jobs.size());
   std::size_t cached = 0;
   for (std::size_t k = 0; k < jobs.size(); ++k) {
+    same[k] = first.emplace(jobs[k].hash, k).first->second;
     if (fs::exists(cache_ + "/" + jobs[k].hash + ".done")) {
-      ok[k] = true;
+      ok[k] = finished[k] = true;
       ++cached;
-    } else if (first.emplace(jobs[k].hash, k).second) {
+    } else if (same[k] == k) {
       todo.push_back(k);
     }
   }
   cached_ += cached;
   const auto t0 = std::chrono::steady_clock::now();
   std::map<pid_t, std::size_t> running;
-  std::size_t next = 0, done = 0, failed = 0;
+  std::size_t done = 0, failed = 0;
   const std::string base_dir = fs::path(baseline_).parent_path().string();
   auto launch = [&](std::size_t k) {
     const Job& j = jobs[k];
@@ -145,8 +147,31 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs, const std
     running[pid] = k;
     ++started_;
   };
-  while (next < todo.size() || !running.empty()) {
-    while (next < todo.size() && running.size() < static_cast<std::size_t>(jobs_)) launch(todo[next++]);
+  auto progress = [&]() {
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    log_ << "diagnose: simulations " << done << "/" << todo.size() << " run" << (cached ? ", " : "")
+         << (cached ? std::to_string(cached) + " cached" : "") << (failed ? ", " + std::to_string(failed) + " failed" : "")
+         << ", " << static_cast<int>(t) << " s" << std::endl;
+  };
+  std::vector<bool> started(jobs.size(), false);
+  for (;;) {
+    // Start what may start: a job whose prerequisite failed fails without running.
+    for (const std::size_t k : todo) {
+      if (started[k] || running.size() >= static_cast<std::size_t>(jobs_)) continue;
+      const std::size_t dep = jobs[k].after == SIZE_MAX ? SIZE_MAX : same[jobs[k].after];
+      if (dep != SIZE_MAX && !finished[dep]) continue;
+      started[k] = true;
+      if (dep != SIZE_MAX && !ok[dep]) {
+        finished[k] = true;
+        ++done, ++failed;
+        log_ << "diagnose: a run was skipped: the specimen it shears failed (" << cache_ << "/" << jobs[dep].hash
+             << ".log)" << std::endl;
+        progress();
+        continue;
+      }
+      launch(k);
+    }
+    if (running.empty()) break;
     int status = 0;
     const pid_t pid = waitpid(-1, &status, 0);
     if (pid < 0) break;
@@ -161,6 +186,7 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs, const std
                              ? fs::exists(folder + "/specimen.ckpt")
                              : WIFEXITED(status) && WEXITSTATUS(status) == 0 && fs::exists(folder + "/shear.csv");
     ++done;
+    finished[k] = true;
     if (success) {
       std::ofstream(folder + ".done") << "ok\n";
       ok[k] = true;
@@ -168,21 +194,19 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs, const std
       ++failed;
       log_ << "diagnose: a run failed (" << folder << ".log: " << last_line(folder + ".log") << ")" << std::endl;
     }
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    log_ << "diagnose: " << what << " " << done << "/" << todo.size() << " run" << (cached ? ", " : "")
-         << (cached ? std::to_string(cached) + " cached" : "") << (failed ? ", " + std::to_string(failed) + " failed" : "")
-         << ", " << static_cast<int>(t) << " s" << std::endl;
+    progress();
   }
-  for (std::size_t k = 0; k < jobs.size(); ++k)
-    if (!ok[k]) ok[k] = fs::exists(cache_ + "/" + jobs[k].hash + ".done");
+  for (std::size_t k = 0; k < jobs.size(); ++k) ok[k] = ok[same[k]];
   return ok;
 }
 
 std::vector<std::optional<ShearCurve>> ProcessRunner::run(const std::vector<RunSpec>& runs) {
-  // Shared specimens: the baseline prepared per (seed, normal stress) and stopped at once.
-  std::vector<Job> preps;
-  std::vector<std::string> specimen(runs.size());
-  std::map<std::string, bool> seen;
+  // One job list: the shared specimens (the baseline prepared per seed and normal stress and
+  // stopped at once) first, then the runs that prepare their own specimen (the longest, and
+  // free to start at once), then the runs that shear a shared specimen once it exists.
+  std::vector<Job> jobs;
+  std::map<std::string, std::size_t> prep_of;
+  std::vector<std::size_t> job_of(runs.size(), SIZE_MAX), specimen_job(runs.size(), SIZE_MAX);
   for (std::size_t k = 0; k < runs.size(); ++k) {
     if (runs[k].own_preparation) continue;
     RunSpec p;
@@ -191,24 +215,23 @@ std::vector<std::optional<ShearCurve>> ProcessRunner::run(const std::vector<RunS
     p.settings = {{"Shear/displacement", "1e-5"}, {"Shear/record interval", "5e-6"}};
     const std::string text = parameter_text(p, "");
     const std::string hash = cache_key(text);
-    specimen[k] = cache_ + "/" + hash + "/specimen.ckpt";
-    if (seen.emplace(hash, true).second) preps.push_back({hash, text, "specimen.ckpt"});
+    const auto [it, fresh] = prep_of.emplace(hash, jobs.size());
+    if (fresh) jobs.push_back({hash, text, "specimen.ckpt"});
+    specimen_job[k] = it->second;
   }
-  const auto prep_ok = execute(preps, "specimens");
-  std::map<std::string, bool> prep_good;
-  for (std::size_t k = 0; k < preps.size(); ++k) prep_good[cache_ + "/" + preps[k].hash + "/specimen.ckpt"] = prep_ok[k];
-  std::vector<Job> jobs;
-  std::vector<std::size_t> job_of(runs.size(), SIZE_MAX);
-  for (std::size_t k = 0; k < runs.size(); ++k) {
-    if (!specimen[k].empty() && !prep_good[specimen[k]]) continue;
-    const std::string text = parameter_text(runs[k], specimen[k]);
-    job_of[k] = jobs.size();
-    jobs.push_back({cache_key(text), text, "shear.csv"});
-  }
-  const auto ok = execute(jobs, "simulations");
+  for (const bool own : {true, false})
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      if (runs[k].own_preparation != own) continue;
+      const std::size_t dep = specimen_job[k];
+      const std::string text =
+          parameter_text(runs[k], dep == SIZE_MAX ? "" : cache_ + "/" + jobs[dep].hash + "/specimen.ckpt");
+      job_of[k] = jobs.size();
+      jobs.push_back({cache_key(text), text, "shear.csv", dep});
+    }
+  const auto ok = execute(jobs);
   std::vector<std::optional<ShearCurve>> out(runs.size());
   for (std::size_t k = 0; k < runs.size(); ++k) {
-    if (job_of[k] == SIZE_MAX || !ok[job_of[k]]) continue;
+    if (!ok[job_of[k]]) continue;
     try {
       out[k] = read_shear_curve_csv(cache_ + "/" + jobs[job_of[k]].hash + "/shear.csv");
     } catch (const InputError& e) {

@@ -49,9 +49,11 @@ class ProcessRunner : public SimulationRunner {
   struct Job {
     std::string hash, text;
     std::string product;  // the file that marks success: shear.csv, or specimen.ckpt of a preparation
+    std::size_t after = SIZE_MAX;  // a job (the shared specimen) that must succeed first
   };
-  // Runs the jobs not yet done; returns, per job, whether it succeeded.
-  std::vector<bool> execute(const std::vector<Job>& jobs, const std::string& what);
+  // Runs the jobs not yet done, `jobs_` at a time, each once its `after` job has succeeded,
+  // in list order otherwise; returns, per job, whether it succeeded.
+  std::vector<bool> execute(const std::vector<Job>& jobs);
   std::string executable_, baseline_, baseline_text_, cache_;
   int jobs_;
   std::ostream& log_;

@@ -158,13 +158,14 @@ void CompliantBoundary::step(dem::Simulation& sim) {
 void CompliantBoundary::check_divergence(const dem::Simulation& sim, const PlateCoupling& c) const {
   const double umax = c.max_displacement();
   if (std::isfinite(umax) && umax <= s_.divergence_fraction * s_.thickness) return;
-  throw dem::SimulationError(
-      "compliant boundary: the " + std::string(c.flipped() ? "cap" : "bottom") + " plate's displacement reached " +
-      std::to_string(umax * 1e3) + " mm (Boundary/divergence fraction x thickness = " +
-      std::to_string(s_.divergence_fraction * s_.thickness * 1e3) + " mm) at t = " + std::to_string(sim.time()) +
-      " s: the coupled solution diverged or the plate is far too soft (contact / surface stiffness g = " +
-      std::to_string(stability_.ratio) + "; interval " + std::to_string(s_.interval) + " of at most " +
-      std::to_string(stability_.max_interval) + " steps); the last checkpoint is kept");
+  std::ostringstream m;
+  m << "compliant boundary: the " << (c.flipped() ? "cap" : "bottom") << " plate's displacement reached "
+    << umax * 1e3 << " mm (Boundary/divergence fraction x thickness = " << s_.divergence_fraction * s_.thickness * 1e3
+    << " mm) at t = " << sim.time() << " s, step " << sim.step_count()
+    << ": the coupled solution diverged or the plate is far too soft (contact / surface stiffness g = "
+    << stability_.ratio << "; interval " << s_.interval << " of at most " << stability_.max_interval
+    << " steps); the last checkpoint is kept";
+  throw dem::SimulationError(m.str());
 }
 
 std::string CompliantBoundary::describe() const {
@@ -198,6 +199,12 @@ double CompliantBoundary::max_displacement() const {
 std::size_t CompliantBoundary::n_solves() const {
   std::size_t n = 0;
   for (const auto& p : plates_) n += p->coupling ? p->coupling->n_solves() : 0;
+  return n;
+}
+
+std::size_t CompliantBoundary::n_refined() const {
+  std::size_t n = 0;
+  for (const auto& p : plates_) n += p->coupling ? p->coupling->n_refined() : 0;
   return n;
 }
 

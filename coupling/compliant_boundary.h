@@ -66,6 +66,7 @@ class CompliantBoundary : public dem::DirectShearAddOn {
   double strain_energy() const;
   double max_displacement() const;
   std::size_t n_solves() const;
+  std::size_t n_refined() const;  // of those, solves that needed one step of iterative refinement
   double solve_seconds() const;
   // The coupling of the cap (top) or bottom plate; null when that plate is rigid.
   const PlateCoupling* plate(bool top) const;

@@ -81,6 +81,7 @@ void PlateCoupling::couple(dem::Simulation& sim) {
   const fem::PlateSolveInfo& info = plate_.solve(f);
   solve_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ++n_solves_;
+  if (info.refined) ++n_refined_;
   last_f_ = std::move(f);
   energy_ = info.strain_energy;
   const std::array<double, 9> r = plate_rotation(sim);

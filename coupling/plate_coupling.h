@@ -44,6 +44,7 @@ class PlateCoupling {
   dem::Vec3 last_load_moment() const { return last_load_moment_; }      // about the world origin
   dem::Vec3 last_reaction_moment() const { return last_reaction_moment_; }
   std::size_t n_solves() const { return n_solves_; }
+  std::size_t n_refined() const { return n_refined_; }  // solves that needed iterative refinement
   double solve_seconds() const { return solve_seconds_; }
   int interval() const { return interval_; }
   bool flipped() const { return flipped_; }
@@ -68,7 +69,7 @@ class PlateCoupling {
   std::vector<dem::Vec3> last_f_;    // plate frame, the load of the last solve
   dem::Vec3 last_load_, last_reaction_, last_load_moment_, last_reaction_moment_;
   double work_ = 0.0, energy_ = 0.0, solve_seconds_ = 0.0;
-  std::size_t n_solves_ = 0;
+  std::size_t n_solves_ = 0, n_refined_ = 0;
 };
 
 }  // namespace coupling

@@ -1,6 +1,7 @@
 #include "dem/direct_shear.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -442,6 +443,9 @@ void DirectShear::step_upper_box(Simulation& sim) {
   cap.drive(sim, 0, upper_->velocity().x);
 }
 
+// Separates the direct shear state from an add-on's (the compliant boundary) in a checkpoint.
+static const std::string kAddOnMarker = "\n@add-on\n";
+
 std::string DirectShear::checkpoint_extra() const {
   DirectShearState st = state_;
   st.has_upper_box = st.phase >= kPhaseShear && cfg_.ring_lateral_stiffness > 0.0;
@@ -450,17 +454,17 @@ std::string DirectShear::checkpoint_extra() const {
   st.has_actuator = st.phase >= kPhaseShear && cfg_.frame_stiffness > 0.0;
   st.actuator_z = sim_->body(b_cap_).actuator(2);
   std::string s = st.serialise();
-  if (add_on_) s += "\n@add-on\n" + add_on_->save_state();
+  if (add_on_) s += kAddOnMarker + add_on_->save_state();
   return s;
 }
 
 void DirectShear::apply_checkpoint_extra(const std::string& extra) {
   state_ = DirectShearState::parse(extra);
-  const std::size_t k = extra.find("\n@add-on\n");
+  const std::size_t k = extra.find(kAddOnMarker);
   if (add_on_) {
     if (k == std::string::npos)
       throw InputError("checkpoint: it was written without the compliant boundary this run uses");
-    add_on_->load_state(extra.substr(k + 10));
+    add_on_->load_state(extra.substr(k + kAddOnMarker.size()));
   }
 }
 
@@ -564,6 +568,9 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
   auto last_line = t0;
   std::size_t step0 = sim.step_count();
   int rate_phase = state_.phase;  // the rate (and ETA) is measured within the current phase
+  // Wall time and steps per phase, for the summary line at the end.
+  std::array<double, 4> phase_wall{};
+  std::array<std::size_t, 4> phase_steps{};
   const double dt = sim.dt();
   const std::size_t chunk = 1000;
 
@@ -681,6 +688,8 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
 
     const auto now = std::chrono::steady_clock::now();
     if (state_.phase != rate_phase) {
+      phase_wall[static_cast<std::size_t>(rate_phase)] += std::chrono::duration<double>(now - t0).count();
+      phase_steps[static_cast<std::size_t>(rate_phase)] += sim.step_count() - step0;
       rate_phase = state_.phase;
       step0 = sim.step_count();
       t0 = now;
@@ -705,6 +714,14 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
   }
   if (csv) csv->flush();
   sim.save_checkpoint(ckpt, checkpoint_extra());
+  static const char* stage[] = {"pour", "consolidation", "shear"};
+  log << "direct_shear: wall time" << (restarted ? " of this restart" : "");
+  for (std::size_t k = 0; k < 3; ++k)
+    if (phase_steps[k] > 0)
+      log << std::fixed << std::setprecision(1) << "  " << stage[k] << " " << phase_wall[k] << " s ("
+          << phase_steps[k] << " steps, " << std::setprecision(0) << phase_steps[k] / std::max(phase_wall[k], 1e-9)
+          << " steps/s)";
+  log << std::defaultfloat << std::setprecision(6) << std::endl;
   return true;
 }
 

@@ -704,6 +704,7 @@ const PlateSolveInfo& ElasticPlate::Impl::solve_loads() {
     petsc_solve(minus_r, correction);
     u += correction;
     r = free_residual();
+    s.refined = true;
   }
   s.residual = f_norm > 0.0 ? r / f_norm : 0.0;
   // Support reactions R = K u - f on the constrained DoFs (K u = f + R there).
@@ -714,9 +715,8 @@ const PlateSolveInfo& ElasticPlate::Impl::solve_loads() {
                          : s.reaction_force.z) += residual[i];
     add_moment(s.reaction_moment, i, residual[i]);
   }
-  Vector<double> ku(n);
-  stiffness.vmult(ku, u);
-  s.strain_energy = 0.5 * (u * ku);  // 0.5 u . K u
+  // 0.5 u . K u, with K u = residual + f (the residual is that of the final u).
+  s.strain_energy = 0.5 * (u * residual + u * f);
   for (std::size_t k = 0; k < surface_dofs.size(); ++k)
     surface_u[k] = {u[surface_dofs[k][0]], u[surface_dofs[k][1]], u[surface_dofs[k][2]]};
   info = s;

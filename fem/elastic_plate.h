@@ -62,6 +62,7 @@ struct PlateSolveInfo {
   dem::Vec3 reaction_force, reaction_moment;  // support reactions (they balance the loads)
   double strain_energy = 0.0;                 // 0.5 u . K u (J)
   double residual = 0.0;                      // |K u - f| / |f| of the linear solve
+  bool refined = false;                       // one step of iterative refinement was needed
 };
 
 class ElasticPlate {

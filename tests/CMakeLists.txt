@@ -182,6 +182,42 @@ if(TARGET direct_shear)
   add_test(NAME direct_shear.compliant.plate_deflects
            COMMAND check_csv_band ${GB_TEST_WORK}/ds_compliant_out/shear.csv plate_max_displacement_um max 1e-6 100)
   set_tests_properties(direct_shear.compliant.plate_deflects PROPERTIES FIXTURES_REQUIRED ds_compliant LABELS scenario)
+  # Restart of a coupled run: the same run stopped during the pour and continued with
+  # --restart writes the uninterrupted run's shear record exactly (the plates' FE state is in
+  # the checkpoint). Between the two halves, a restart with a divergence threshold the first
+  # coupling step exceeds (Boundary/divergence fraction = 1e-9: 3 pm on the 3 mm plate) must
+  # stop with the diagnosis and leave the checkpoint as it was.
+  file(WRITE ${GB_TEST_WORK}/ds_compliant_split.prm
+       "${GB_COMPLIANT}subsection Output\n  set folder = ds_compliant_split\nend\n"
+       "subsection Checkpoint\n  set stop at step = 100000\nend\n")
+  file(WRITE ${GB_TEST_WORK}/ds_compliant_diverge.prm
+       "include ds_compliant_split.prm\nsubsection Boundary\n  set divergence fraction = 1e-9\nend\n")
+  add_test(NAME direct_shear.compliant_restart.stop
+           COMMAND sh -c "rm -rf ds_compliant_split; $<TARGET_FILE:direct_shear> ds_compliant_split.prm; test $? -eq 4 && cp ds_compliant_split/checkpoint.ckpt ds_compliant_kept.ckpt"
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  add_test(NAME direct_shear.divergence.stops
+           COMMAND ${GB_EXPECT} "simulation failed: compliant boundary: the (bottom|cap) plate's displacement reached .* the coupled solution diverged or the plate is far too soft .*the last checkpoint is kept"
+                   -- ${DS} ${GB_TEST_WORK}/ds_compliant_diverge.prm --restart
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  add_test(NAME direct_shear.divergence.checkpoint_kept
+           COMMAND ${CMAKE_COMMAND} -E compare_files ds_compliant_kept.ckpt ds_compliant_split/checkpoint.ckpt
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  add_test(NAME direct_shear.compliant_restart.resume COMMAND ${DS} ds_compliant_split.prm --restart
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  add_test(NAME direct_shear.compliant_restart.csv_identical
+           COMMAND ${CMAKE_COMMAND} -E compare_files ds_compliant_out/shear.csv ds_compliant_split/shear.csv
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.compliant_restart.stop PROPERTIES FIXTURES_SETUP ds_compliant_split
+                       LABELS "scenario;coupling" TIMEOUT 600)
+  set_tests_properties(direct_shear.divergence.stops PROPERTIES FIXTURES_SETUP ds_compliant_split
+                       DEPENDS direct_shear.compliant_restart.stop LABELS "scenario;coupling")
+  set_tests_properties(direct_shear.divergence.checkpoint_kept PROPERTIES FIXTURES_SETUP ds_compliant_split
+                       DEPENDS direct_shear.divergence.stops LABELS "scenario;coupling")
+  set_tests_properties(direct_shear.compliant_restart.resume PROPERTIES FIXTURES_SETUP ds_compliant_split
+                       DEPENDS direct_shear.divergence.checkpoint_kept LABELS "scenario;coupling" TIMEOUT 900)
+  set_tests_properties(direct_shear.compliant_restart.csv_identical PROPERTIES
+                       FIXTURES_REQUIRED "ds_compliant;ds_compliant_split"
+                       DEPENDS direct_shear.compliant_restart.resume LABELS "scenario;coupling")
   # name | setting | expected error
   set(GB_COMPLIANT_BAD
       "zero_thickness|thickness = 0|Boundary/thickness = 0.000000 m is not allowed: the plate thickness must be > 0"

@@ -131,6 +131,9 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("coupling interval", "10", P::Integer(1, 100000),
                     "DEM steps per FE solve (sub-cycling ratio); checked against the stability limit.");
   prm.declare_entry("mesh file", "", P::Anything(), "Optional Gmsh .msh volume mesh of the plates (plate frame).");
+  prm.declare_entry("divergence fraction", "0.5", P::Double(0, 100),
+                    "Stop the run (keeping the last checkpoint) once a plate's FE displacement exceeds this "
+                    "fraction of the thickness: a diverged coupled solution or a plate far too soft (> 0).");
   prm.leave_subsection();
   prm.enter_subsection("Checkpoint");
   prm.declare_entry("interval minutes", "10", P::Double(0, 1e6), "Wall-clock minutes between checkpoints (0: only at the end and on a signal).");
@@ -246,6 +249,10 @@ std::optional<coupling::CompliantSettings> parse_boundary(dealii::ParameterHandl
   s.layers = prm.get_integer("layers");
   s.degree = prm.get_integer("degree");
   s.interval = prm.get_integer("coupling interval");
+  s.divergence_fraction = prm.get_double("divergence fraction");
+  if (!(s.divergence_fraction > 0.0))
+    throw dem::InputError(where + ": Boundary/divergence fraction = " + std::to_string(s.divergence_fraction) +
+                          " is not allowed: it must be > 0");
   const std::string plates = prm.get("plates");
   s.top = plates != "bottom";
   s.bottom = plates != "top";
@@ -436,7 +443,8 @@ int main(int argc, char** argv) {
     const bool finished = test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart);
     if (compliant) {
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-      std::cout << "direct_shear: compliant plates: " << compliant->n_solves() << " FE solves, "
+      std::cout << "direct_shear: compliant plates: " << compliant->n_solves() << " FE solves ("
+                << compliant->n_refined() << " with iterative refinement), "
                 << compliant->solve_seconds() << " s of " << wall << " s wall time ("
                 << 100.0 * compliant->solve_seconds() / std::max(wall, 1e-9) << " %)" << std::endl;
     }
