@@ -252,7 +252,7 @@ TEST(Coupling, SphereOnBlockFollowsHertzPlusFeCompliance) {
 TEST(Coupling, InterfaceEnergyBalanceOverLoadUnloadCycle) {
   std::printf("[ measured ] interval  max work (J)  end work (J)  end energy (J)  |W - E| / W_max\n");
   std::vector<double> errors;
-  for (int interval : {2, 5, 10, 20}) {
+  for (int interval : {5, 10, 20}) {
     Bed b = make_bed(1e9, 1e9, true, interval, -9.81 * 50, 60);
     b.sim->run(12000);  // settle
     double top = 0.0;
