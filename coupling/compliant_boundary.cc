@@ -174,8 +174,10 @@ std::string CompliantBoundary::describe() const {
     o << (p->top ? "cap plate: " : "bottom plate: ") << p->fe->n_cells() << " cells, " << p->fe->n_dofs()
       << " DoFs, surface " << p->fe->surface().vertices.size() << " vertices / " << p->fe->surface().n_triangles()
       << " triangles\n";
-  o << "FE solve " << stability_.solve_ms << " ms (mean of the stability check's solves)";
-  return o.str();
+  if (!s_.material.rigid()) o << "FE solve " << stability_.solve_ms << " ms (mean of the stability check's solves)";
+  std::string text = o.str();
+  if (!text.empty() && text.back() == '\n') text.pop_back();
+  return text;
 }
 
 double CompliantBoundary::interface_work() const {

@@ -2,11 +2,15 @@
 # Cost of a coupled direct shear step (compliant FE plates) against a rigid-plate step, at
 # full size: shears one prepared specimen a short distance with rigid plates and then with
 # compliant printed-gypsum plates (both plates, 5 mm), back to back on the same machine, and
-# prints the shear-stage rate of each and the ratio. Results: docs/benchmarks.md.
+# prints the shear-stage rate of each and the ratio. Both kinds of run use the same wall mesh
+# (the FE surface; Boundary/plate material = rigid for the rigid run), so the ratio is the
+# price of the coupling itself. Results: docs/benchmarks.md.
 #
 #   scripts/coupled_cost.sh SPECIMEN.ckpt [INTERVAL ...]
 #
-# SPECIMEN.ckpt: a prepared full-size specimen (specimen.ckpt of a chapter4_fric0.prm run).
+# SPECIMEN.ckpt: a prepared full-size specimen whose plates are rigid plates on the same FE
+# surface mesh (specimen.ckpt of a chapter4_fric0.prm run with Boundary/model = compliant,
+# plate material = rigid and the cell size, layers and thickness below).
 # INTERVAL: coupling intervals to measure (default: 10 25). Environment: GB_COST_DISP (shear
 # displacement per run, m; default 4e-5, about 8,000 steps), GB_COST_CELL (FE cell size, m;
 # default 0.003), GB_COST_LAYERS (cells through the thickness; default 2), GB_BUILD (build
@@ -53,17 +57,14 @@ EOF
 }
 
 echo "specimen $specimen, shear $disp m per run, FE cells $cell m x $layers layers, $(nproc) cores"
-rigid=$(run_case rigid "")
-echo "rigid plates: $rigid steps/s"
+boundary() {  # plate material, coupling interval
+  printf 'subsection Boundary\n  set model = compliant\n  set plate material = %s\n  set thickness = 0.005\n  set cell size = %s\n  set layers = %s\n  set coupling interval = %s\nend\n' \
+    "$1" "$cell" "$layers" "$2"
+}
+rigid=$(run_case rigid "$(boundary rigid 10)")
+echo "rigid plates (same mesh): $rigid steps/s"
 for k in "${intervals[@]}"; do
-  compliant=$(run_case "compliant_$k" "subsection Boundary
-  set model = compliant
-  set plate material = gypsum
-  set thickness = 0.005
-  set cell size = $cell
-  set layers = $layers
-  set coupling interval = $k
-end")
+  compliant=$(run_case "compliant_$k" "$(boundary gypsum "$k")")
   solves=$(grep -o 'compliant plates: .*' "$work/compliant_$k.log" | head -1)
   awk -v r="$rigid" -v c="$compliant" -v k="$k" -v s="$solves" \
     'BEGIN { printf "compliant gypsum plates, interval %s: %s steps/s, cost ratio %.2f (%s)\n", k, c, r / c, s }'

@@ -365,9 +365,13 @@ int main(int argc, char** argv) {
         throw dem::InputError(where + ": " + e.what());
       }
       const auto& st = compliant->stability();
-      std::cout << "direct_shear: compliant plates (" << compliant->n_plates() << "), coupling every "
-                << bs->interval << " steps (limit " << st.max_interval << "); contact / surface stiffness g = "
-                << st.ratio << "\n" << compliant->describe() << std::endl;
+      if (bs->material.rigid())
+        std::cout << "direct_shear: rigid plates on the FE surface mesh (Boundary/plate material = rigid: "
+                     "nothing is solved)\n" << compliant->describe() << std::endl;
+      else
+        std::cout << "direct_shear: compliant plates (" << compliant->n_plates() << "), coupling every "
+                  << bs->interval << " steps (limit " << st.max_interval << "); contact / surface stiffness g = "
+                  << st.ratio << "\n" << compliant->describe() << std::endl;
     }
     std::cout << "direct_shear: " << test.n_mobile() << " spheres, box " << cfg.diameter * 1e3 << " x "
               << cfg.height * 1e3 << " mm, plates " << cfg.top_plate << " / " << cfg.bottom_plate
@@ -441,7 +445,7 @@ int main(int argc, char** argv) {
     if (!restart) running = &test.simulation();  // "stop at step" applies to the first run only
     const auto wall_start = std::chrono::steady_clock::now();
     const bool finished = test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart);
-    if (compliant) {
+    if (compliant && !bs->material.rigid()) {
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
       std::cout << "direct_shear: compliant plates: " << compliant->n_solves() << " FE solves ("
                 << compliant->n_refined() << " with iterative refinement), "
@@ -449,7 +453,12 @@ int main(int argc, char** argv) {
                 << 100.0 * compliant->solve_seconds() / std::max(wall, 1e-9) << " %)" << std::endl;
     }
     if (!finished) return 4;
-    report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout);
+    try {
+      report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout);
+    } catch (const std::exception& e) {
+      // The run itself is complete: a record too short for the curve analysis is not a failure.
+      std::cout << "analysis: skipped (" << e.what() << ")" << std::endl;
+    }
     std::cout << "direct_shear: done; " << out.folder << "/shear.csv, " << out.folder
               << "/scene.pvd" << std::endl;
   } catch (const dem::InputError& e) {
