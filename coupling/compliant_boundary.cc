@@ -170,14 +170,15 @@ void CompliantBoundary::check_divergence(const dem::Simulation& sim, const Plate
 
 std::string CompliantBoundary::describe() const {
   std::ostringstream o;
-  for (const auto& p : plates_)
-    o << (p->top ? "cap plate: " : "bottom plate: ") << p->fe->n_cells() << " cells, " << p->fe->n_dofs()
+  const char* sep = "";
+  for (const auto& p : plates_) {
+    o << sep << (p->top ? "cap plate: " : "bottom plate: ") << p->fe->n_cells() << " cells, " << p->fe->n_dofs()
       << " DoFs, surface " << p->fe->surface().vertices.size() << " vertices / " << p->fe->surface().n_triangles()
-      << " triangles\n";
-  if (!s_.material.rigid()) o << "FE solve " << stability_.solve_ms << " ms (mean of the stability check's solves)";
-  std::string text = o.str();
-  if (!text.empty() && text.back() == '\n') text.pop_back();
-  return text;
+      << " triangles";
+    sep = "\n";
+  }
+  if (!s_.material.rigid()) o << sep << "FE solve " << stability_.solve_ms << " ms (mean of the stability check's solves)";
+  return o.str();
 }
 
 double CompliantBoundary::interface_work() const {

@@ -9,6 +9,7 @@
 #include <deal.II/base/patterns.h>
 
 #include <chrono>
+#include <limits>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -263,12 +264,21 @@ std::optional<coupling::CompliantSettings> parse_boundary(dealii::ParameterHandl
 
 std::string source_data_table() { return std::string(GB_SOURCE_DIR) + "/data/lab_tables.csv"; }
 
-// Peak, residual and the matching lab row of one shear record.
+// Peak, residual and the matching lab row of one shear record. A record too short for the
+// curve features is an error where the peak is needed (`required`), otherwise only reported
+// (the run itself is complete; the return value is then NaN).
 double report_curve(const std::string& csv, const dem::DirectShearConfig& c, const std::string& lab_table,
-                    std::ostream& log) {
+                    std::ostream& log, bool required = true) {
   const analysis::ShearCurve curve = analysis::read_shear_curve_csv(csv);
   const double window = std::min(1.0, 0.25 * curve.displacement_mm.back());
-  const analysis::CurveFeatures f = analysis::curve_features(curve, window, std::min(0.2, 0.1 * curve.displacement_mm.back()));
+  analysis::CurveFeatures f;
+  try {
+    f = analysis::curve_features(curve, window, std::min(0.2, 0.1 * curve.displacement_mm.back()));
+  } catch (const analysis::InputError& e) {
+    if (required) throw;
+    log << "analysis: skipped (" << e.what() << ")\n";
+    return std::numeric_limits<double>::quiet_NaN();
+  }
   log << "analysis: peak " << f.peak_kPa << " kPa at " << f.displacement_at_peak_mm << " mm, residual "
       << f.residual_kPa << " kPa (last " << window << " mm), largest contraction " << f.max_contraction_mm << " mm\n";
   if (std::ifstream(lab_table)) {
@@ -453,12 +463,7 @@ int main(int argc, char** argv) {
                 << 100.0 * compliant->solve_seconds() / std::max(wall, 1e-9) << " %)" << std::endl;
     }
     if (!finished) return 4;
-    try {
-      report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout);
-    } catch (const std::exception& e) {
-      // The run itself is complete: a record too short for the curve analysis is not a failure.
-      std::cout << "analysis: skipped (" << e.what() << ")" << std::endl;
-    }
+    report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout, false);
     std::cout << "direct_shear: done; " << out.folder << "/shear.csv, " << out.folder
               << "/scene.pvd" << std::endl;
   } catch (const dem::InputError& e) {
