@@ -83,6 +83,11 @@ if(TARGET direct_shear)
                -- ${DS} ${GB_IN}/ds_negative_velocity.prm --restart)
   gb_bad_input(ds_negative_lateral_stiffness "Box/ring lateral stiffness = -100000 N/m is not allowed: it must be >= 0"
                --no-folder ds_negative_lateral_stiffness_out -- ${DS} ${GB_IN}/ds_negative_lateral_stiffness.prm)
+  # scripts/chapter4.sh checks its options before it installs, builds or writes anything.
+  gb_bad_input(chapter4_modulus_factor "--modulus-factor must be a number in \\(0, 1\\], got '2'"
+               --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --modulus-factor 2 ch4_bad_out)
+  gb_bad_input(chapter4_jobs "--jobs must be 1 or 2, got '3'"
+               --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --jobs 3 ch4_bad_out)
   gb_bad_input(ds_frame_too_stiff "Cap/frame stiffness = 1e.20 N/m .*the time step .* s must be below 2/omega"
                --no-folder ds_frame_too_stiff_out -- ${DS} ${GB_IN}/ds_frame_too_stiff.prm)
 
