@@ -343,6 +343,24 @@ void DirectShear::check_containment() const {
                           std::to_string(first) + ") at t = " + std::to_string(sim_->time()) + " s");
 }
 
+bool DirectShear::top_particle_rests() const {
+  const ParticleData& p = sim_->particles();
+  std::size_t top = p.n_owned();
+  for (std::size_t i = 0; i < p.n_owned(); ++i)
+    if (!p.fixed[i] && (top == p.n_owned() || p.z[i] + p.radius[i] > p.z[top] + p.radius[top])) top = i;
+  if (top == p.n_owned()) return true;
+  const double tol = 0.02 * p.radius[top];
+  if (p.z[top] - p.radius[top] < z_bottom_face_ + tol) return true;
+  const Vec3 xt = p.position(top);
+  for (std::size_t j = 0; j < p.size(); ++j) {
+    if (j == top) continue;
+    const double reach = p.radius[top] + p.radius[j] + tol;
+    const Vec3 d = p.position(j) - xt;
+    if (d.x * d.x + d.y * d.y + d.z * d.z < reach * reach) return true;
+  }
+  return false;
+}
+
 std::vector<double> DirectShear::csv_row() const {
   const double a0 = area_, ac = corrected_area();
   const double f = shear_force();
@@ -625,7 +643,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
       if (sim.step_count() % (10 * chunk) < chunk) check_containment();
       const double ke = sim.particles().kinetic_energy() / std::max<std::size_t>(n_mobile_, 1);
       const double t = sim.time() - state_.phase_start_time;
-      if ((t > 0.02 && ke < cfg_.settle_kinetic_energy) || t > cfg_.settle_time_max) {
+      if ((t > 0.02 && ke < cfg_.settle_kinetic_energy && top_particle_rests()) || t > cfg_.settle_time_max) {
         if (t > cfg_.settle_time_max)
           log << "direct_shear: warning: not settled after Preparation/settle time max = "
               << cfg_.settle_time_max << " s (kinetic energy " << ke << " J per particle)" << std::endl;

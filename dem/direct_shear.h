@@ -167,6 +167,11 @@ class DirectShear {
   // Counts particles outside the box (beyond one largest diameter); throws SimulationError
   // naming the count and one id when any is found.
   void check_containment() const;
+  // True when the highest particle rests on the bed: it touches (within 2 % of its radius)
+  // another particle or the bottom plate. A particle still in flight above the bed (a late
+  // rebound from the top of a tall cloud) makes it false, so the pour does not end, and the
+  // cap is not placed, above a bed that one particle's ballistic arc makes look taller.
+  bool top_particle_rests() const;
 
   // Runs the phases to the end, writing output into `folder`. `stop` is polled every
   // ~1000 steps: when it returns true a checkpoint is written and the function returns

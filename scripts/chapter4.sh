@@ -5,7 +5,8 @@
 # specimen is then sheared 8 mm with boundary friction 0.0 (fric0) and 10.0 (fric10,
 # chapter4_fric10.prm), and with 0.0 at half the velocity (fric0_half, the quasi-static
 # check). Writes FOLDER/chapter4.png (both curves against the lab N-50-D range),
-# FOLDER/velocity_halving.png, and each run's peak against the lab row in FOLDER/*.log.
+# FOLDER/velocity_halving.png, FOLDER/specimen.png (void ratios of the measurement spheres and
+# displacement profiles, cf. Figs. 4.5-4.8), and each run's peak against the lab row in FOLDER/*.log.
 #
 #   scripts/chapter4.sh [--modulus-factor F] [--jobs N] [FOLDER]   (default: runs/chapter4)
 #
@@ -145,6 +146,8 @@ fi
 plot="$GB_ROOT/scripts/plot_shear.py"
 /usr/bin/python3 "$plot" "$folder/fric0/shear.csv" "$folder/fric10/shear.csv" --labels "DEM Fric0.0,DEM Fric10.0" \
   --lab-range 20.6,24.1 --title "Chapter 4 at full size: N-50-D" --out "$folder/chapter4.png"
+/usr/bin/python3 "$GB_ROOT/scripts/plot_specimen.py" "$folder/fric0" "$folder/fric10" \
+  --labels "DEM Fric0.0,DEM Fric10.0" --out "$folder/specimen.png"
 if [ "$want_half" != 0 ]; then
   /usr/bin/python3 "$plot" "$folder/fric0/shear.csv" "$folder/fric0_half/shear.csv" --labels "0.02 m/s,0.01 m/s" \
     --lab-range 20.6,24.1 --title "Full size, Fric0.0: velocity halved" --out "$folder/velocity_halving.png"

@@ -66,6 +66,31 @@ TEST(DirectShearSpecimen, LoadTakesTheNewBoundaryFriction) {
   EXPECT_DOUBLE_EQ(second.config().normal_stress, 100e3);
 }
 
+// The pour ends only when the highest particle rests on the bed. On the full specimen poured
+// from a five-diameter cloud, a late rebound left one particle about 90 mm above a bed whose
+// mean kinetic energy was already below the threshold; the cap was then placed above it.
+TEST(DirectShearPour, TopParticleMustRestOnTheBed) {
+  DirectShear ds(small_box());
+  ParticleData& p = ds.simulation().particles();
+  ASSERT_GE(p.n_owned(), 2u);
+  EXPECT_FALSE(ds.top_particle_rests());  // the initial cloud does not touch
+  std::size_t high = 1;
+  for (std::size_t i = 1; i < p.n_owned(); ++i)
+    if (p.z[i] + p.radius[i] > p.z[high] + p.radius[high]) high = i;
+  const double reach = p.radius[0] + p.radius[high];
+  auto place_above = [&](double gap) {
+    p.x[0] = p.x[high];
+    p.y[0] = p.y[high];
+    p.z[0] = p.z[high] + reach + gap;
+  };
+  place_above(0.0);
+  EXPECT_TRUE(ds.top_particle_rests());
+  place_above(0.01 * p.radius[0]);  // within the 2 % tolerance
+  EXPECT_TRUE(ds.top_particle_rests());
+  place_above(0.1 * p.radius[0]);   // in flight just above its neighbour
+  EXPECT_FALSE(ds.top_particle_rests());
+}
+
 // Loading-frame compliance. One small specimen (soft grains, for a ten times larger time
 // step) is prepared per test process and sheared with and without the frame springs.
 namespace {
