@@ -81,7 +81,7 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("normal stress", "50000", P::Double(1, 1e8), "Normal stress sigma_n of the servo-controlled cap (Pa).");
   prm.declare_entry("preparation friction", "-1", P::Double(-1, 10), "Inter-particle friction while pouring, restored when the cap comes down (-1: unchanged).");
   prm.declare_entry("settle time max", "1.0", P::Double(0, 1e3), "Longest pour before the cap is lowered anyway (s).");
-  prm.declare_entry("settle kinetic energy", "1e-9", P::Double(0, 1), "Settled when the kinetic energy per particle is below this (J).");
+  prm.declare_entry("settle kinetic energy", "1e-9", P::Double(0, 1), "Settled when the kinetic energy per particle is below this (J) and the highest particle rests on the bed.");
   prm.declare_entry("consolidation time", "0.02", P::Double(0, 1e3), "Time under the cap at sigma_n before shearing (s).");
   prm.declare_entry("target void ratio", "0", P::Double(0, 10),
                     "Shear only once the void ratio (from the box boundaries) is at most this; the "
