@@ -17,6 +17,8 @@ import csv
 import math
 import sys
 
+import plot_common
+
 COLUMNS = ("shear_displacement_mm", "shear_stress_kPa", "vertical_displacement_mm")
 
 
@@ -95,13 +97,8 @@ def main(argv=None):
         print(f"plot_shear.py: {err}", file=sys.stderr)
         return 1
 
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("plot_shear.py: matplotlib is not installed for this python3 "
-              "(Debian: apt-get install python3-matplotlib)", file=sys.stderr)
+    plt = plot_common.pyplot("plot_shear.py")
+    if plt is None:
         return 1
 
     fig, (ax_tau, ax_v) = plt.subplots(2, 1, sharex=True, figsize=(7.0, 7.0),
@@ -125,13 +122,7 @@ def main(argv=None):
     if args.title:
         fig.suptitle(args.title)
     fig.tight_layout()
-    try:
-        fig.savefig(args.out, dpi=150)
-    except (OSError, ValueError) as err:
-        print(f"plot_shear.py: {args.out}: cannot write the plot: {err}", file=sys.stderr)
-        return 1
-    print(f"wrote {args.out}")
-    return 0
+    return plot_common.save(fig, args.out, "plot_shear.py", dpi=150)
 
 
 if __name__ == "__main__":

@@ -19,6 +19,8 @@ import os
 import re
 import sys
 
+import plot_common
+
 
 class RunError(Exception):
     """A one-line problem with a run folder."""
@@ -97,13 +99,8 @@ def main(argv=None):
     except RunError as err:
         print(f"plot_specimen.py: {err}", file=sys.stderr)
         return 1
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("plot_specimen.py: matplotlib is not installed for this python3 "
-              "(Debian: apt-get install python3-matplotlib)", file=sys.stderr)
+    plt = plot_common.pyplot("plot_specimen.py")
+    if plt is None:
         return 1
 
     n = len(runs)
@@ -129,13 +126,7 @@ def main(argv=None):
         for ax in (ax_e, ax_p):
             ax.grid(True, lw=0.4, alpha=0.5)
     fig.tight_layout()
-    try:
-        fig.savefig(args.out, dpi=130)
-    except (OSError, ValueError) as err:
-        print(f"plot_specimen.py: {args.out}: cannot write the plot: {err}", file=sys.stderr)
-        return 1
-    print(f"wrote {args.out}")
-    return 0
+    return plot_common.save(fig, args.out, "plot_specimen.py", dpi=130)
 
 
 if __name__ == "__main__":
