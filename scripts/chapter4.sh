@@ -6,7 +6,8 @@
 # chapter4_fric10.prm), and with 0.0 at half the velocity (fric0_half, the quasi-static
 # check). Writes FOLDER/chapter4.png (both curves against the lab N-50-D range),
 # FOLDER/velocity_halving.png, FOLDER/specimen.png (void ratios of the measurement spheres and
-# displacement profiles, cf. Figs. 4.5-4.8), and each run's peak against the lab row in FOLDER/*.log.
+# displacement profiles, cf. Figs. 4.5-4.8), FOLDER/force_network.png (contacts above the mean
+# force in the mid slice at 0 and 6 mm, cf. Figs. 4.9-4.10), and each run's peak against the lab row in FOLDER/*.log.
 #
 #   scripts/chapter4.sh [--modulus-factor F] [--jobs N] [FOLDER]   (default: runs/chapter4)
 #
@@ -148,6 +149,8 @@ plot="$GB_ROOT/scripts/plot_shear.py"
   --lab-range 20.6,24.1 --title "Chapter 4 at full size: N-50-D" --out "$folder/chapter4.png"
 /usr/bin/python3 "$GB_ROOT/scripts/plot_specimen.py" "$folder/fric0" "$folder/fric10" \
   --labels "DEM Fric0.0,DEM Fric10.0" --out "$folder/specimen.png"
+/usr/bin/python3 "$GB_ROOT/scripts/plot_force_network.py" "$folder/fric0" "$folder/fric10" --at 0,6 \
+  --labels "DEM Fric0.0,DEM Fric10.0" --out "$folder/force_network.png"
 if [ "$want_half" != 0 ]; then
   /usr/bin/python3 "$plot" "$folder/fric0/shear.csv" "$folder/fric0_half/shear.csv" --labels "0.02 m/s,0.01 m/s" \
     --lab-range 20.6,24.1 --title "Full size, Fric0.0: velocity halved" --out "$folder/velocity_halving.png"
