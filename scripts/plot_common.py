@@ -26,3 +26,12 @@ def save(fig, out, prog, dpi):
         return 1
     print(f"wrote {out}")
     return 0
+
+
+def labels(parser, text, names, what):
+    """The comma-separated --labels TEXT, one per name (default: the names themselves);
+    parser.error when the count differs. `what` names the items in the message."""
+    result = text.split(",") if text else list(names)
+    if len(result) != len(names):
+        parser.error(f"--labels gives {len(result)} label(s) for {len(names)} {what}")
+    return result

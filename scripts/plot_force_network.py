@@ -55,13 +55,13 @@ def frames(folder):
     return out
 
 
-def frame_at(folder, displacement_mm):
-    """The contacts file nearest to a shear displacement, and that frame's displacement."""
-    table = shear_times(folder)
+def frame_at(table, series, displacement_mm):
+    """The contacts file of `series` (frames()) nearest to a shear displacement of `table`
+    (shear_times()), and that frame's displacement."""
     disp = [d for d, _ in table]
     k = min(max(bisect.bisect_left(disp, displacement_mm), 0), len(disp) - 1)
     t_want = table[k][1]
-    t, path = min(frames(folder), key=lambda item: abs(item[0] - t_want))
+    t, path = min(series, key=lambda item: abs(item[0] - t_want))
     # The frame's own displacement, from the nearest record in time.
     _, d_frame = min(((abs(tt - t), d) for d, tt in table))
     return path, d_frame
@@ -97,9 +97,7 @@ def main(argv=None):
     parser.add_argument("--slice", type=float, default=4.0, help="slice thickness in mm (default 4)")
     parser.add_argument("--all", action="store_true", help="draw every contact, not only above the mean")
     args = parser.parse_args(argv)
-    labels = args.labels.split(",") if args.labels else list(args.folder)
-    if len(labels) != len(args.folder):
-        parser.error(f"--labels gives {len(labels)} label(s) for {len(args.folder)} folder(s)")
+    labels = plot_common.labels(parser, args.labels, args.folder, "folder(s)")
     try:
         at = [float(v) for v in args.at.split(",")]
     except ValueError:
@@ -119,8 +117,9 @@ def main(argv=None):
                              squeeze=False)
     try:
         for row, (folder, label) in enumerate(zip(args.folder, labels)):
+            table, series = shear_times(folder), frames(folder)
             for col, d in enumerate(at):
-                path, d_frame = frame_at(folder, d)
+                path, d_frame = frame_at(table, series, d)
                 a, b, f, mean = read_network(path, 0.5e-3 * args.slice, not args.all)
                 ax = axes[row][col]
                 segments = [[(p[0] * 1e3, p[2] * 1e3), (q[0] * 1e3, q[2] * 1e3)] for p, q in zip(a, b)]

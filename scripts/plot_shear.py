@@ -87,9 +87,7 @@ def main(argv=None):
     parser.add_argument("--title", help="figure title")
     args = parser.parse_args(argv)
 
-    labels = args.labels.split(",") if args.labels else list(args.csv)
-    if len(labels) != len(args.csv):
-        parser.error(f"--labels gives {len(labels)} label(s) for {len(args.csv)} CSV file(s)")
+    labels = plot_common.labels(parser, args.labels, args.csv, "CSV file(s)")
 
     try:
         curves = [read_curve(path) for path in args.csv]

@@ -91,9 +91,7 @@ def main(argv=None):
     parser.add_argument("--out", required=True, help="output image (PNG, PDF, SVG)")
     parser.add_argument("--labels", help="comma-separated titles, one per folder")
     args = parser.parse_args(argv)
-    labels = args.labels.split(",") if args.labels else list(args.folder)
-    if len(labels) != len(args.folder):
-        parser.error(f"--labels gives {len(labels)} label(s) for {len(args.folder)} folder(s)")
+    labels = plot_common.labels(parser, args.labels, args.folder, "folder(s)")
     try:
         runs = [read_run(folder) for folder in args.folder]
     except RunError as err:
