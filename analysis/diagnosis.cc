@@ -59,6 +59,8 @@ double sample_sd(const std::vector<double>& v) {
   return std::sqrt(s / static_cast<double>(v.size() - 1));
 }
 
+}  // namespace
+
 // The instrument floor of a feature's scatter.
 double noise_floor(const std::string& f, const MeasurementNoise& n, const FeatureSettings& fs) {
   if (f == "peak" || f == "residual" || f == "softening_drop") return n.stress_kPa;
@@ -70,6 +72,8 @@ double noise_floor(const std::string& f, const MeasurementNoise& n, const Featur
   if (f == "max_dilation_rate") return std::sqrt(2.0) * n.vertical_mm / fs.dilation_window_mm;
   return 0.0;
 }
+
+namespace {
 
 // Upper quantile of chi-square with one degree of freedom: t with P(chi2_1 > t) = p, from the
 // normal quantile (chi2_1 = Z^2) by bisection on erfc.

@@ -68,6 +68,11 @@ struct MeasurementNoise {
   std::size_t min_replicates = 3;  // fewer: the scatter is the stated noise alone
 };
 
+// The instrument floor of a feature's scatter (one standard deviation in the feature's unit):
+// the load-cell noise for stresses, divided by the window for slopes, the transducer noise for
+// vertical features, the smoothing width or resolution for positions; 0 for phi_peak.
+double noise_floor(const std::string& feature, const MeasurementNoise& noise, const FeatureSettings& fs);
+
 // One replicate group at one normal stress.
 struct LabGroup {
   double normal_stress_kPa = 0.0;

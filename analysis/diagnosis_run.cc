@@ -15,6 +15,8 @@
 #include <random>
 #include <sstream>
 
+#include "analysis/csv_fields.h"
+
 namespace analysis {
 namespace fs = std::filesystem;
 
@@ -509,6 +511,497 @@ std::string blind_table_markdown(const std::vector<BlindCase>& cases, const Blin
     << " of the prior range (on its scale)\n"
     << "realised shrink within +-20 % of predicted: " << s.shrink_within << " / " << s.shrink_checked << " = "
     << fmt(100 * s.shrink_rate(), 3) << " %\n";
+  return o.str();
+}
+
+}  // namespace analysis
+
+// ---------------------------------------------------------------------------------------------
+// Ensemble method
+// ---------------------------------------------------------------------------------------------
+
+namespace analysis {
+namespace {
+
+// Offset of the instrument-noise streams of the ensemble runs (apart from the blind cases').
+constexpr std::uint64_t kNoiseStream = 7000001;
+
+// Binomial coefficient C(n, k) as a double (small arguments).
+double choose(std::size_t n, std::size_t k) {
+  double c = 1;
+  for (std::size_t i = 1; i <= k; ++i) c = c * static_cast<double>(n - k + i) / static_cast<double>(i);
+  return c;
+}
+
+// A curve as an instrument records it: Gaussian load-cell and transducer noise added per sample.
+ShearCurve with_noise(ShearCurve c, const MeasurementNoise& noise, std::mt19937_64& rng) {
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (auto& t : c.shear_stress_kPa) t += noise.stress_kPa * g(rng);
+  for (auto& v : c.vertical_mm) v += noise.vertical_mm * g(rng);
+  return c;
+}
+
+// The observables of one seed across its stresses, in key order, from its curves with the
+// instrument noise added (so that extremum features carry the bias of a noisy record, as the
+// lab's do); rng_seed makes the noise of each run reproducible. nullopt if one is missing.
+std::optional<Eigen::VectorXd> feature_vector(const std::vector<std::optional<ShearCurve>>& curves, std::size_t first,
+                                              const std::vector<double>& stresses, const std::vector<std::string>& keys,
+                                              const FeatureSettings& feat, const MeasurementNoise& noise,
+                                              std::uint64_t rng_seed) {
+  auto c = gather(curves, first, stresses);
+  if (!c) return std::nullopt;
+  std::mt19937_64 rng(rng_seed);
+  for (auto& sc : *c) sc.second = with_noise(sc.second, noise, rng);
+  FeatureMap m;
+  try {
+    m = features_of(*c, feat);
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
+  Eigen::VectorXd v(static_cast<Eigen::Index>(keys.size()));
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    const auto it = m.find(keys[k]);
+    if (it == m.end() || !std::isfinite(it->second)) return std::nullopt;
+    v(static_cast<Eigen::Index>(k)) = it->second;
+  }
+  return v;
+}
+
+Eigen::MatrixXd stack(const std::vector<Eigen::VectorXd>& rows, Eigen::Index cols) {
+  Eigen::MatrixXd X(static_cast<Eigen::Index>(rows.size()), cols);
+  for (std::size_t k = 0; k < rows.size(); ++k) X.row(static_cast<Eigen::Index>(k)) = rows[k].transpose();
+  return X;
+}
+
+// The feature name and stress of a key "feature @ S kPa".
+std::string feature_of_key(const std::string& key) { return key.substr(0, key.find(" @ ")); }
+
+// The effect models over the observables idx of the library.
+std::vector<EffectModel> models(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx) {
+  std::vector<EffectModel> out;
+  for (std::size_t k = 0; k < lib.effects.size(); ++k) {
+    const QuadraticEmulator* em = &lib.emulators[k];
+    const Effect* e = lib.effects[k];
+    out.push_back({e->name,
+                   [em, idx](double u) {
+                     const EmulatorPrediction p = em->predict(u);
+                     return EmulatorPrediction{p.mean(idx), p.covariance(idx, idx)};
+                   },
+                   [e](double u) { return e->from_unit(u); }});
+  }
+  return out;
+}
+
+// Threshold of T from the held-out baseline seeds in sets of n, over the observables idx.
+double ensemble_threshold(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx, std::size_t n,
+                          const EnsembleSettings& e) {
+  const auto sets = heldout_means(lib.heldout(Eigen::all, idx), n, e.max_null_sets);
+  const auto mods = models(lib, idx);
+  const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
+  const Eigen::VectorXd mu0 = lib.noise.mean(idx);
+  const Eigen::MatrixXd c0 = sigma / static_cast<double>(lib.noise.ensemble);
+  std::vector<double> t;
+  for (const auto& y : sets) t.push_back(attribution_statistic(mods, mu0, c0, {y, sigma / static_cast<double>(n)}));
+  return null_threshold(t, e.false_rate);
+}
+
+std::vector<Eigen::Index> key_indices(const EnsembleLibrary& lib, const std::vector<std::string>& keys) {
+  std::vector<Eigen::Index> idx;
+  for (const auto& k : keys) {
+    const auto it = std::find(lib.keys.begin(), lib.keys.end(), k);
+    if (it == lib.keys.end()) throw InputError("observable '" + k + "' is not in the ensemble (built at other stresses)");
+    idx.push_back(static_cast<Eigen::Index>(it - lib.keys.begin()));
+  }
+  return idx;
+}
+
+}  // namespace
+
+void check_ensemble_settings(const EnsembleSettings& e, const std::string& where) {
+  if (e.noise_seeds < kMinNoiseEnsemble)
+    throw InputError(where + "/noise seeds = " + std::to_string(e.noise_seeds) + ": the noise model needs at least " +
+                     std::to_string(kMinNoiseEnsemble) + " baseline seeds per normal stress");
+  if (e.magnitudes < kMinEmulatorMagnitudes)
+    throw InputError(where + "/magnitudes = " + std::to_string(e.magnitudes) + ": an emulator needs at least " +
+                     std::to_string(kMinEmulatorMagnitudes) + " magnitudes per effect");
+  if (e.seeds < 2) throw InputError(where + "/seeds = " + std::to_string(e.seeds) + ": a design point needs at least 2 seeds");
+  if (e.seeds > e.noise_seeds)
+    throw InputError(where + "/seeds = " + std::to_string(e.seeds) + " exceeds the " + std::to_string(e.noise_seeds) +
+                     " noise seeds (the design points shear the noise model's first specimens)");
+  if (e.replicates < 2)
+    throw InputError(where + ": " + std::to_string(e.replicates) + " lab replicates; the ensemble method needs at least 2");
+  if (!(e.false_rate > 0 && e.false_rate < 1)) throw InputError(where + "/false attribution rate must lie in (0, 1)");
+  const double sets = std::min(choose(e.heldout_seeds, e.replicates), static_cast<double>(e.max_null_sets));
+  if (sets + 1 < 1.0 / e.false_rate)
+    throw InputError(where + "/held-out seeds = " + std::to_string(e.heldout_seeds) + ": sets of " +
+                     std::to_string(e.replicates) + " give " + std::to_string(static_cast<long>(sets)) +
+                     " null data sets; the false-attribution rate " + fmt(e.false_rate) + " needs at least " +
+                     std::to_string(static_cast<long>(std::ceil(1.0 / e.false_rate - 1.0 - 1e-9))));
+}
+
+std::vector<std::string> all_feature_keys(const std::vector<double>& stresses) {
+  std::vector<std::string> keys;
+  for (double s : stresses)
+    for (const auto& f : curve_feature_names()) {
+      Target t;
+      t.normal_stress_kPa = s;
+      t.feature = f;
+      keys.push_back(t.key());
+    }
+  return keys;
+}
+
+EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, const std::vector<double>& stresses,
+                                       const std::vector<Effect>& effects, const FeatureSettings& feat,
+                                       const MeasurementNoise& noise, const EnsembleSettings& e,
+                                       SimulationRunner& runner, std::ostream& log) {
+  check_ensemble_settings(e, "Ensemble");
+  EnsembleLibrary lib;
+  lib.keys = keys;
+  lib.normal_stresses_kPa = stresses;
+  lib.seeds = e.seeds;
+  const auto p = static_cast<Eigen::Index>(keys.size());
+  lib.floor.resize(p);
+  for (Eigen::Index k = 0; k < p; ++k) lib.floor(k) = noise_floor(feature_of_key(keys[static_cast<std::size_t>(k)]), noise, feat);
+  std::vector<RunSpec> specs;
+  const std::size_t base_seeds = e.noise_seeds + e.heldout_seeds;
+  for (std::size_t s = 0; s < base_seeds; ++s)
+    for (double st : stresses) specs.push_back(effect_run(nullptr, 0, st, e.first_seed + s));
+  for (const Effect& ef : effects)
+    for (std::size_t j = 0; j < e.magnitudes; ++j)
+      for (std::size_t s = 0; s < e.seeds; ++s)
+        for (double st : stresses)
+          specs.push_back(effect_run(&ef, ef.from_unit(double(j) / double(e.magnitudes - 1)), st, e.first_seed + s));
+  log << "diagnose: ensemble of " << specs.size() << " simulations (" << base_seeds << " baseline seeds, "
+      << effects.size() << " effects x " << e.magnitudes << " magnitudes x " << e.seeds << " seeds, x "
+      << stresses.size() << " normal stress" << (stresses.size() > 1 ? "es" : "") << ")" << std::endl;
+  const auto curves = runner.run(specs);
+  lib.simulations = specs.size();
+  std::vector<Eigen::VectorXd> noise_rows, held_rows;
+  std::size_t at = 0;
+  for (std::size_t s = 0; s < base_seeds; ++s, at += stresses.size())
+    if (auto v = feature_vector(curves, at, stresses, keys, feat, noise, kNoiseStream + at)) (s < e.noise_seeds ? noise_rows : held_rows).push_back(*v);
+  lib.noise = fit_noise_model(stack(noise_rows, p), lib.floor, kMinNoiseEnsemble,
+                              "the noise model (" + std::to_string(noise_rows.size()) + " of " +
+                                  std::to_string(e.noise_seeds) + " baseline seeds ran)");
+  lib.heldout = stack(held_rows, p);
+  for (const Effect& ef : effects) {
+    std::vector<double> u;
+    std::vector<Eigen::VectorXd> rows;
+    for (std::size_t j = 0; j < e.magnitudes; ++j)
+      for (std::size_t s = 0; s < e.seeds; ++s, at += stresses.size())
+        if (auto v = feature_vector(curves, at, stresses, keys, feat, noise, kNoiseStream + at)) {
+          u.push_back(double(j) / double(e.magnitudes - 1));
+          rows.push_back(*v);
+        }
+    lib.effects.push_back(&ef);
+    lib.emulators.emplace_back(u, stack(rows, p), lib.floor, "the emulator of " + ef.name);
+  }
+  std::vector<Eigen::Index> all(static_cast<std::size_t>(p));
+  for (Eigen::Index k = 0; k < p; ++k) all[static_cast<std::size_t>(k)] = k;
+  const auto mods = models(lib, all);
+  for (const auto& m : mods) lib.detectability.push_back(smallest_detectable(m.emulator, lib.noise.mean, lib.noise.sd(), 2.0, keys));
+  return lib;
+}
+
+EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vector<Target>& targets,
+                                    const EnsembleSettings& e) {
+  EnsembleDiagnosis out;
+  std::vector<std::string> keys;
+  std::size_t n = SIZE_MAX;
+  for (const auto& t : targets) {
+    if (t.n == 0) throw InputError(t.key() + ": the ensemble method needs replicate curves, not a table range");
+    keys.push_back(t.key());
+    n = std::min(n, t.n);
+  }
+  if (keys.empty()) throw InputError("no lab targets to diagnose");
+  if (n < 2) throw InputError("the ensemble method needs at least 2 lab replicates per normal stress, got " + std::to_string(n));
+  const auto idx = key_indices(lib, keys);
+  out.replicates = n;
+  out.y.resize(static_cast<Eigen::Index>(targets.size()));
+  for (std::size_t k = 0; k < targets.size(); ++k) out.y(static_cast<Eigen::Index>(k)) = targets[k].mean;
+  EnsembleSettings es = e;
+  es.replicates = n;
+  out.threshold = ensemble_threshold(lib, idx, n, es);
+  const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
+  DecisionSettings ds;
+  ds.no_effect_threshold = out.threshold;
+  out.decision = decide(models(lib, idx), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
+                        {out.y, sigma / static_cast<double>(n)}, ds);
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+std::vector<BlindListCase> read_blind_case_list(const std::string& path, const std::vector<Effect>& effects,
+                                                const std::vector<double>& stresses) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the blind case list");
+  std::vector<BlindListCase> out;
+  std::string line;
+  std::size_t no = 0;
+  auto words = [](const std::string& s, char sep) {
+    std::vector<std::string> w;
+    std::string cur;
+    for (char c : s + sep)
+      if (c == sep || (sep == ' ' && c == '\t')) {
+        if (!cur.empty()) w.push_back(cur);
+        cur.clear();
+      } else if (c != ' ' || sep != ' ') {
+        cur += c;
+      }
+    for (auto& x : w) x = std::string(csv::trim(x));
+    return w;
+  };
+  while (std::getline(in, line)) {
+    ++no;
+    const std::string body(csv::trim(std::string_view(line).substr(0, line.find('#'))));
+    if (body.empty()) continue;
+    const std::string where = path + ": line " + std::to_string(no) + ": ";
+    const auto f = csv::split_fields(body);
+    if (f.size() != 6)
+      throw InputError(where + "expected 6 fields 'effect, magnitude, replicate seeds, stresses, noise stress kPa, noise vertical mm', found " +
+                       std::to_string(f.size()));
+    BlindListCase c;
+    c.line = no;
+    const std::string eff(csv::trim(f[0])), mag(csv::trim(f[1]));
+    if (eff != "none") {
+      c.effects = words(eff, '+');
+      const auto ms = words(mag, '+');
+      if (ms.size() != c.effects.size())
+        throw InputError(where + std::to_string(c.effects.size()) + " effect(s) but " + std::to_string(ms.size()) + " magnitude(s)");
+      if (c.effects.size() > 2) throw InputError(where + "a case holds one effect or a pair, not " + std::to_string(c.effects.size()));
+      for (std::size_t k = 0; k < c.effects.size(); ++k) {
+        const Effect* e = find_effect(effects, c.effects[k]);
+        if (!e) {
+          std::string known;
+          for (const auto& x : effects) known += (known.empty() ? "" : ", ") + x.name;
+          throw InputError(where + "unknown effect '" + c.effects[k] + "'. known: " + known);
+        }
+        double m;
+        if (!csv::parse_double(ms[k], m)) throw InputError(where + "magnitude '" + ms[k] + "' is not a number");
+        if (m < e->bound_low || m > e->bound_high)
+          throw InputError(where + "magnitude " + fmt(m) + " of " + e->name + " lies outside its physical bounds " +
+                           fmt(e->bound_low) + ", " + fmt(e->bound_high));
+        if (m < e->prior_low || m > e->prior_high)
+          throw InputError(where + "magnitude " + fmt(m) + " of " + e->name + " lies outside its prior " + fmt(e->prior_low) +
+                           ", " + fmt(e->prior_high) + " (the emulator covers the prior only)");
+        c.magnitudes.push_back(m);
+      }
+    } else if (mag != "-" && !mag.empty()) {
+      throw InputError(where + "a no-effect case takes magnitude '-', got '" + mag + "'");
+    }
+    for (const auto& s : words(std::string(f[2]), ' ')) {
+      if (s.find_first_not_of("0123456789") != std::string::npos)
+        throw InputError(where + "replicate seed '" + s + "' is not a non-negative integer");
+      c.replicate_seeds.push_back(std::stoull(s));
+    }
+    if (c.replicate_seeds.size() < 2)
+      throw InputError(where + std::to_string(c.replicate_seeds.size()) + " replicate seed(s); a case needs at least 2");
+    for (const auto& s : words(std::string(f[3]), ' ')) {
+      double v;
+      if (!csv::parse_double(s, v)) throw InputError(where + "stress '" + s + "' is not a number");
+      if (std::find_if(stresses.begin(), stresses.end(), [&](double x) { return std::abs(x - v) <= 1e-9 * x; }) ==
+          stresses.end()) {
+        std::string st;
+        for (double x : stresses) st += (st.empty() ? "" : ", ") + fmt(x);
+        throw InputError(where + "stress " + fmt(v) + " kPa: the baseline ensemble is run at " + st + " kPa only");
+      }
+      c.stresses_kPa.push_back(v);
+    }
+    if (c.stresses_kPa.empty()) throw InputError(where + "no stress given");
+    if (!csv::parse_double(csv::trim(f[4]), c.noise.stress_kPa) || !csv::parse_double(csv::trim(f[5]), c.noise.vertical_mm) ||
+        c.noise.stress_kPa < 0 || c.noise.vertical_mm < 0)
+      throw InputError(where + "noise '" + std::string(csv::trim(f[4])) + "', '" + std::string(csv::trim(f[5])) +
+                       "' must be two numbers >= 0 (kPa, mm)");
+    out.push_back(c);
+  }
+  if (out.empty()) throw InputError(path + ": no cases");
+  return out;
+}
+
+std::vector<BlindListCase> draw_blind_list(const std::vector<Effect>& effects, std::size_t cases, std::size_t replicates,
+                                           std::uint64_t first_replicate_seed, std::uint64_t rng_seed,
+                                           const std::vector<double>& stresses, const MeasurementNoise& noise) {
+  std::mt19937_64 rng(rng_seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const std::size_t n = cases ? cases : effects.size() + 1;
+  std::vector<BlindListCase> out(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t k = i % (effects.size() + 1);
+    const double draw = u(rng);
+    if (k < effects.size()) out[i].effects = {effects[k].name}, out[i].magnitudes = {effects[k].from_unit(draw)};
+    for (std::size_t r = 0; r < replicates; ++r) out[i].replicate_seeds.push_back(first_replicate_seed + i * replicates + r);
+    out[i].stresses_kPa = stresses;
+    out[i].noise = noise;
+  }
+  return out;
+}
+
+EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, const EnsembleLibrary& lib,
+                                       const std::vector<Effect>& effects, const FeatureSettings& feat,
+                                       const EnsembleSettings& e, SimulationRunner& runner, const std::string& folder,
+                                       std::ostream& log) {
+  fs::create_directories(folder);
+  std::vector<RunSpec> lab;
+  for (const auto& c : cases)
+    for (std::uint64_t seed : c.truth.replicate_seeds)
+      for (double st : c.truth.stresses_kPa) {
+        RunSpec r = effect_run(nullptr, 0, st, seed);
+        for (std::size_t k = 0; k < c.truth.effects.size(); ++k) {
+          const Effect* ef = find_effect(effects, c.truth.effects[k]);
+          const RunSpec one = effect_run(ef, c.truth.magnitudes[k], st, seed);
+          r.settings.insert(r.settings.end(), one.settings.begin(), one.settings.end());
+          r.own_preparation = r.own_preparation || one.own_preparation;
+        }
+        lab.push_back(r);
+      }
+  log << "blind: " << cases.size() << " cases, " << lab.size() << " synthetic lab runs" << std::endl;
+  const auto curves = runner.run(lab);
+  EnsembleBlindScores sc;
+  std::size_t at = 0;
+  std::ofstream csvf(folder + "/blind_cases.csv");
+  csvf << "case,hidden,magnitude,stresses_kPa,replicates,detectable,largest_shift_replicate_sd,answer,named,best,"
+          "interval_low,interval_high,right\n";
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    EnsembleBlindCase& c = cases[i];
+    char name[32];
+    std::snprintf(name, sizeof name, "/case_%02zu", i + 1);
+    const std::string dir = folder + name;
+    fs::create_directories(dir);
+    std::mt19937_64 rng(1000003 * (i + 1) + c.truth.replicate_seeds.front());
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::vector<std::string> files;
+    std::vector<double> declared;
+    for (std::size_t r = 0; r < c.truth.replicate_seeds.size(); ++r)
+      for (double st : c.truth.stresses_kPa) {
+        const auto& cv = curves[at++];
+        if (!cv) continue;
+        const std::string f = dir + "/lab_" + std::to_string(r + 1) + "_" + fmt(st, 4) + "kPa.csv";
+        std::ofstream o(f);
+        o << "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,normal_stress_kPa\n";
+        for (std::size_t k = 0; k < cv->displacement_mm.size(); ++k)
+          o << value_text(cv->displacement_mm[k]) << "," << value_text(cv->shear_stress_kPa[k] + c.truth.noise.stress_kPa * g(rng))
+            << "," << value_text(cv->vertical_mm[k] + c.truth.noise.vertical_mm * g(rng)) << "," << value_text(st) << "\n";
+        files.push_back(f);
+        declared.push_back(st);
+      }
+    // Detectability of the truth: the emulated, seed-averaged shift (pairs: the sum of the two
+    // shifts) in replicate sd, over the observables the case provides.
+    std::vector<std::string> keys;
+    for (double st : c.truth.stresses_kPa)
+      for (const auto& k : all_feature_keys({st})) keys.push_back(k);
+    const auto idx = key_indices(lib, keys);
+    Eigen::VectorXd shift = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(idx.size()));
+    for (std::size_t k = 0; k < c.truth.effects.size(); ++k) {
+      const std::size_t j = static_cast<std::size_t>(
+          std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == c.truth.effects[k]; }) -
+          lib.effects.begin());
+      const Effect* ef = lib.effects[j];
+      shift += lib.emulators[j].predict(ef->to_unit(c.truth.magnitudes[k])).mean(idx) - lib.noise.mean(idx);
+    }
+    c.shift_sd = c.truth.effects.empty() ? 0.0 : shift.cwiseAbs().cwiseQuotient(lib.noise.sd()(idx)).maxCoeff();
+    c.detectable = c.shift_sd > 2.0;
+    try {
+      const auto groups = read_lab_groups(files, declared);
+      const auto targets = targets_from_curves(groups, feat, c.truth.noise);
+      const EnsembleDiagnosis d = diagnose_ensemble(lib, targets, e);
+      c.answer = d.decision.answer;
+      c.set = d.decision.set;
+      c.best = d.decision.fits.empty() ? "" : d.decision.fits.front().effect;
+      for (std::size_t k = 0; k < d.decision.fits.size() && k < 2; ++k) c.top2.push_back(d.decision.fits[k].effect);
+      c.text = d.decision.text;
+      if (c.truth.effects.size() == 1) {
+        const Effect* ef = find_effect(effects, c.truth.effects[0]);
+        c.u_true = ef->to_unit(c.truth.magnitudes[0]);
+        for (const auto& f : d.decision.fits)
+          if (f.effect == c.truth.effects[0]) c.u_low = f.u_low, c.u_high = f.u_high;
+      }
+    } catch (const InputError& err) {
+      c.text = std::string("not diagnosed: ") + err.what();
+      log << "blind: case " << i + 1 << ": " << err.what() << std::endl;
+      continue;
+    }
+    const bool attributed = c.answer == Answer::one_effect || c.answer == Answer::set;
+    const bool quiet = c.answer == Answer::no_effect_needed || c.answer == Answer::not_detectable;
+    auto named = [&](const std::string& n) { return std::find(c.set.begin(), c.set.end(), n) != c.set.end(); };
+    if (c.truth.effects.empty()) {
+      ++sc.none;
+      sc.false_attributions += attributed;
+      c.right = !attributed;
+    } else if (c.truth.effects.size() == 2) {
+      ++sc.pairs;
+      // Both members in the top 2 of the evidence ranking (issue 13), whatever the verdict.
+      auto top = [&](const std::string& n) { return std::find(c.top2.begin(), c.top2.end(), n) != c.top2.end(); };
+      c.right = top(c.truth.effects[0]) && top(c.truth.effects[1]);
+      sc.pairs_right += c.right;
+    } else {
+      const bool hit = attributed && named(c.truth.effects[0]);
+      c.right = c.detectable ? hit : (quiet || (c.answer == Answer::one_effect && hit));
+      if (c.detectable) ++sc.detectable, sc.detectable_right += c.right;
+      else ++sc.undetectable, sc.undetectable_right += c.right;
+      if (hit) {
+        ++sc.intervals;
+        c.covered = c.u_low <= c.u_true && c.u_true <= c.u_high;
+        sc.covered += c.covered;
+      }
+    }
+    std::string hidden, mags, st, setn;
+    for (std::size_t k = 0; k < c.truth.effects.size(); ++k)
+      hidden += (k ? "+" : "") + c.truth.effects[k], mags += (k ? "+" : "") + value_text(c.truth.magnitudes[k]);
+    for (double s : c.truth.stresses_kPa) st += (st.empty() ? "" : " ") + fmt(s, 4);
+    for (const auto& n : c.set) setn += (setn.empty() ? "" : " ") + n;
+    csvf << i + 1 << "," << (hidden.empty() ? "none" : hidden) << "," << mags << "," << st << ","
+         << c.truth.replicate_seeds.size() << "," << c.detectable << "," << value_text(c.shift_sd) << ","
+         << answer_name(c.answer) << "," << setn << "," << c.best << "," << value_text(c.u_low) << ","
+         << value_text(c.u_high) << "," << c.right << "\n";
+    log << "blind: case " << i + 1 << "/" << cases.size() << ": hidden " << (hidden.empty() ? "none" : hidden) << " ("
+        << (c.detectable ? "detectable" : "below detectability") << ", " << fmt(c.shift_sd) << " sd), answer "
+        << answer_name(c.answer) << (setn.empty() ? "" : " [" + setn + "]") << std::endl;
+  }
+  return sc;
+}
+
+std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases, const EnsembleBlindScores& s) {
+  std::ostringstream o;
+  o << "| case | hidden | magnitude | stresses (kPa) | largest shift (replicate sd) | detectable | answer | named | "
+       "90 % interval (prior scale) | right |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const auto& c = cases[i];
+    std::string hidden, mags, st, setn;
+    for (std::size_t k = 0; k < c.truth.effects.size(); ++k)
+      hidden += (k ? "+" : "") + c.truth.effects[k], mags += (k ? "+" : "") + fmt(c.truth.magnitudes[k]);
+    for (double x : c.truth.stresses_kPa) st += (st.empty() ? "" : " ") + fmt(x, 4);
+    for (const auto& n : c.set) setn += (setn.empty() ? "" : ", ") + n;
+    o << "| " << i + 1 << " | " << (hidden.empty() ? "none" : hidden) << " | " << (mags.empty() ? "-" : mags) << " | " << st
+      << " | " << fmt(c.shift_sd) << " | " << (c.truth.effects.empty() ? "-" : (c.detectable ? "yes" : "no")) << " | "
+      << answer_name(c.answer) << " | " << (setn.empty() ? "-" : setn) << " | "
+      << (c.truth.effects.size() == 1 ? fmt(c.u_low, 2) + " - " + fmt(c.u_high, 2) + " (true " + fmt(c.u_true, 2) + ")" : "-")
+      << " | " << (c.right ? "yes" : "no") << " |\n";
+  }
+  auto rate = [](std::size_t a, std::size_t b) { return std::to_string(a) + " / " + std::to_string(b); };
+  o << "\ndetectable single-effect cases named (alone or in a collinear set): " << rate(s.detectable_right, s.detectable)
+    << " (target >= 90 %)\n"
+    << "below-detectability cases answered none, not detectable or the truth: " << rate(s.undetectable_right, s.undetectable)
+    << "\n"
+    << "pairs with both members in the top 2 by evidence: " << rate(s.pairs_right, s.pairs) << " (target >= 70 %)\n"
+    << "false attributions on no-effect cases: " << rate(s.false_attributions, s.none) << " (target <= 5 %)\n"
+    << "true magnitude inside the 90 % interval, cases naming the truth: " << rate(s.covered, s.intervals)
+    << " (target >= 80 %)\n";
+  return o.str();
+}
+
+std::string detectability_markdown(const EnsembleLibrary& lib) {
+  std::ostringstream o;
+  o << "| effect | prior | smallest detectable magnitude (2 replicate sd) | observable |\n|---|---|---|---|\n";
+  for (std::size_t k = 0; k < lib.effects.size(); ++k) {
+    const Effect* e = lib.effects[k];
+    const Detectability& d = lib.detectability[k];
+    o << "| " << e->name << " | " << e->format(e->prior_low) << " - " << e->format(e->prior_high) << " | "
+      << (d.u ? e->format(e->from_unit(*d.u)) + (d.weak_end == 0.0 ? " and above" : " and below")
+              : std::string("not detectable within the prior"))
+      << " | " << (d.u ? d.observable : "-") << " |\n";
+  }
   return o.str();
 }
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "analysis/diagnosis.h"
+#include "analysis/stochastic.h"
 
 namespace analysis {
 
@@ -136,5 +137,129 @@ BlindScores run_blind(std::vector<BlindCase>& cases, const DiagnosisSetup& base,
 
 // The scores as a Markdown table and summary lines.
 std::string blind_table_markdown(const std::vector<BlindCase>& cases, const BlindScores& s);
+
+// ---------------------------------------------------------------------------------------------
+// Ensemble method (docs/diagnosis.md, "Ensemble method"): seed ensembles, a noise model, an
+// emulator per effect, implausibility, evidence, collinearity, detectability
+// ---------------------------------------------------------------------------------------------
+
+struct EnsembleSettings {
+  std::size_t noise_seeds = kMinNoiseEnsemble;  // baseline seeds of the noise model, per stress
+  std::size_t heldout_seeds = 10;   // further baseline seeds: the null sets of the threshold
+  std::size_t seeds = 6;            // S: seeds per design point (the first S noise seeds: common random numbers)
+  std::size_t magnitudes = kMinEmulatorMagnitudes;  // design points per effect, evenly spaced on the prior scale
+  std::uint64_t first_seed = 1;     // noise seeds first_seed ..; held-out seeds follow them
+  double false_rate = 0.05;         // false-attribution rate the threshold is set for
+  std::size_t max_null_sets = 2000;  // held-out replicate sets used for the threshold
+  std::size_t replicates = 3;       // n of the lab data the threshold is set for
+};
+
+// Throws InputError (naming `where`, e.g. "run.prm: Ensemble") for settings the method refuses:
+// fewer noise seeds than the noise model's minimum, fewer magnitudes than the emulator's, fewer
+// than 2 seeds per design point or replicates, a design needing more seeds than the noise
+// ensemble holds, or too few held-out sets for the false-attribution rate.
+void check_ensemble_settings(const EnsembleSettings& e, const std::string& where);
+
+// What the ensemble runs give, independent of the lab data: per observable (keys), the
+// baseline noise model, the held-out baseline seeds, and an emulator per effect.
+struct EnsembleLibrary {
+  std::vector<std::string> keys;  // observables, e.g. "peak @ 50 kPa"
+  std::vector<double> normal_stresses_kPa;
+  NoiseModel noise;
+  Eigen::MatrixXd heldout;  // rows: held-out baseline seeds
+  Eigen::VectorXd floor;    // instrument floor per observable
+  std::vector<const Effect*> effects;
+  std::vector<QuadraticEmulator> emulators;  // per effect
+  std::vector<Detectability> detectability;  // per effect, 2 replicate sd
+  std::size_t seeds = 0;                     // S
+  std::size_t simulations = 0;
+};
+
+// Runs the baseline noise and held-out seeds and every effect's design (magnitudes x seeds) at
+// all stresses, and fits the noise model and the emulators over the observables `keys`
+// (target keys; a run lacking one is dropped). Throws InputError when too few runs succeed.
+EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, const std::vector<double>& stresses,
+                                       const std::vector<Effect>& effects, const FeatureSettings& fs,
+                                       const MeasurementNoise& noise, const EnsembleSettings& e,
+                                       SimulationRunner& runner, std::ostream& log);
+
+struct EnsembleDiagnosis {
+  Decision decision;
+  double threshold = 0.0;  // of the statistic T, from the held-out baseline seeds
+  Eigen::VectorXd y;       // lab means of the observables
+  std::size_t replicates = 0;
+};
+
+// Decides from lab targets (their keys must be the library's): the observation is the vector of
+// lab means with covariance (noise model) / n, n the targets' smallest replicate count (at
+// least 2); the threshold of "no effect needed" is set on held-out baseline seeds averaged in
+// sets of n at the stated false-attribution rate.
+EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vector<Target>& targets,
+                                    const EnsembleSettings& e);
+
+// The observables of all curve features at every stress (keys for a blind set).
+std::vector<std::string> all_feature_keys(const std::vector<double>& stresses);
+
+// One case of a fixed blind case list: an effect (or two, "a+b"), magnitudes, replicate seeds,
+// stresses and noise.
+struct BlindListCase {
+  std::vector<std::string> effects;  // empty: no effect
+  std::vector<double> magnitudes;
+  std::vector<std::uint64_t> replicate_seeds;
+  std::vector<double> stresses_kPa;
+  MeasurementNoise noise;
+  std::size_t line = 0;
+};
+
+// Reads a case list: CSV lines "effect, magnitude, replicate seeds, stresses, noise stress
+// kPa, noise vertical mm" (seeds and stresses separated by blanks; a pair as "a+b" with
+// magnitudes "m1+m2"; "none" with magnitude "-"). Throws InputError naming the file and line for
+// an unknown effect (listing the known ones), a magnitude outside the effect's prior or bounds,
+// fewer than 2 replicate seeds, a stress that is not one of `stresses` (the ensemble is built
+// there) or not positive, negative noise, or a malformed line.
+std::vector<BlindListCase> read_blind_case_list(const std::string& path, const std::vector<Effect>& effects,
+                                                const std::vector<double>& stresses);
+
+// Random draws as list cases: cycling through the effects and "none", magnitudes uniform on
+// each prior scale, replicates seeds of their own per case, all stresses.
+std::vector<BlindListCase> draw_blind_list(const std::vector<Effect>& effects, std::size_t cases,
+                                           std::size_t replicates, std::uint64_t first_replicate_seed,
+                                           std::uint64_t rng_seed, const std::vector<double>& stresses,
+                                           const MeasurementNoise& noise);
+
+struct EnsembleBlindCase {
+  BlindListCase truth;
+  bool detectable = false;  // the emulated shift at the truth exceeds 2 replicate sd somewhere
+  double shift_sd = 0.0;    // largest emulated shift, replicate sd
+  Answer answer = Answer::no_effect_needed;
+  std::vector<std::string> set;   // effects named
+  std::string best;               // best by evidence
+  std::vector<std::string> top2;  // the two best by evidence
+  double u_true = 0, u_low = 0, u_high = 0;  // of the best, unit scale (single effect cases)
+  bool right = false, covered = false;
+  std::string text;
+};
+
+struct EnsembleBlindScores {
+  std::size_t detectable = 0, detectable_right = 0;      // single effects above detectability
+  std::size_t undetectable = 0, undetectable_right = 0;  // single effects below it
+  std::size_t pairs = 0, pairs_right = 0;                // both members in the top 2 by evidence
+  std::size_t none = 0, false_attributions = 0;
+  std::size_t intervals = 0, covered = 0;                // magnitude inside the 90 % interval
+};
+
+// Runs every case's replicates (its effect at its magnitude on its own seeds, at its stresses),
+// adds the case's instrument noise, writes lab CSV files in folder/case_NN/, diagnoses them from
+// those files with the library, and scores on detectability (docs/diagnosis.md). Writes
+// folder/blind_cases.csv.
+EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, const EnsembleLibrary& lib,
+                                       const std::vector<Effect>& effects, const FeatureSettings& fs,
+                                       const EnsembleSettings& e, SimulationRunner& runner,
+                                       const std::string& folder, std::ostream& log);
+
+std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases, const EnsembleBlindScores& s);
+
+// The detectability table of a library as Markdown (effect, smallest detectable magnitude, observable).
+std::string detectability_markdown(const EnsembleLibrary& lib);
 
 }  // namespace analysis

@@ -313,6 +313,25 @@ if(TARGET diagnose)
                --no-folder diag_bad_out -- ${DG} ${DGI}/unknown_effect.prm)
   gb_bad_input(diag_prior_out_of_bounds "bad_prior\\.lib: line 1: effect plate_friction: prior -0\\.2, 0\\.5 lies outside the physical bounds 0, 10"
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_prior.prm)
+  # The ensemble method: a case list with an unknown effect, a magnitude outside the prior,
+  # one replicate, a stress the ensemble is not run at; too small a noise ensemble; one lab
+  # replicate. Bad input exits with status 2.
+  gb_bad_input(diag_case_unknown_effect "bad_case_effect\\.csv: line 3: unknown effect 'cap_tlit'\\. known: cap_tilt"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_case_effect.prm --blind)
+  gb_bad_input(diag_case_magnitude "bad_case_magnitude\\.csv: line 1: magnitude 0\\.9 of plate_friction lies outside its prior 0, 0\\.5"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_case_magnitude.prm --blind)
+  gb_bad_input(diag_case_replicates "bad_case_replicates\\.csv: line 1: 1 replicate seed\\(s\\). a case needs at least 2"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_case_replicates.prm --blind)
+  gb_bad_input(diag_case_stress "bad_case_stress\\.csv: line 1: stress 75 kPa: the baseline ensemble is run at 50 kPa only"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_case_stress.prm --blind)
+  gb_bad_input(diag_ensemble_too_small "small_ensemble\\.prm: Ensemble/noise seeds = 8: the noise model needs at least 20 baseline seeds per normal stress"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/small_ensemble.prm --blind)
+  gb_bad_input(diag_ensemble_one_replicate "one_replicate\\.prm: Lab/curves: 1 replicate\\(s\\) at one normal stress. the ensemble method needs at least 2"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/one_replicate.prm)
+  add_test(NAME bad_input.diag_exit_status_2
+           COMMAND sh -c "'${DG}' '${DGI}/bad_case_effect.prm' --blind 2>/dev/null; test $? -eq 2"
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(bad_input.diag_exit_status_2 PROPERTIES LABELS bad_input)
 
   set(DGS ${PROJECT_SOURCE_DIR}/scenarios/diagnose)
   file(WRITE ${GB_TEST_WORK}/diagnose_blind_small.prm

@@ -15,8 +15,8 @@
 #include "analysis/diagnosis_run.h"
 #include "analysis/lab_data.h"
 #include "dem/errors.h"
-#include "dem/output.h"
-#include "dem/parameters.h"
+#include "io/output.h"
+#include "io/parameters.h"
 
 namespace {
 namespace P = dealii::Patterns;
@@ -34,6 +34,17 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("cache folder", "", P::Anything(), "Cache of simulation runs (empty: <output folder>/../diagnose_cache).");
   prm.declare_entry("realise", "true", P::Bool(), "Re-run the best effect at its calibrated magnitude.");
   prm.declare_entry("executable", "", P::Anything(), "direct_shear executable (empty: the one built with this program).");
+  prm.declare_entry("method", "grid", P::Selection("grid|ensemble"),
+                    "grid: one seed per grid magnitude, linear interpolation, Akaike weights; ensemble: seed ensembles, "
+                    "noise model, quadratic emulators, implausibility and evidence (docs/diagnosis.md).");
+  prm.leave_subsection();
+  prm.enter_subsection("Ensemble");
+  prm.declare_entry("noise seeds", "20", P::Integer(1, 100000), "Baseline seeds of the noise model per normal stress (at least 20).");
+  prm.declare_entry("held-out seeds", "10", P::Integer(1, 100000), "Further baseline seeds, averaged in sets of n replicates: the null data sets of the no-effect threshold.");
+  prm.declare_entry("seeds", "6", P::Integer(1, 100000), "Seeds per design point (the first noise seeds: common random numbers).");
+  prm.declare_entry("magnitudes", "5", P::Integer(1, 1000), "Design magnitudes per effect, evenly spaced on its prior scale (at least 5).");
+  prm.declare_entry("first seed", "1", P::Integer(0), "Particles/seed of the first noise seed.");
+  prm.declare_entry("false attribution rate", "0.05", P::Double(0, 1), "Rate at which no-effect data are attributed to an effect (sets the threshold).");
   prm.leave_subsection();
   prm.enter_subsection("Lab");
   prm.declare_entry("curves", "", P::Anything(), "Comma-separated lab curve CSV files, one per replicate (relative to this file).");
@@ -62,6 +73,8 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("first replicate seed", "101", P::Integer(0), "Particles/seed of the first replicate.");
   prm.declare_entry("rng seed", "2026", P::Integer(0), "Seed of the hidden draws and the noise.");
   prm.declare_entry("normal stress", "50", P::Double(1e-3, 1e6), "Normal stress of the blind cases (kPa).");
+  prm.declare_entry("normal stresses", "", P::Anything(), "Method ensemble: comma-separated normal stresses (kPa) of the ensemble and the drawn cases (empty: normal stress).");
+  prm.declare_entry("case list", "", P::Anything(), "Method ensemble: a fixed case list (relative to this file; format in docs/diagnosis.md) instead of random draws.");
   prm.leave_subsection();
   prm.enter_subsection("Output");
   prm.declare_entry("folder", "output/diagnose", P::Anything(), "Report folder.");
@@ -238,6 +251,90 @@ void report(const std::string& folder, const DiagnosisOutcome& o, const std::vec
   r << "\n## Plots\n\n![curves](curves.png)\n\n![gaps](gaps.png)\n";
 }
 
+// Exit status of bad input (docs/user_guide.md, "Errors").
+constexpr int kBadInput = 2;
+
+std::string unit_magnitude(const Effect& e, double u) { return e.format(e.from_unit(u)); }
+
+// Markdown report of an ensemble diagnosis.
+void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, const EnsembleDiagnosis& d,
+                     const std::vector<Target>& targets, const std::string& baseline) {
+  const Decision& dc = d.decision;
+  std::ofstream r(folder + "/report.md");
+  r << "# Sim-to-real gap diagnosis (ensemble method)\n\nBaseline: `" << baseline << "`; " << lib.simulations
+    << " simulations: " << lib.noise.ensemble << " noise seeds and " << lib.heldout.rows()
+    << " held-out seeds of the baseline, " << lib.seeds << " seeds per design point. Lab: " << d.replicates
+    << " replicates per normal stress.\n\n"
+    << "## Verdict\n\n" << answer_name(dc.answer) << ": " << dc.text << "\n\n"
+    << "Statistic T (log Bayes factor of the best effect against none): " << f3(dc.statistic)
+    << "; threshold from the held-out seeds: " << f3(d.threshold) << ". Baseline implausibility: "
+    << f3(dc.baseline_implausibility) << " (cutoff " << kImplausibilityCutoff << "). Noise model shrinkage: "
+    << f3(lib.noise.shrinkage, 2) << ".\n\n"
+    << "## Effects\n\n| effect | log evidence - log evidence(none) | min implausibility | ruled out | magnitude (mode) | 90 % interval |\n"
+       "|---|---|---|---|---|---|\n";
+  for (const auto& f : dc.fits) {
+    const Effect* e = nullptr;
+    for (const Effect* x : lib.effects)
+      if (x->name == f.effect) e = x;
+    r << "| " << f.effect << " | " << f3(f.log_evidence - dc.log_evidence_none) << " | " << f3(f.min_implausibility)
+      << " | " << (f.min_implausibility > kImplausibilityCutoff ? "yes" : "no") << " | " << unit_magnitude(*e, f.u_map)
+      << " | " << unit_magnitude(*e, f.u_low) << " - " << unit_magnitude(*e, f.u_high) << " |\n";
+  }
+  r << "\n## Observables\n\n| observable | lab mean | baseline ensemble mean | replicate sd (noise model) | gap (replicate sd) |\n"
+       "|---|---|---|---|---|\n";
+  for (std::size_t t = 0; t < targets.size(); ++t) {
+    const auto it = std::find(lib.keys.begin(), lib.keys.end(), targets[t].key());
+    const auto k = static_cast<Eigen::Index>(it - lib.keys.begin());
+    const double sd = std::sqrt(lib.noise.covariance(k, k));
+    r << "| " << targets[t].key() << " (" << feature_unit(targets[t].feature) << ") | " << f3(targets[t].mean, 4) << " | "
+      << f3(lib.noise.mean(k), 4) << " | " << f3(sd) << " | " << f3((targets[t].mean - lib.noise.mean(k)) / sd) << " |\n";
+  }
+  r << "\n## Detectability at this specimen size\n\n" << detectability_markdown(lib);
+}
+
+// The blind check of the ensemble method: builds the ensemble once, runs and diagnoses every case.
+int run_ensemble_blind(const std::vector<BlindListCase>& truth, const DiagnosisSetup& setup, const EnsembleSettings& es,
+                       const std::vector<double>& stresses, const MeasurementNoise& noise, const std::string& exe,
+                       const std::string& baseline, const std::string& cache, int jobs, const std::string& out,
+                       bool overwrite, double require_top1, double require_false) {
+  dem::prepare_output_folder(out, overwrite);
+  ProcessRunner runner(exe, baseline, cache, jobs, std::cout);
+  const EnsembleLibrary lib =
+      build_ensemble_library(all_feature_keys(stresses), stresses, setup.effects, setup.features, noise, es, runner, std::cout);
+  std::vector<EnsembleBlindCase> cases;
+  {
+    std::ofstream h(out + "/hidden.csv");
+    h << "case,hidden,magnitude\n";
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      cases.emplace_back();
+      cases.back().truth = truth[i];
+      std::string n, m;
+      for (std::size_t k = 0; k < truth[i].effects.size(); ++k)
+        n += (k ? "+" : "") + truth[i].effects[k], m += (k ? "+" : "") + f3(truth[i].magnitudes[k], 6);
+      h << i + 1 << "," << (n.empty() ? "none" : n) << "," << m << "\n";
+    }
+  }
+  const EnsembleBlindScores s = run_blind_ensemble(cases, lib, setup.effects, setup.features, es, runner, out, std::cout);
+  const std::string table = ensemble_blind_markdown(cases, s);
+  std::ofstream(out + "/blind.md") << "# Blind check of the ensemble diagnosis\n\nBaseline `" << baseline << "`, "
+                                   << lib.simulations << " ensemble simulations.\n\n" << table
+                                   << "\n## Detectability\n\n" << detectability_markdown(lib);
+  std::cout << "\n" << table << "\n" << detectability_markdown(lib) << "\nblind: " << runner.runs_started()
+            << " simulations run, " << runner.runs_cached() << " taken from the cache; table in " << out << "/blind.md"
+            << std::endl;
+  const double top1 = s.detectable ? double(s.detectable_right) / s.detectable : 1.0;
+  const double false_rate = s.none ? double(s.false_attributions) / s.none : 0.0;
+  if (require_top1 >= 0 && top1 < require_top1) {
+    std::cerr << "blind: error: detectable cases named " << top1 << ", below the required " << require_top1 << std::endl;
+    return 1;
+  }
+  if (false_rate > require_false) {
+    std::cerr << "blind: error: false attribution rate " << false_rate << " is above the allowed " << require_false << std::endl;
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -284,6 +381,16 @@ int main(int argc, char** argv) {
     std::string cache = resolve(dir, prm.get("cache folder"));
     setup.realise = prm.get_bool("realise");
     std::string exe = prm.get("executable");
+    const bool ensemble = prm.get("method") == "ensemble";
+    prm.leave_subsection();
+    EnsembleSettings es;
+    prm.enter_subsection("Ensemble");
+    es.noise_seeds = prm.get_integer("noise seeds");
+    es.heldout_seeds = prm.get_integer("held-out seeds");
+    es.seeds = prm.get_integer("seeds");
+    es.magnitudes = prm.get_integer("magnitudes");
+    es.first_seed = prm.get_integer("first seed");
+    es.false_rate = prm.get_double("false attribution rate");
     prm.leave_subsection();
     if (baseline.empty()) throw InputError(where + ": Diagnosis/baseline is empty; give the baseline direct_shear .prm");
     if (!fs::exists(baseline)) throw InputError(where + ": Diagnosis/baseline = '" + baseline + "': no such file");
@@ -318,6 +425,27 @@ int main(int argc, char** argv) {
       b.normal_stress_kPa = prm.get_double("normal stress");
       prm.leave_subsection();
       b.noise = noise;
+      if (ensemble) {
+        prm.enter_subsection("Blind");
+        std::vector<double> stresses;
+        for (const auto& x : split(prm.get("normal stresses"), ',')) {
+          double v;
+          if (!(std::istringstream(x) >> v) || !(v > 0))
+            throw InputError(where + ": Blind/normal stresses: '" + x + "' is not a positive number (kPa)");
+          stresses.push_back(v);
+        }
+        if (stresses.empty()) stresses.push_back(b.normal_stress_kPa);
+        const std::string list = resolve(dir, prm.get("case list"));
+        prm.leave_subsection();
+        std::vector<BlindListCase> truth =
+            list.empty() ? draw_blind_list(setup.effects, b.cases, b.replicates, b.first_replicate_seed, b.rng_seed, stresses, noise)
+                         : read_blind_case_list(list, setup.effects, stresses);
+        es.replicates = SIZE_MAX;
+        for (const auto& c : truth) es.replicates = std::min(es.replicates, c.replicate_seeds.size());
+        check_ensemble_settings(es, where + ": Ensemble");
+        return run_ensemble_blind(truth, setup, es, stresses, noise, exe, baseline, cache, jobs, out, overwrite, require_top1,
+                                  require_false);
+      }
       dem::prepare_output_folder(out, overwrite);
       ProcessRunner runner(exe, baseline, cache, jobs, std::cout);
       auto cases = draw_blind_cases(setup.effects, b);
@@ -376,6 +504,8 @@ int main(int argc, char** argv) {
     }
     prm.leave_subsection();
     if (curves.empty() && rows.empty()) throw InputError(where + ": give Lab/curves or Lab/table rows");
+    if (ensemble && !rows.empty())
+      throw InputError(where + ": Lab/table rows: the ensemble method needs replicate curves (use method = grid for table rows)");
     std::vector<LabGroup> groups;
     if (!curves.empty()) {
       groups = read_lab_groups(curves, declared);
@@ -410,6 +540,25 @@ int main(int argc, char** argv) {
         }
       }
     }
+    if (ensemble) {
+      es.replicates = SIZE_MAX;
+      for (const auto& g : groups) es.replicates = std::min(es.replicates, g.files.size());
+      if (es.replicates < 2)
+        throw InputError(where + ": Lab/curves: " + std::to_string(es.replicates) +
+                         " replicate(s) at one normal stress; the ensemble method needs at least 2 per stress");
+      check_ensemble_settings(es, where + ": Ensemble");
+      dem::prepare_output_folder(out, overwrite);
+      ProcessRunner runner(exe, baseline, cache, jobs, std::cout);
+      std::vector<std::string> keys;
+      for (const auto& t : setup.targets) keys.push_back(t.key());
+      const EnsembleLibrary lib =
+          build_ensemble_library(keys, setup.normal_stresses_kPa, setup.effects, setup.features, noise, es, runner, std::cout);
+      const EnsembleDiagnosis d = diagnose_ensemble(lib, setup.targets, es);
+      ensemble_report(out, lib, d, setup.targets, baseline);
+      std::cout << "\n" << d.decision.text << "\ndiagnose: report " << out << "/report.md (" << runner.runs_started()
+                << " simulations run, " << runner.runs_cached() << " cached)" << std::endl;
+      return 0;
+    }
     dem::prepare_output_folder(out, overwrite);
     std::cout << "diagnose: " << setup.targets.size() << " lab targets at " << setup.normal_stresses_kPa.size()
               << " normal stress(es); " << setup.effects.size() << " effects; cache " << cache << std::endl;
@@ -422,14 +571,10 @@ int main(int argc, char** argv) {
     std::cout << "diagnose: report " << out << "/report.md (" << runner.runs_started() << " simulations run, "
               << runner.runs_cached() << " cached)" << std::endl;
     return 0;
-  } catch (const InputError& e) {
-    std::cerr << "diagnose: error: " << e.what() << std::endl;
-    return 1;
-  } catch (const dem::InputError& e) {
-    std::cerr << "diagnose: error: " << e.what() << std::endl;
-    return 1;
   } catch (const std::exception& e) {
+    // Bad input (analysis or dem InputError, one type or two) exits with 2, anything else with 1.
     std::cerr << "diagnose: error: " << e.what() << std::endl;
-    return 1;
+    const bool bad = dynamic_cast<const InputError*>(&e) || dynamic_cast<const dem::InputError*>(&e);
+    return bad ? kBadInput : 1;
   }
 }

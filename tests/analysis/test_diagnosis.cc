@@ -248,4 +248,94 @@ TEST(DiagnosisBlind, AnalyticModelEffectsAreIdentified) {
   EXPECT_LT(s.median_magnitude_error, 0.15) << blind_table_markdown(cases, s);
 }
 
+// The ensemble method end to end on the analytic model: a noise model from 20 baseline seeds,
+// held-out seeds for the threshold, emulators from 5 magnitudes x 6 seeds, and a fixed case
+// list scored on detectability.
+TEST(DiagnosisEnsemble, AnalyticModelCaseListIsScoredOnDetectability) {
+  const std::vector<Effect> effects = {make_effect("tilt", "Cap/tilt stiffness", 0.1, 1.0, true),
+                                       make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                                       make_effect("lateral", "Box/lateral", 0.1, 1.0, false),
+                                       make_effect("looser", "Preparation/friction", 0.2, 1.0, false)};
+  FeatureSettings fs;
+  fs.stiffness_window_mm = 0.1;
+  fs.residual_window_mm = 0.2;
+  fs.dilation_window_mm = 0.3;
+  fs.smoothing_mm = 0.02;
+  MeasurementNoise noise;
+  noise.stress_kPa = 0.1;
+  noise.vertical_mm = 0.001;
+  EnsembleSettings es;
+  AnalyticRunner runner;
+  std::ostringstream log;
+  const EnsembleLibrary lib = build_ensemble_library(all_feature_keys({50}), {50}, effects, fs, noise, es, runner, log);
+  EXPECT_EQ(lib.simulations, 30u + 4u * 5u * 6u);
+  EXPECT_EQ(lib.noise.ensemble, 20u);
+  // Detectability of plate friction: the peak moves 10 m kPa against a seed sd of 0.3 kPa,
+  // so 2 sd are reached at 0.06 above the baseline's own friction 0 (prior 0.05 - 0.5: at once).
+  ASSERT_TRUE(lib.detectability[1].u);
+  EXPECT_LT(*lib.detectability[1].u, 0.1);
+  const std::string d = temp_dir("ensemble");
+  const std::string list = write(d, "cases.csv",
+                                 "# effect, magnitude, replicate seeds, stresses, noise kPa, noise mm\n"
+                                 "tilt, 0.15, 301 302 303, 50, 0.1, 0.001\n"
+                                 "plate_friction, 0.4, 311 312 313, 50, 0.1, 0.001\n"
+                                 "lateral, 0.8, 321 322 323, 50, 0.1, 0.001\n"
+                                 "looser, 0.9, 331 332 333, 50, 0.1, 0.001\n"
+                                 "none, -, 341 342 343, 50, 0.1, 0.001\n"
+                                 "none, -, 351 352 353, 50, 0.1, 0.001\n"
+                                 "tilt+plate_friction, 0.2+0.3, 361 362 363, 50, 0.1, 0.001\n");
+  std::vector<EnsembleBlindCase> cases;
+  for (const auto& c : read_blind_case_list(list, effects, {50})) {
+    cases.emplace_back();
+    cases.back().truth = c;
+  }
+  ASSERT_EQ(cases.size(), 7u);
+  const EnsembleBlindScores s = run_blind_ensemble(cases, lib, effects, fs, es, runner, d + "/out", log);
+  const std::string table = ensemble_blind_markdown(cases, s) + "\n" + log.str();
+  EXPECT_EQ(s.detectable, 4u) << table;
+  EXPECT_EQ(s.detectable_right, 4u) << table;
+  EXPECT_EQ(s.none, 2u);
+  EXPECT_EQ(s.false_attributions, 0u) << table;
+  // The pair moves the dilation (tilt) and the peak and residual (plate friction): no single
+  // effect's emulator reaches both, and the answer says so.
+  EXPECT_EQ(cases[6].answer, Answer::no_single_effect) << table;
+  // The 90 % intervals: 2 of the 4 hold the truth; the others miss it by at most 0.02 of the
+  // prior range (the quadratic emulators' lack of fit near the kink where the dilation rate of
+  // the analytic model reaches 0). Required: every miss within 0.05.
+  EXPECT_GE(s.covered, 2u) << table;
+  for (const auto& c : cases) {
+    if (c.truth.effects.size() != 1) continue;
+    EXPECT_LT(std::max({0.0, c.u_low - c.u_true, c.u_true - c.u_high}), 0.05) << table;
+  }
+  EXPECT_TRUE(fs::exists(d + "/out/blind_cases.csv"));
+}
+
+TEST(DiagnosisEnsemble, BadCaseListsAndSettingsNameFileLineAndCount) {
+  const std::vector<Effect> effects = {make_effect("tilt", "Cap/tilt stiffness", 0.1, 1.0, true)};
+  const std::string d = temp_dir("case_list");
+  auto expect_error = [&](const std::string& text, const std::string& what) {
+    const std::string f = write(d, "c.csv", text);
+    try {
+      read_blind_case_list(f, effects, {50, 100});
+      FAIL() << "no error for " << what;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_error("# list\ntilt, 0.5, 1 2 3, 50, 0.1, 0.001\ncap_tlit, 0.5, 1 2 3, 50, 0.1, 0.001\n",
+               "c.csv: line 3: unknown effect 'cap_tlit'. known: tilt");
+  expect_error("tilt, 5, 1 2 3, 50, 0.1, 0.001\n", "c.csv: line 1: magnitude 5 of tilt lies outside its prior 0.1, 1");
+  expect_error("tilt, 0.5, 7, 50, 0.1, 0.001\n", "c.csv: line 1: 1 replicate seed(s); a case needs at least 2");
+  expect_error("tilt, 0.5, 7 8, 75, 0.1, 0.001\n", "c.csv: line 1: stress 75 kPa: the baseline ensemble is run at 50, 100 kPa only");
+  expect_error("tilt, 0.5, 7 8, 50\n", "c.csv: line 1: expected 6 fields");
+  EnsembleSettings es;
+  es.noise_seeds = 8;
+  try {
+    check_ensemble_settings(es, "run.prm: Ensemble");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "run.prm: Ensemble/noise seeds = 8: the noise model needs at least 20 baseline seeds per normal stress");
+  }
+}
+
 }  // namespace

@@ -1,0 +1,372 @@
+#include "analysis/stochastic.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+namespace analysis {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
+
+std::string fmt(double v, int digits = 3) {
+  std::ostringstream s;
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+// Cholesky factor of a symmetric positive definite V; a relative jitter on the diagonal is
+// added if rounding makes it indefinite.
+Eigen::LLT<Eigen::MatrixXd> factor(const Eigen::MatrixXd& V) {
+  Eigen::LLT<Eigen::MatrixXd> llt(V);
+  double jitter = 1e-12 * std::max(V.diagonal().maxCoeff(), std::numeric_limits<double>::min());
+  for (int k = 0; k < 20 && llt.info() != Eigen::Success; ++k, jitter *= 10)
+    llt.compute(V + jitter * Eigen::MatrixXd::Identity(V.rows(), V.cols()));
+  if (llt.info() != Eigen::Success) throw InputError("a comparison covariance is not positive definite");
+  return llt;
+}
+
+// log(sum_j w_j exp(a_j)) without overflow.
+double log_sum_exp(const std::vector<double>& a, const std::vector<double>& w) {
+  const double m = *std::max_element(a.begin(), a.end());
+  double s = 0;
+  for (std::size_t j = 0; j < a.size(); ++j) s += w[j] * std::exp(a[j] - m);
+  return m + std::log(s);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+Eigen::MatrixXd shrunk_covariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& floor, std::size_t dof_loss,
+                                  double* lambda) {
+  const Eigen::Index n = X.rows(), p = X.cols();
+  const double dof = static_cast<double>(n) - static_cast<double>(dof_loss);
+  if (dof < 2) throw InputError("a covariance needs at least " + std::to_string(dof_loss + 2) + " realisations, got " +
+                                std::to_string(n));
+  const Eigen::MatrixXd C = X.rowwise() - X.colwise().mean();
+  // Sample standard deviations with dof degrees of freedom.
+  Eigen::VectorXd sd = (C.array().square().colwise().sum() / dof).sqrt().transpose();
+  Eigen::MatrixXd Z = C;  // standardised realisations (a constant feature stays 0)
+  for (Eigen::Index i = 0; i < p; ++i) Z.col(i) = sd(i) > 0 ? Eigen::VectorXd(C.col(i) / sd(i)) : Eigen::VectorXd::Zero(n);
+  // Schaefer & Strimmer (2005), target D: r_ij = n/(n-1) mean_k w_kij, w_kij = z_ki z_kj,
+  // Var(r_ij) = n/(n-1)^3 sum_k (w_kij - mean w_ij)^2, lambda = sum Var(r_ij) / sum r_ij^2 (i != j),
+  // with n - 1 replaced by the degrees of freedom left.
+  const double nn = static_cast<double>(n);
+  Eigen::MatrixXd R = Eigen::MatrixXd::Identity(p, p);
+  double num = 0, den = 0;
+  for (Eigen::Index i = 0; i < p; ++i)
+    for (Eigen::Index j = i + 1; j < p; ++j) {
+      const Eigen::ArrayXd w = Z.col(i).array() * Z.col(j).array();
+      const double wbar = w.mean();
+      const double r = nn / dof * wbar;
+      const double var_r = nn / (dof * dof * dof) * (w - wbar).square().sum();
+      R(i, j) = R(j, i) = r;
+      num += var_r;
+      den += r * r;
+    }
+  const double lam = den > 0 ? std::clamp(num / den, 0.0, 1.0) : 1.0;
+  if (lambda) *lambda = lam;
+  for (Eigen::Index i = 0; i < p; ++i) {
+    if (floor.size() == p) sd(i) = std::max(sd(i), floor(i));
+    for (Eigen::Index j = 0; j < p; ++j)
+      if (i != j) R(i, j) *= 1.0 - lam;  // R* = (1 - lambda) R + lambda I
+  }
+  return sd.asDiagonal() * R * sd.asDiagonal();  // S* = D R* D
+}
+
+NoiseModel fit_noise_model(const Eigen::MatrixXd& X, const Eigen::VectorXd& floor, std::size_t min_ensemble,
+                           const std::string& what) {
+  if (static_cast<std::size_t>(X.rows()) < min_ensemble)
+    throw InputError(what + " needs at least " + std::to_string(min_ensemble) + " baseline seeds per normal stress, got " +
+                     std::to_string(X.rows()));
+  NoiseModel m;
+  m.mean = X.colwise().mean().transpose();
+  m.covariance = shrunk_covariance(X, floor, 1, &m.shrinkage);
+  m.ensemble = static_cast<std::size_t>(X.rows());
+  return m;
+}
+
+Eigen::MatrixXd comparison_covariance(const Eigen::MatrixXd& lab, std::size_t n, const Eigen::MatrixXd& simulator,
+                                      std::size_t S, const Eigen::MatrixXd& emulator) {
+  if (n == 0 || S == 0) throw InputError("a comparison needs at least one lab replicate and one simulated seed");
+  // Var(lab mean - sim mean) of independent means, plus the emulator's own uncertainty.
+  return lab / static_cast<double>(n) + simulator / static_cast<double>(S) + emulator;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::MatrixXd& Y,
+                                     const Eigen::VectorXd& floor, const std::string& what) {
+  if (u.size() != static_cast<std::size_t>(Y.rows()))
+    throw InputError(what + ": " + std::to_string(u.size()) + " magnitudes for " + std::to_string(Y.rows()) + " runs");
+  std::vector<double> distinct = u;
+  std::sort(distinct.begin(), distinct.end());
+  distinct.erase(std::unique(distinct.begin(), distinct.end(), [](double a, double b) { return std::abs(a - b) < 1e-12; }),
+                 distinct.end());
+  if (distinct.size() < kMinEmulatorMagnitudes)
+    throw InputError(what + " needs runs at " + std::to_string(kMinEmulatorMagnitudes) +
+                     " or more distinct magnitudes, got " + std::to_string(distinct.size()));
+  const Eigen::Index n = Y.rows();
+  Eigen::MatrixXd X(n, 3);
+  for (Eigen::Index k = 0; k < n; ++k) X.row(k) << 1.0, u[k], u[k] * u[k];
+  xtx_inv_ = (X.transpose() * X).inverse();
+  beta_ = xtx_inv_ * X.transpose() * Y;  // normal equations: beta = (X^T X)^{-1} X^T Y
+  sigma_ = shrunk_covariance(Y - X * beta_, floor, 3);
+  runs_ = static_cast<std::size_t>(n);
+  // Lack of fit against pure error (e.g. Montgomery, eq. 4.19): with M distinct magnitudes,
+  // MS_LOF = sum_j S_j (ybar_j - yhat_j)^2 / (M - 3) and MS_PE = sum (y - ybar_j)^2 / (N - M);
+  // E[MS_LOF] = sigma^2 + Sbar delta^2 for a discrepancy delta of the quadratic at the design
+  // means, so delta^2 = max(0, MS_LOF - MS_PE) / Sbar is added to the prediction variance.
+  const std::size_t M = distinct.size();
+  lof_ = Eigen::VectorXd::Zero(Y.cols());
+  if (static_cast<std::size_t>(n) > M) {
+    Eigen::VectorXd ss_lof = Eigen::VectorXd::Zero(Y.cols()), ss_pe = Eigen::VectorXd::Zero(Y.cols());
+    for (double d : distinct) {
+      std::vector<Eigen::Index> rows;
+      for (Eigen::Index k = 0; k < n; ++k)
+        if (std::abs(u[k] - d) < 1e-12) rows.push_back(k);
+      const Eigen::RowVectorXd ybar = Y(rows, Eigen::all).colwise().mean();
+      const Eigen::RowVectorXd yhat = (Eigen::RowVector3d(1.0, d, d * d) * beta_);
+      ss_lof += static_cast<double>(rows.size()) * (ybar - yhat).array().square().matrix().transpose();
+      for (Eigen::Index k : rows) ss_pe += (Y.row(k) - ybar).array().square().matrix().transpose();
+    }
+    const double s_bar = static_cast<double>(n) / static_cast<double>(M);
+    const Eigen::ArrayXd ms_lof = ss_lof.array() / static_cast<double>(M - 3);
+    const Eigen::ArrayXd ms_pe = ss_pe.array() / static_cast<double>(static_cast<std::size_t>(n) - M);
+    lof_ = ((ms_lof - ms_pe).max(0.0) / s_bar).matrix();
+  }
+}
+
+EmulatorPrediction QuadraticEmulator::predict(double u) const {
+  const Eigen::Vector3d x(1.0, u, u * u);
+  EmulatorPrediction p;
+  p.mean = beta_.transpose() * x;
+  p.covariance = (x.dot(xtx_inv_ * x)) * sigma_;  // Var(x^T beta) = h(u) Sigma
+  p.covariance.diagonal() += lof_;                  // plus the lack-of-fit variance delta^2
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+double implausibility(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V) {
+  return ((y - mu).array().abs() / V.diagonal().array().sqrt()).maxCoeff();
+}
+
+double log_normal_density(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V) {
+  const auto llt = factor(V);
+  const Eigen::VectorXd w = llt.matrixL().solve(y - mu);
+  const double logdet = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+  // log N(y; mu, V) = -(d^T V^{-1} d + log det V + p log 2 pi) / 2
+  return -0.5 * (w.squaredNorm() + logdet + static_cast<double>(y.size()) * kLog2Pi);
+}
+
+EffectFit fit_effect(const std::string& name, const EmulatorFn& emulator, const Observation& obs, std::size_t points) {
+  EffectFit f;
+  f.effect = name;
+  const std::size_t m = std::max<std::size_t>(points, 3);
+  std::vector<double> ll(m), w(m, 1.0 / static_cast<double>(m - 1));
+  w.front() *= 0.5, w.back() *= 0.5;  // trapezoidal weights on [0, 1]
+  f.min_implausibility = std::numeric_limits<double>::infinity();
+  for (std::size_t j = 0; j < m; ++j) {
+    const double u = static_cast<double>(j) / static_cast<double>(m - 1);
+    const EmulatorPrediction p = emulator(u);
+    const Eigen::MatrixXd V = obs.lab_cov + p.covariance;
+    ll[j] = log_normal_density(obs.y, p.mean, V);
+    f.min_implausibility = std::min(f.min_implausibility, implausibility(obs.y, p.mean, V));
+    f.grid.push_back(u);
+  }
+  // Z = int p(y | u) p(u) du with p(u) = 1 on [0, 1].
+  f.log_evidence = log_sum_exp(ll, w);
+  f.posterior.resize(m);
+  for (std::size_t j = 0; j < m; ++j) f.posterior[j] = std::exp(ll[j] - f.log_evidence);
+  f.u_map = f.grid[static_cast<std::size_t>(std::max_element(ll.begin(), ll.end()) - ll.begin())];
+  // Posterior quantiles from the cumulative trapezoidal integral, linear between grid points.
+  std::vector<double> cdf(m, 0.0);
+  for (std::size_t j = 1; j < m; ++j)
+    cdf[j] = cdf[j - 1] + 0.5 * (f.posterior[j - 1] + f.posterior[j]) * (f.grid[j] - f.grid[j - 1]);
+  auto quantile = [&](double q) {
+    const double target = q * cdf.back();
+    const std::size_t j = static_cast<std::size_t>(std::lower_bound(cdf.begin(), cdf.end(), target) - cdf.begin());
+    if (j == 0) return f.grid.front();
+    if (j >= m) return f.grid.back();
+    const double span = cdf[j] - cdf[j - 1];
+    return f.grid[j - 1] + (span > 0 ? (target - cdf[j - 1]) / span : 0.0) * (f.grid[j] - f.grid[j - 1]);
+  };
+  constexpr double kTail = 0.05;  // 90 % central interval
+  f.u_low = quantile(kTail);
+  f.u_high = quantile(1.0 - kTail);
+  return f;
+}
+
+double whitened_cosine(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::MatrixXd& V) {
+  const auto llt = factor(V);
+  const Eigen::VectorXd wa = llt.matrixL().solve(a), wb = llt.matrixL().solve(b);
+  const double d = wa.norm() * wb.norm();
+  return d > 0 ? wa.dot(wb) / d : 0.0;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+double null_threshold(std::vector<double> t, double false_rate) {
+  if (!(false_rate > 0 && false_rate < 1)) throw InputError("a false-attribution rate must lie in (0, 1), got " + fmt(false_rate));
+  const std::size_t m = t.size();
+  const std::size_t need = static_cast<std::size_t>(std::ceil(1.0 / false_rate - 1.0 - 1e-9));
+  // Conformal order statistic k = ceil((m + 1)(1 - alpha)); it exists only for k <= m.
+  const std::size_t k = static_cast<std::size_t>(std::ceil((static_cast<double>(m) + 1.0) * (1.0 - false_rate) - 1e-9));
+  if (m < need || k > m || k == 0)
+    throw InputError("the no-effect threshold at a false-attribution rate of " + fmt(100 * false_rate) + " % needs at least " +
+                     std::to_string(need) + " held-out data sets, got " + std::to_string(m));
+  std::sort(t.begin(), t.end());
+  return t[k - 1];
+}
+
+std::vector<Eigen::VectorXd> heldout_means(const Eigen::MatrixXd& H, std::size_t n, std::size_t max_sets) {
+  const std::size_t N = static_cast<std::size_t>(H.rows());
+  if (n == 0 || N < n)
+    throw InputError("held-out data sets of " + std::to_string(n) + " replicates need at least " + std::to_string(n) +
+                     " held-out baseline seeds, got " + std::to_string(N));
+  std::vector<Eigen::VectorXd> out;
+  std::vector<std::size_t> idx(n);
+  std::iota(idx.begin(), idx.end(), 0);
+  while (out.size() < max_sets) {
+    Eigen::VectorXd m = Eigen::VectorXd::Zero(H.cols());
+    for (std::size_t i : idx) m += H.row(static_cast<Eigen::Index>(i)).transpose();
+    out.push_back(m / static_cast<double>(n));
+    // Next combination in lexicographic order.
+    std::size_t i = n;
+    while (i > 0 && idx[i - 1] == N - n + (i - 1)) --i;
+    if (i == 0) break;
+    ++idx[i - 1];
+    for (std::size_t j = i; j < n; ++j) idx[j] = idx[j - 1] + 1;
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+std::string answer_name(Answer a) {
+  switch (a) {
+    case Answer::one_effect: return "one effect";
+    case Answer::set: return "a set";
+    case Answer::no_effect_needed: return "no effect needed";
+    case Answer::not_detectable: return "not detectable at this specimen size";
+    case Answer::no_single_effect: return "no single effect explains it";
+  }
+  return "";
+}
+
+namespace {
+
+double log_evidence_none(const Eigen::VectorXd& mu0, const Eigen::MatrixXd& c0, const Observation& obs) {
+  return log_normal_density(obs.y, mu0, obs.lab_cov + c0);
+}
+
+}  // namespace
+
+double attribution_statistic(const std::vector<EffectModel>& effects, const Eigen::VectorXd& mu0,
+                             const Eigen::MatrixXd& c0, const Observation& obs) {
+  double best = -std::numeric_limits<double>::infinity();
+  for (const auto& e : effects) best = std::max(best, fit_effect(e.name, e.emulator, obs, 101).log_evidence);
+  return best - log_evidence_none(mu0, c0, obs);
+}
+
+Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& mu0, const Eigen::MatrixXd& c0,
+                const Observation& obs, const DecisionSettings& s) {
+  Decision d;
+  for (const auto& e : effects) d.fits.push_back(fit_effect(e.name, e.emulator, obs));
+  std::sort(d.fits.begin(), d.fits.end(), [](const EffectFit& a, const EffectFit& b) { return a.log_evidence > b.log_evidence; });
+  d.log_evidence_none = log_evidence_none(mu0, c0, obs);
+  const Eigen::MatrixXd V0 = obs.lab_cov + c0;
+  d.baseline_implausibility = implausibility(obs.y, mu0, V0);
+  d.statistic = (d.fits.empty() ? d.log_evidence_none : d.fits.front().log_evidence) - d.log_evidence_none;
+  for (const auto& f : d.fits)
+    if (f.min_implausibility <= s.implausibility_cutoff) d.survivors.push_back(f.effect);
+  auto model = [&](const std::string& n) -> const EffectModel& {
+    return *std::find_if(effects.begin(), effects.end(), [&](const EffectModel& e) { return e.name == n; });
+  };
+  auto fit = [&](const std::string& n) -> const EffectFit& {
+    return *std::find_if(d.fits.begin(), d.fits.end(), [&](const EffectFit& f) { return f.effect == n; });
+  };
+  auto magnitude = [&](const std::string& n, double u) {
+    const auto& m = model(n);
+    return m.from_unit ? m.from_unit(u) : u;
+  };
+  std::ostringstream v;
+  if (d.statistic < s.no_effect_threshold) {
+    if (d.statistic <= 0) {
+      d.answer = Answer::no_effect_needed;
+      v << "No effect needed: no effect fits the data better than the baseline (log Bayes factor of the best, "
+        << (d.fits.empty() ? std::string("-") : d.fits.front().effect) << ", " << fmt(d.statistic) << ").";
+    } else {
+      d.answer = Answer::not_detectable;
+      v << "Not detectable at this specimen size: the best effect, " << d.fits.front().effect
+        << ", fits better than the baseline by a log Bayes factor of " << fmt(d.statistic)
+        << ", below the threshold " << fmt(s.no_effect_threshold)
+        << " that held-out baseline seeds exceed at the stated false-attribution rate.";
+    }
+  } else if (d.survivors.empty()) {
+    d.answer = Answer::no_single_effect;
+    v << "No single effect explains it: the data depart from the baseline (log Bayes factor " << fmt(d.statistic)
+      << " above the threshold " << fmt(s.no_effect_threshold) << "), but every effect is ruled out (implausibility above "
+      << fmt(s.implausibility_cutoff) << " at every magnitude; the least implausible, "
+      << std::min_element(d.fits.begin(), d.fits.end(),
+                          [](const EffectFit& a, const EffectFit& b) { return a.min_implausibility < b.min_implausibility; })
+             ->effect
+      << ").";
+  } else {
+    const std::string& best = d.survivors.front();
+    const EffectFit& fb = fit(best);
+    const Eigen::VectorXd sig_best = model(best).emulator(fb.u_map).mean - mu0;
+    d.set.push_back(best);
+    for (std::size_t k = 1; k < d.survivors.size(); ++k) {
+      const EffectFit& fk = fit(d.survivors[k]);
+      const Eigen::VectorXd sig = model(d.survivors[k]).emulator(fk.u_map).mean - mu0;
+      if (whitened_cosine(sig_best, sig, V0) >= s.collinear_cosine) d.set.push_back(d.survivors[k]);
+    }
+    d.answer = d.set.size() == 1 ? Answer::one_effect : Answer::set;
+    if (d.set.size() == 1) {
+      v << best << " explains the gap: magnitude " << fmt(magnitude(best, fb.u_map)) << " (90 % interval "
+        << fmt(magnitude(best, fb.u_low)) << " to " << fmt(magnitude(best, fb.u_high)) << "), log Bayes factor "
+        << fmt(d.statistic) << " against no effect.";
+    } else {
+      v << "One of: ";
+      for (std::size_t k = 0; k < d.set.size(); ++k) v << (k ? ", " : "") << d.set[k];
+      v << " (" << d.set.size() << " effects whose whitened signatures are collinear, cosine >= " << fmt(s.collinear_cosine)
+        << "; best " << best << " at " << fmt(magnitude(best, fb.u_map)) << ", log Bayes factor " << fmt(d.statistic)
+        << " against no effect).";
+    }
+  }
+  d.text = v.str();
+  return d;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+Detectability smallest_detectable(const EmulatorFn& emulator, const Eigen::VectorXd& mu0, const Eigen::VectorXd& sd,
+                                  double k, const std::vector<std::string>& names, std::size_t points) {
+  const std::size_t m = std::max<std::size_t>(points, 2);
+  std::vector<double> shift(m);
+  std::vector<Eigen::Index> which(m);
+  for (std::size_t j = 0; j < m; ++j) {
+    const Eigen::VectorXd z = (emulator(static_cast<double>(j) / static_cast<double>(m - 1)).mean - mu0).cwiseAbs().cwiseQuotient(sd);
+    shift[j] = z.maxCoeff(&which[j]);
+  }
+  Detectability d;
+  d.weak_end = shift.front() <= shift.back() ? 0.0 : 1.0;
+  for (std::size_t s = 0; s < m; ++s) {
+    const std::size_t j = d.weak_end == 0.0 ? s : m - 1 - s;
+    if (shift[j] >= k) {
+      d.u = static_cast<double>(j) / static_cast<double>(m - 1);
+      d.observable = which[j] < static_cast<Eigen::Index>(names.size()) ? names[static_cast<std::size_t>(which[j])]
+                                                                        : std::to_string(which[j]);
+      break;
+    }
+  }
+  return d;
+}
+
+}  // namespace analysis

@@ -1,0 +1,219 @@
+#pragma once
+// Statistical building blocks of the ensemble gap diagnosis (docs/diagnosis.md, "Ensemble
+// method"): a noise model of the simulator from a seed ensemble (shrunk full covariance), a
+// quadratic emulator per effect with its prediction covariance, history-matching
+// implausibility, Bayesian evidence over the prior of the magnitude, a collinearity test of
+// whitened signatures, the "no effect needed" threshold from held-out baseline seeds, the
+// decision between the possible answers, and the smallest detectable magnitude.
+//
+// Everything works on feature vectors (one entry per observable, e.g. "peak @ 50 kPa") and
+// magnitudes on the unit prior scale u in [0, 1] (Effect::to_unit). No simulation is run here.
+#include <Eigen/Dense>
+
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "analysis/shear_curve.h"  // InputError
+
+namespace analysis {
+
+// ---------------------------------------------------------------------------------------------
+// Noise model: the realisation covariance of the feature vector
+// ---------------------------------------------------------------------------------------------
+
+// The fewest baseline seeds per normal stress the noise model accepts (issue 13: at least 20;
+// with fewer, the shrinkage intensity and the off-diagonal correlations are too unstable).
+constexpr std::size_t kMinNoiseEnsemble = 20;
+
+struct NoiseModel {
+  Eigen::VectorXd mean;        // ensemble mean of the feature vector
+  Eigen::MatrixXd covariance;  // shrunk realisation covariance of one specimen
+  double shrinkage = 0.0;      // intensity lambda in [0, 1] toward the diagonal
+  std::size_t ensemble = 0;    // seeds behind it
+  Eigen::VectorXd sd() const { return covariance.diagonal().cwiseSqrt(); }  // replicate sd
+};
+
+// Shrunk covariance of the rows of X (one realisation per row, one feature per column):
+// sample covariance with its correlations shrunk toward zero by the Schaefer-Strimmer (2005)
+// "target D" estimate of the Ledoit-Wolf intensity. Variances are floored at floor^2 (an
+// instrument's resolution; empty: no floor). dof_loss: degrees of freedom used by a fitted mean
+// (1 for the ensemble mean, 3 for quadratic-regression residuals). Sets *lambda if given.
+Eigen::MatrixXd shrunk_covariance(const Eigen::MatrixXd& X, const Eigen::VectorXd& floor, std::size_t dof_loss = 1,
+                                  double* lambda = nullptr);
+
+// Noise model from an ensemble (rows: seeds). Throws InputError when fewer than min_ensemble
+// rows are given, saying how many are needed; `what` names the ensemble in the message.
+NoiseModel fit_noise_model(const Eigen::MatrixXd& X, const Eigen::VectorXd& floor,
+                           std::size_t min_ensemble = kMinNoiseEnsemble, const std::string& what = "the noise model");
+
+// Covariance of a comparison of a lab mean of n replicates with a simulated mean of S seeds
+// and an emulator prediction: lab / n + simulator / S + emulator (issue 13, item 1).
+Eigen::MatrixXd comparison_covariance(const Eigen::MatrixXd& lab, std::size_t n, const Eigen::MatrixXd& simulator,
+                                      std::size_t S, const Eigen::MatrixXd& emulator);
+
+// ---------------------------------------------------------------------------------------------
+// Emulator: quadratic regression over the magnitude, with its prediction covariance
+// ---------------------------------------------------------------------------------------------
+
+// The fewest distinct magnitudes an emulator is fitted to (three parameters plus two degrees
+// of freedom to see a lack of fit).
+constexpr std::size_t kMinEmulatorMagnitudes = 5;
+
+struct EmulatorPrediction {
+  Eigen::VectorXd mean;        // emulated ensemble mean of the features at u
+  Eigen::MatrixXd covariance;  // covariance of that mean (estimation of the regression)
+};
+
+// y(u) = b0 + b1 u + b2 u^2 per feature, fitted by least squares to every seed run of the
+// design (rows of Y, their magnitudes in u). The residual covariance Sigma (shrunk as in
+// shrunk_covariance, 3 degrees of freedom lost) is the simulator's realisation covariance
+// about the emulated mean; the prediction covariance is h(u) Sigma with
+// h(u) = x(u)^T (X^T X)^{-1} x(u), x(u) = (1, u, u^2) (ordinary least squares, e.g.
+// Montgomery, Introduction to Linear Regression Analysis, eq. 3.49), plus on its diagonal the
+// lack-of-fit variance of the quadratic, estimated against the pure error of the seeds at each
+// magnitude (0 where the quadratic fits within the scatter).
+class QuadraticEmulator {
+ public:
+  // Throws InputError with fewer than kMinEmulatorMagnitudes distinct magnitudes or when u and Y
+  // disagree in length.
+  QuadraticEmulator(const std::vector<double>& u, const Eigen::MatrixXd& Y, const Eigen::VectorXd& floor,
+                    const std::string& what = "an emulator");
+  EmulatorPrediction predict(double u) const;
+  const Eigen::MatrixXd& residual_covariance() const { return sigma_; }
+  const Eigen::MatrixXd& coefficients() const { return beta_; }  // 3 x features
+  const Eigen::VectorXd& lack_of_fit() const { return lof_; }     // delta^2 per feature
+  std::size_t runs() const { return runs_; }
+
+ private:
+  Eigen::MatrixXd beta_, sigma_;
+  Eigen::VectorXd lof_;
+  Eigen::Matrix3d xtx_inv_;
+  std::size_t runs_ = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Implausibility, evidence, collinearity
+// ---------------------------------------------------------------------------------------------
+
+// History-matching cutoff: by Pukelsheim's three-sigma rule at least 95 % of any unimodal
+// distribution lies within 3 sd (Craig et al. 1997; Vernon et al. 2010).
+constexpr double kImplausibilityCutoff = 3.0;
+
+// Maximum univariate implausibility max_i |y_i - mu_i| / sqrt(V_ii) (Vernon et al. 2010, eq. 5).
+double implausibility(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V);
+
+// Log density of the multivariate normal N(y; mu, V).
+double log_normal_density(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V);
+
+// The observed lab data and the covariance of its own mean (lab / n; the emulator adds its own).
+struct Observation {
+  Eigen::VectorXd y;
+  Eigen::MatrixXd lab_cov;  // covariance of the lab mean: lab realisation covariance / n (+ noise)
+};
+
+// A model of the features over the unit magnitude: its emulated mean and covariance.
+using EmulatorFn = std::function<EmulatorPrediction(double)>;
+
+// An effect's fit to an observation over its prior (uniform on u in [0, 1]).
+struct EffectFit {
+  std::string effect;
+  double log_evidence = 0.0;         // log of the likelihood integrated over the prior of u
+  double min_implausibility = 0.0;   // min over u of implausibility(y, mu(u), lab + emulator)
+  double u_map = 0.0;                // posterior mode on the grid
+  double u_low = 0.0, u_high = 0.0;  // 90 % posterior interval (5 % and 95 % quantiles)
+  std::vector<double> grid, posterior;  // posterior density on the grid (integrates to 1)
+};
+
+// Bayesian evidence Z = int_0^1 N(y; mu(u), lab_cov + C(u)) du by the trapezoidal rule on
+// `points` grid points, the posterior of u and its 90 % interval, and the minimum implausibility.
+EffectFit fit_effect(const std::string& name, const EmulatorFn& emulator, const Observation& obs,
+                     std::size_t points = 201);
+
+// Cosine of two signatures (shifts of the feature vector) after whitening by V = L L^T:
+// (L^{-1} a) . (L^{-1} b) / (|L^{-1} a| |L^{-1} b|), in [-1, 1].
+double whitened_cosine(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::MatrixXd& V);
+
+// Two signatures are collinear when their whitened cosine reaches this value: they then move
+// the observables in the same direction within 26 degrees (acos 0.9), which a few replicates
+// cannot tell apart.
+constexpr double kCollinearCosine = 0.9;
+
+// ---------------------------------------------------------------------------------------------
+// "No effect needed": the threshold from held-out baseline seeds
+// ---------------------------------------------------------------------------------------------
+
+// The threshold t such that a fraction of at most `false_rate` of the null statistics exceeds
+// it: the order statistic k = ceil((m + 1) (1 - false_rate)) of the m null statistics (the
+// conformal quantile: P(T_new > t) <= false_rate for exchangeable T). Throws InputError when
+// m + 1 < 1 / false_rate (too few held-out sets to reach that rate), saying how many are needed.
+double null_threshold(std::vector<double> null_statistics, double false_rate);
+
+// Every n-subset (at most max_sets of them, in lexicographic order) of the rows of H (held-out
+// baseline seeds) averaged into one pseudo lab mean: the null data sets of the threshold.
+std::vector<Eigen::VectorXd> heldout_means(const Eigen::MatrixXd& H, std::size_t n, std::size_t max_sets);
+
+// ---------------------------------------------------------------------------------------------
+// Decision
+// ---------------------------------------------------------------------------------------------
+
+struct EffectModel {
+  std::string name;
+  EmulatorFn emulator;
+  // Physical magnitude of a unit position, for reporting (identity if empty).
+  std::function<double(double)> from_unit;
+};
+
+struct DecisionSettings {
+  double implausibility_cutoff = kImplausibilityCutoff;
+  double collinear_cosine = kCollinearCosine;
+  double no_effect_threshold = 0.0;  // on the statistic T = max_k log Z_k - log Z_0
+  double detect_k = 2.0;             // detectable: some observable moves by detect_k replicate sd
+};
+
+enum class Answer { one_effect, set, no_effect_needed, not_detectable, no_single_effect };
+std::string answer_name(Answer a);
+
+struct Decision {
+  Answer answer = Answer::no_effect_needed;
+  std::vector<EffectFit> fits;    // every effect, ranked by evidence (best first)
+  double log_evidence_none = 0.0;  // log N(y; baseline mean, lab_cov + baseline mean covariance)
+  double statistic = 0.0;          // T = max_k log Z_k - log Z_0 (log Bayes factor of the best)
+  double baseline_implausibility = 0.0;
+  std::vector<std::string> survivors;  // effects not ruled out, by evidence
+  std::vector<std::string> set;        // the answer's effects (one, or a collinear set)
+  std::string text;                    // the verdict in words
+};
+
+// Decides from an observation: effects whose min implausibility exceeds the cutoff are ruled
+// out; the survivors are ranked by evidence; the statistic T is compared with the threshold of
+// "no effect needed"; the survivors whose whitened signature (shift from the baseline at their
+// posterior mode) is collinear with the best one form the set. The baseline is an emulator at
+// no effect (baseline_mean, baseline_cov: covariance of the baseline ensemble mean).
+Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& baseline_mean,
+                const Eigen::MatrixXd& baseline_cov, const Observation& obs, const DecisionSettings& s);
+
+// The statistic T alone (for the null threshold).
+double attribution_statistic(const std::vector<EffectModel>& effects, const Eigen::VectorXd& baseline_mean,
+                             const Eigen::MatrixXd& baseline_cov, const Observation& obs);
+
+// ---------------------------------------------------------------------------------------------
+// Detectability
+// ---------------------------------------------------------------------------------------------
+
+// The position u nearest the weak end of the prior at which some observable's emulated shift
+// from the baseline mean reaches k replicate sd: |mu_i(u) - baseline_i| >= k sd_i. The weak end
+// is the end of the prior where the largest whitened shift is smaller. nullopt when no u in
+// [0, 1] reaches it. Scanned on `points` grid points.
+struct Detectability {
+  std::optional<double> u;  // smallest detectable position (on the unit scale)
+  double weak_end = 0.0;    // 0 or 1
+  std::string observable;   // index into the features, as a name if names are given
+};
+Detectability smallest_detectable(const EmulatorFn& emulator, const Eigen::VectorXd& baseline_mean,
+                                  const Eigen::VectorXd& replicate_sd, double k = 2.0,
+                                  const std::vector<std::string>& names = {}, std::size_t points = 401);
+
+}  // namespace analysis

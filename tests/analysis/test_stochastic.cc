@@ -1,0 +1,428 @@
+// Statistical building blocks of the ensemble diagnosis (analysis/stochastic.h), each on an
+// analytic stochastic model whose answer is known: noise model with shrinkage, the comparison
+// covariance, the quadratic emulator and the calibration of its sd, implausibility, Bayesian
+// evidence and the posterior interval, the whitened collinearity test, the "no effect needed"
+// threshold and its false-attribution rate, the decision between the answers, detectability.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "analysis/stochastic.h"
+
+namespace {
+using namespace analysis;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+// Standard normal distribution function.
+double Phi(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+
+// Draws of N(mu, C) as rows.
+MatrixXd draw(std::mt19937_64& g, const VectorXd& mu, const MatrixXd& C, int n) {
+  const MatrixXd L = C.llt().matrixL();
+  std::normal_distribution<double> z(0.0, 1.0);
+  MatrixXd X(n, mu.size());
+  for (int k = 0; k < n; ++k) {
+    VectorXd e(mu.size());
+    for (int i = 0; i < e.size(); ++i) e(i) = z(g);
+    X.row(k) = (mu + L * e).transpose();
+  }
+  return X;
+}
+
+MatrixXd known_covariance() {
+  // sd 1, 2, 0.5, 3; correlation 0.7 between the first two, -0.4 between the last two.
+  VectorXd sd(4);
+  sd << 1, 2, 0.5, 3;
+  MatrixXd R = MatrixXd::Identity(4, 4);
+  R(0, 1) = R(1, 0) = 0.7;
+  R(2, 3) = R(3, 2) = -0.4;
+  return sd.asDiagonal() * R * sd.asDiagonal();
+}
+
+TEST(StochasticNoise, ShrunkCovarianceRecoversAKnownCorrelatedCovariance) {
+  std::mt19937_64 g(11);
+  const MatrixXd C = known_covariance();
+  const NoiseModel m = fit_noise_model(draw(g, VectorXd::Zero(4), C, 400), VectorXd());
+  EXPECT_EQ(m.ensemble, 400u);
+  // Two of six correlations are large, so the intensity is small: E lambda ~ 6 / (400 * 0.65) ~ 0.02.
+  EXPECT_LT(m.shrinkage, 0.1);
+  // Each entry within 0.2 sd_i sd_j (about 3.5 standard errors of a covariance of 400 draws).
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      EXPECT_NEAR(m.covariance(i, j), C(i, j), 0.2 * std::sqrt(C(i, i) * C(j, j))) << i << "," << j;
+  EXPECT_NEAR(m.mean.norm(), 0.0, 0.5);
+}
+
+TEST(StochasticNoise, ShrinksHardAndHelpsWhenTheCorrelationsAreNoise) {
+  // Ten independent features from 20 seeds: the sample correlations are pure noise; the
+  // intensity goes toward 1 and the shrunk estimate is closer to the truth than the sample one.
+  std::mt19937_64 g(12);
+  const int p = 10, trials = 30;
+  VectorXd sd = VectorXd::LinSpaced(p, 0.5, 5.0);
+  const MatrixXd C = sd.array().square().matrix().asDiagonal();
+  double lambda_sum = 0, err_shrunk = 0, err_sample = 0;
+  for (int t = 0; t < trials; ++t) {
+    const MatrixXd X = draw(g, VectorXd::Zero(p), C, 20);
+    const NoiseModel m = fit_noise_model(X, VectorXd());
+    const MatrixXd Xc = X.rowwise() - X.colwise().mean();
+    const MatrixXd S = Xc.transpose() * Xc / 19.0;
+    lambda_sum += m.shrinkage;
+    err_shrunk += (m.covariance - C).norm();
+    err_sample += (S - C).norm();
+  }
+  EXPECT_GT(lambda_sum / trials, 0.7);
+  EXPECT_LT(err_shrunk, 0.9 * err_sample);
+}
+
+TEST(StochasticNoise, AnEnsembleBelowTheMinimumIsRefusedSayingHowManyAreNeeded) {
+  std::mt19937_64 g(13);
+  try {
+    fit_noise_model(draw(g, VectorXd::Zero(4), known_covariance(), 19), VectorXd(), kMinNoiseEnsemble, "the noise model at 50 kPa");
+    FAIL() << "19 seeds accepted";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "the noise model at 50 kPa needs at least 20 baseline seeds per normal stress, got 19");
+  }
+}
+
+TEST(StochasticNoise, VarianceFloorAppliesToAConstantFeature) {
+  MatrixXd X(25, 2);
+  for (int k = 0; k < 25; ++k) X.row(k) << k % 5, 3.0;  // the second feature never moves
+  VectorXd floor(2);
+  floor << 0.0, 0.1;
+  const NoiseModel m = fit_noise_model(X, floor);
+  EXPECT_NEAR(m.covariance(1, 1), 0.01, 1e-12);
+  EXPECT_NEAR(m.covariance(0, 1), 0.0, 1e-12);
+}
+
+TEST(StochasticComparison, CovarianceOfTwoMeansMatchesMonteCarlo) {
+  // lab mean of n = 3 replicates minus a simulated mean of S = 6 seeds.
+  std::mt19937_64 g(14);
+  const MatrixXd lab = known_covariance(), sim = 0.5 * known_covariance() + 0.2 * MatrixXd::Identity(4, 4);
+  const MatrixXd emu = 0.01 * MatrixXd::Identity(4, 4);
+  const MatrixXd V = comparison_covariance(lab, 3, sim, 6, emu);
+  const int trials = 20000;
+  MatrixXd D(trials, 4);
+  for (int t = 0; t < trials; ++t)
+    D.row(t) = draw(g, VectorXd::Zero(4), lab, 3).colwise().mean() - draw(g, VectorXd::Zero(4), sim, 6).colwise().mean();
+  const MatrixXd emp = D.transpose() * D / trials + emu;
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(emp(i, i), V(i, i), 0.04 * V(i, i)) << i;  // 4 % ~ 3 standard errors
+  EXPECT_NEAR(emp(0, 1), V(0, 1), 0.05 * std::sqrt(V(0, 0) * V(1, 1)));
+}
+
+// Analytic effect: two features with a quadratic mean and correlated realisation noise.
+VectorXd quadratic_mean(double u) {
+  VectorXd m(2);
+  m << 10 + 4 * u - 3 * u * u, 2 - u + 2 * u * u;
+  return m;
+}
+MatrixXd quadratic_noise() {
+  MatrixXd C(2, 2);
+  C << 0.25, 0.5 * 0.5 * 0.3, 0.5 * 0.5 * 0.3, 0.09;  // sd 0.5, 0.3, correlation 0.5
+  return C;
+}
+
+QuadraticEmulator fit_design(std::mt19937_64& g, int seeds) {
+  std::vector<double> u;
+  MatrixXd Y(5 * seeds, 2);
+  int row = 0;
+  for (double m : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    const MatrixXd X = draw(g, quadratic_mean(m), quadratic_noise(), seeds);
+    for (int s = 0; s < seeds; ++s, ++row) u.push_back(m), Y.row(row) = X.row(s);
+  }
+  return QuadraticEmulator(u, Y, VectorXd());
+}
+
+TEST(StochasticEmulator, RecoversAQuadraticMeanAndItsSdIsCalibrated) {
+  // 5 magnitudes x 6 seeds; at a random u, the true mean must lie inside the emulator's 90 %
+  // interval (mean +- 1.645 sd) in 90 % of the fits. 1500 fits x 2 features: the binomial
+  // standard error of the coverage is 0.55 %; the tolerance 2.5 % also covers using the normal
+  // quantile where the residual covariance has 27 degrees of freedom (t: 89.4 % expected).
+  std::mt19937_64 g(15);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const int fits = 1500;
+  int inside = 0, total = 0;
+  MatrixXd sigma_sum = MatrixXd::Zero(2, 2);
+  double z2 = 0, bias = 0;
+  for (int t = 0; t < fits; ++t) {
+    const QuadraticEmulator e = fit_design(g, 6);
+    sigma_sum += e.residual_covariance();
+    const double u = U(g);
+    const EmulatorPrediction p = e.predict(u);
+    const VectorXd truth = quadratic_mean(u);
+    for (int i = 0; i < 2; ++i) {
+      const double z = std::abs(p.mean(i) - truth(i)) / std::sqrt(p.covariance(i, i));
+      inside += z <= 1.6449;
+      ++total;
+      z2 += z * z;
+      bias += i == 0 ? p.mean(i) - truth(i) : 0.0;
+    }
+  }
+  // The lack-of-fit variance max(0, MS_LOF - MS_PE) / Sbar is biased upward when the quadratic
+  // is right, which makes the interval a little conservative (92.5 % measured): at least
+  // 87.5 %, at most 95 %.
+  const double coverage = double(inside) / total;
+  EXPECT_GE(coverage, 0.875);
+  EXPECT_LE(coverage, 0.95);
+  // The residual covariance estimates the realisation covariance (shrinkage pulls the
+  // correlation 0.5 a little toward 0).
+  const MatrixXd mean_sigma = sigma_sum / fits;
+  EXPECT_NEAR(mean_sigma(0, 0), 0.25, 0.02);
+  EXPECT_NEAR(mean_sigma(1, 1), 0.09, 0.008);
+  EXPECT_NEAR(mean_sigma(0, 1) / 0.15, 0.5, 0.12);
+  // The mean itself is recovered without bias (prediction sd of the first feature ~0.16: the
+  // mean error of 1500 fits has a standard error ~0.004), and the standardised errors have a
+  // root mean square near 1 (0.905 measured: the conservative lack-of-fit term again).
+  EXPECT_NEAR(bias / fits, 0.0, 0.015);
+  EXPECT_GT(std::sqrt(z2 / total), 0.85);
+  EXPECT_LT(std::sqrt(z2 / total), 1.1);
+}
+
+TEST(StochasticEmulator, LackOfFitKeepsTheIntervalHonestWhenTheMeanIsNotQuadratic) {
+  // A cubic mean 8 u^3 with sd 0.3 at 5 magnitudes x 6 seeds: the best quadratic misses the
+  // design means by up to ~0.2 (about the sd of a 6-seed mean, 0.12, or more). Without the
+  // lack-of-fit term the 90 % interval covers the truth in ~70 % of the fits; with it, >= 85 %.
+  std::mt19937_64 g(19);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  std::normal_distribution<double> z(0.0, 1.0);
+  int inside = 0, inside_without = 0;
+  const int fits = 1000;
+  for (int t = 0; t < fits; ++t) {
+    std::vector<double> u;
+    MatrixXd Y(30, 1);
+    for (int k = 0; k < 30; ++k) {
+      u.push_back(0.25 * (k / 6));
+      Y(k, 0) = 8 * std::pow(u.back(), 3) + 0.3 * z(g);
+    }
+    const QuadraticEmulator e(u, Y, VectorXd());
+    const double x = U(g);
+    const EmulatorPrediction p = e.predict(x);
+    const double err = std::abs(p.mean(0) - 8 * x * x * x);
+    inside += err <= 1.6449 * std::sqrt(p.covariance(0, 0));
+    inside_without += err <= 1.6449 * std::sqrt(p.covariance(0, 0) - e.lack_of_fit()(0));
+  }
+  EXPECT_GE(double(inside) / fits, 0.85);
+  EXPECT_LT(double(inside_without) / fits, double(inside) / fits);
+}
+
+TEST(StochasticEmulator, FewerThanFiveMagnitudesAreRefused) {
+  MatrixXd Y = MatrixXd::Random(8, 2);
+  try {
+    QuadraticEmulator({0, 0, 0.3, 0.3, 0.6, 0.6, 1, 1}, Y, VectorXd(), "emulator of ring_friction");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "emulator of ring_friction needs runs at 5 or more distinct magnitudes, got 4");
+  }
+}
+
+// Emulator of a known mean function with a constant covariance.
+EmulatorFn known(std::function<VectorXd(double)> f, MatrixXd c) {
+  return [f, c](double u) { return EmulatorPrediction{f(u), c}; };
+}
+
+TEST(StochasticImplausibility, KnownValuesAndRulingOut) {
+  VectorXd y(2), mu(2);
+  y << 5, 1;
+  mu << 2, 1.5;
+  EXPECT_NEAR(implausibility(y, mu, MatrixXd::Identity(2, 2)), 3.0, 1e-12);
+  MatrixXd V = MatrixXd::Identity(2, 2);
+  V(0, 0) = 4;  // sd 2 on the first: |3| / 2 = 1.5, |0.5| / 1
+  EXPECT_NEAR(implausibility(y, mu, V), 1.5, 1e-12);
+  // An effect that moves only the first feature cannot reach data moved 6 sd in the second.
+  Observation obs{VectorXd::Zero(2), MatrixXd::Identity(2, 2)};
+  obs.y(1) = 6;
+  const auto first = known([](double u) { VectorXd m(2); m << 5 * u, 0; return m; }, MatrixXd::Zero(2, 2));
+  const auto second = known([](double u) { VectorXd m(2); m << 0, 8 * u; return m; }, MatrixXd::Zero(2, 2));
+  EXPECT_NEAR(fit_effect("first", first, obs).min_implausibility, 6.0, 1e-9);
+  EXPECT_NEAR(fit_effect("second", second, obs).min_implausibility, 0.0, 0.02);  // u = 0.75 on the grid
+}
+
+TEST(StochasticEvidence, MatchesTheClosedFormOfALinearGaussianModel) {
+  // mu(u) = a + b u, variance s^2, uniform prior on [0, 1]:
+  //   Z = [Phi((a + b - y) / s) - Phi((a - y) / s)] / b,
+  // posterior of u: normal with mean (y - a) / b and sd s / b, truncated to [0, 1].
+  const double a = 1, b = 4, s = 0.8, y = 3.2;
+  Observation obs{VectorXd::Constant(1, y), MatrixXd::Constant(1, 1, s * s)};
+  const auto lin = known([&](double u) { return VectorXd::Constant(1, a + b * u); }, MatrixXd::Zero(1, 1));
+  const EffectFit f = fit_effect("lin", lin, obs, 2001);
+  const double z = (Phi((a + b - y) / s) - Phi((a - y) / s)) / b;
+  EXPECT_NEAR(f.log_evidence, std::log(z), 1e-5);
+  const double m = (y - a) / b, sd = s / b;
+  const double lo = Phi((0 - m) / sd), hi = Phi((1 - m) / sd);
+  auto q = [&](double p) {  // quantile of the truncated normal by bisection
+    double l = 0, h = 1;
+    for (int i = 0; i < 80; ++i) {
+      const double x = 0.5 * (l + h);
+      ((Phi((x - m) / sd) - lo) / (hi - lo) < p ? l : h) = x;
+    }
+    return 0.5 * (l + h);
+  };
+  EXPECT_NEAR(f.u_low, q(0.05), 1e-3);
+  EXPECT_NEAR(f.u_high, q(0.95), 1e-3);
+  EXPECT_NEAR(f.u_map, m, 1e-3);
+}
+
+// Two features, a nonlinear effect, correlated noise: the case for coverage and ranking.
+VectorXd curved(double u) {
+  VectorXd m(2);
+  m << 6 * u * u, 3 * std::sin(2 * u);
+  return m;
+}
+
+TEST(StochasticEvidence, NinetyPercentIntervalCoversTheTruthDrawnFromThePrior) {
+  // Bayesian calibration: with the truth drawn from the prior and data from the model, the
+  // 90 % posterior interval holds it in 90 % of draws (1000 draws: standard error 0.95 %).
+  std::mt19937_64 g(16);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const MatrixXd V = 0.5 * quadratic_noise();
+  const auto eff = known(curved, 0.1 * V);
+  int inside = 0;
+  const int draws = 1000;
+  for (int t = 0; t < draws; ++t) {
+    const double u = U(g);
+    // Data: the emulated mean's own error (0.1 V) plus the lab mean's (V).
+    const Observation obs{draw(g, curved(u), 1.1 * V, 1).row(0).transpose(), V};
+    const EffectFit f = fit_effect("curved", eff, obs, 201);
+    inside += f.u_low <= u && u <= f.u_high;
+  }
+  EXPECT_NEAR(double(inside) / draws, 0.90, 0.03);
+}
+
+// Library of the decision tests: baseline 0, replicate sd 1 on four observables; plate and
+// ring friction move the first two almost alike (collinear); tilt moves the fourth only,
+// quadratically; n = 3 replicates.
+struct Library {
+  std::vector<EffectModel> effects;
+  VectorXd mu0 = VectorXd::Zero(4);
+  MatrixXd c0 = 0.05 * MatrixXd::Identity(4, 4);  // baseline mean from 20 seeds: 1 / 20
+  MatrixXd lab = MatrixXd::Identity(4, 4) / 3.0;
+  Library() {
+    const MatrixXd ce = 0.02 * MatrixXd::Identity(4, 4);
+    auto lin = [](double a, double b, double c, double d) {
+      return [=](double u) { VectorXd m(4); m << a * u, b * u, c * u, d * u; return m; };
+    };
+    effects.push_back({"plate", known(lin(4, 4, 0, 0), ce), {}});
+    effects.push_back({"ring", known(lin(4.4, 3.6, 0.4, 0), ce), {}});
+    effects.push_back({"tilt", known([](double u) { VectorXd m = VectorXd::Zero(4); m(3) = 5 * u * u; return m; }, ce),
+                       [](double u) { return 10 * u; }});
+  }
+  Observation data(std::mt19937_64& g, const VectorXd& truth) const {
+    return {draw(g, truth, lab + c0, 1).row(0).transpose(), lab};
+  }
+};
+
+TEST(StochasticCollinearity, WhitenedCosineKnownValues) {
+  VectorXd a(2), b(2);
+  a << 1, 0;
+  b << 0, 1;
+  EXPECT_NEAR(whitened_cosine(a, b, MatrixXd::Identity(2, 2)), 0.0, 1e-12);
+  EXPECT_NEAR(whitened_cosine(a, 2 * a, MatrixXd::Identity(2, 2)), 1.0, 1e-12);
+  // Correlated noise: a^T V^-1 b / sqrt(a^T V^-1 a b^T V^-1 b) = -rho for unit vectors.
+  MatrixXd V(2, 2);
+  V << 1, 0.6, 0.6, 1;
+  EXPECT_NEAR(whitened_cosine(a, b, V), -0.6, 1e-12);
+  // The library: plate and ring collinear, tilt not.
+  const Library L;
+  const VectorXd p = L.effects[0].emulator(1).mean, r = L.effects[1].emulator(1).mean, t = L.effects[2].emulator(1).mean;
+  EXPECT_GT(whitened_cosine(p, r, L.lab + L.c0), kCollinearCosine);
+  EXPECT_NEAR(whitened_cosine(p, t, L.lab + L.c0), 0.0, 1e-12);
+}
+
+TEST(StochasticThreshold, OrderStatisticAndTooFewSets) {
+  std::vector<double> t(99);
+  for (int i = 0; i < 99; ++i) t[i] = 98 - i;  // 0 .. 98, unsorted
+  EXPECT_EQ(null_threshold(t, 0.05), 94.0);    // k = ceil(100 * 0.95) = 95
+  try {
+    null_threshold(std::vector<double>(10, 1.0), 0.05);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "the no-effect threshold at a false-attribution rate of 5 % needs at least 19 held-out data sets, got 10");
+  }
+  MatrixXd H(5, 1);
+  H << 0, 1, 2, 3, 4;
+  const auto m = heldout_means(H, 3, 100);
+  ASSERT_EQ(m.size(), 10u);  // C(5, 3)
+  EXPECT_NEAR(m.front()(0), 1.0, 1e-12);
+  EXPECT_NEAR(m.back()(0), 3.0, 1e-12);
+  EXPECT_EQ(heldout_means(H, 3, 4).size(), 4u);
+}
+
+TEST(StochasticThreshold, HeldOutThresholdGivesTheStatedFalseAttributionRate) {
+  // Threshold from 399 null data sets at 5 %; on 2000 fresh null data sets the statistic
+  // exceeds it in 5 % (conformal bound: at most 5 % + 1/400; binomial standard error 0.5 %).
+  std::mt19937_64 g(17);
+  const Library L;
+  std::vector<double> null;
+  for (int k = 0; k < 399; ++k) null.push_back(attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)));
+  const double thr = null_threshold(null, 0.05);
+  int attributed = 0;
+  const int fresh = 2000;
+  for (int k = 0; k < fresh; ++k) attributed += attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)) >= thr;
+  EXPECT_NEAR(double(attributed) / fresh, 0.05, 0.02);
+}
+
+TEST(StochasticDecision, TheFourAnswersOnTheAnalyticLibrary) {
+  std::mt19937_64 g(18);
+  const Library L;
+  std::vector<double> null;
+  for (int k = 0; k < 199; ++k) null.push_back(attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)));
+  DecisionSettings s;
+  s.no_effect_threshold = null_threshold(null, 0.05);
+  // No effect: "no effect needed" or "not detectable", not an attribution, in 95 % of 200
+  // draws (the threshold's rate; standard error 1.5 %, so at least 90 % is required).
+  int none_ok = 0;
+  for (int k = 0; k < 200; ++k) {
+    const Decision d0 = decide(L.effects, L.mu0, L.c0, L.data(g, L.mu0), s);
+    none_ok += d0.answer == Answer::no_effect_needed || d0.answer == Answer::not_detectable;
+  }
+  EXPECT_GE(none_ok, 180);
+  const int draws = 40;
+  int tilt_ok = 0, tilt_covered = 0, set_ok = 0, unexplained_ok = 0;
+  for (int k = 0; k < draws; ++k) {
+    // Tilt at u = 0.8 (magnitude 8): 3.2 sd on one observable, 5.5 sd of the lab mean.
+    const Decision dt = decide(L.effects, L.mu0, L.c0, L.data(g, L.effects[2].emulator(0.8).mean), s);
+    if (dt.answer == Answer::one_effect && dt.set == std::vector<std::string>{"tilt"}) {
+      ++tilt_ok;
+      tilt_covered += dt.fits.front().u_low <= 0.8 && 0.8 <= dt.fits.front().u_high;
+    }
+    // Plate at u = 0.7: a set holding plate and ring.
+    const Decision dp = decide(L.effects, L.mu0, L.c0, L.data(g, L.effects[0].emulator(0.7).mean), s);
+    set_ok += dp.answer == Answer::set && dp.set.size() == 2;
+    // A shift no effect makes (the third observable down by 6 sd, the fourth up by 4).
+    VectorXd odd = L.mu0;
+    odd(2) = -6, odd(3) = 4;
+    const Decision du = decide(L.effects, L.mu0, L.c0, L.data(g, odd), s);
+    unexplained_ok += du.answer == Answer::no_single_effect;
+  }
+  EXPECT_GE(tilt_ok, 38);
+  EXPECT_GE(tilt_covered, 32);  // 90 % interval: expected ~36 of 40
+  EXPECT_GE(set_ok, 38);
+  EXPECT_GE(unexplained_ok, 38);
+  // The text of a set answer names its members.
+  const Decision dp = decide(L.effects, L.mu0, L.c0, {L.effects[0].emulator(0.7).mean, L.lab}, s);
+  EXPECT_EQ(dp.answer, Answer::set);
+  EXPECT_NE(dp.text.find("One of: plate, ring"), std::string::npos) << dp.text;
+}
+
+TEST(StochasticDetectability, SmallestMagnitudeOfAQuadraticShift) {
+  // mu_0(u) = c u^2 with sd 1: detectable (2 sd) from u = sqrt(2 / c).
+  const VectorXd sd = VectorXd::Ones(2);
+  const auto up = known([](double u) { VectorXd m(2); m << 10 * u * u, 0.5 * u; return m; }, MatrixXd::Zero(2, 2));
+  const Detectability d = smallest_detectable(up, VectorXd::Zero(2), sd, 2.0, {"peak", "residual"});
+  ASSERT_TRUE(d.u);
+  EXPECT_NEAR(*d.u, std::sqrt(0.2), 0.003);
+  EXPECT_EQ(d.weak_end, 0.0);
+  EXPECT_EQ(d.observable, "peak");
+  // Strong at the low end of the prior (a soft spring): weak end 1.
+  const auto down = known([](double u) { VectorXd m(2); m << 10 * (1 - u) * (1 - u), 0; return m; }, MatrixXd::Zero(2, 2));
+  const Detectability e = smallest_detectable(down, VectorXd::Zero(2), sd);
+  ASSERT_TRUE(e.u);
+  EXPECT_EQ(e.weak_end, 1.0);
+  EXPECT_NEAR(*e.u, 1 - std::sqrt(0.2), 0.003);
+  // Never 2 sd inside the prior.
+  const auto weak = known([](double u) { VectorXd m(2); m << 1.5 * u, 0; return m; }, MatrixXd::Zero(2, 2));
+  EXPECT_FALSE(smallest_detectable(weak, VectorXd::Zero(2), sd).u);
+}
+
+}  // namespace
