@@ -53,6 +53,20 @@ if(GB_NATIVE)
   list(APPEND GB_FAST_FLAGS -march=native)
 endif()
 
+include(GNUInstallDirs)
+# Installed layout: headers under include/granular-boundaries, resources (lab tables,
+# material cards, scenario inputs, plot scripts) under share/granular-boundaries.
+set(GB_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/granular-boundaries)
+set(GB_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/granular-boundaries)
+set(GB_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/GranularBoundaries)
+
+# Include path of a project library: the source tree when building, the installed headers
+# when used through find_package(GranularBoundaries).
+function(gb_library_includes target)
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${GB_INSTALL_INCLUDEDIR}>)
+endfunction()
+
 # Sets up a target that uses deal.II (include paths, definitions, libraries; release variant).
 function(gb_use_dealii target)
   target_include_directories(${target} SYSTEM PUBLIC ${DEAL_II_INCLUDE_DIRS})
@@ -62,6 +76,8 @@ function(gb_use_dealii target)
 endfunction()
 
 add_subdirectory(dem)
+add_subdirectory(io)
+add_subdirectory(lab)
 add_subdirectory(fem)
 add_subdirectory(coupling)
 if(EXISTS ${PROJECT_SOURCE_DIR}/analysis/CMakeLists.txt)
@@ -71,6 +87,36 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/analysis/CMakeLists.txt)
   endif()
 endif()
 add_subdirectory(scenarios)
+
+# Installation: `cmake --install build --prefix PREFIX` puts the executables in PREFIX/bin,
+# the libraries and headers with a CMake package (find_package(GranularBoundaries)), and the
+# resources the executables look up (io/resources.h) in PREFIX/share/granular-boundaries.
+set(GB_LIBRARIES dem io io_parameters lab)
+foreach(t fem coupling lab_compliant analysis)
+  if(TARGET ${t})
+    list(APPEND GB_LIBRARIES ${t})
+  endif()
+endforeach()
+install(TARGETS ${GB_LIBRARIES} EXPORT GranularBoundariesTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+foreach(room dem io lab fem coupling analysis)
+  install(DIRECTORY ${room} DESTINATION ${GB_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
+endforeach()
+foreach(exe direct_shear diagnose characterize settle dem_benchmark)
+  if(TARGET ${exe})
+    install(TARGETS ${exe} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+endforeach()
+install(DIRECTORY data DESTINATION ${GB_INSTALL_DATADIR})
+install(DIRECTORY scripts DESTINATION ${GB_INSTALL_DATADIR} FILES_MATCHING PATTERN "*.py")
+install(DIRECTORY scenarios DESTINATION ${GB_INSTALL_DATADIR}
+        FILES_MATCHING PATTERN "*.prm" PATTERN "*.lib")
+install(EXPORT GranularBoundariesTargets NAMESPACE GranularBoundaries::
+        DESTINATION ${GB_INSTALL_CMAKEDIR})
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/GranularBoundariesConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/GranularBoundariesConfig.cmake INSTALL_DESTINATION ${GB_INSTALL_CMAKEDIR})
+install(FILES ${PROJECT_BINARY_DIR}/GranularBoundariesConfig.cmake DESTINATION ${GB_INSTALL_CMAKEDIR})
 
 if(GB_BUILD_TESTS)
   enable_testing()

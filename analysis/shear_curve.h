@@ -1,18 +1,17 @@
 #pragma once
 // Direct shear curves: reading a run's CSV and extracting the features compared with the
 // laboratory tests (peak, residual, initial stiffness, contraction, dilation rate at peak).
-#include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "dem/errors.h"  // the project's one error hierarchy (self-contained)
 
 namespace analysis {
 
 // Raised on bad input to the analysis library; the message is one line naming the file (and
-// the line) or the argument, and what was wrong.
-class InputError : public std::runtime_error {
- public:
-  explicit InputError(const std::string& what) : std::runtime_error(what) {}
-};
+// the line) or the argument, and what was wrong. The same type as dem::InputError, so that
+// every executable maps it to the same exit status.
+using InputError = dem::InputError;
 
 // One shear curve, all vectors of equal length, displacement non-decreasing.
 // vertical_mm: vertical displacement of the top cap, positive = upward (dilation), negative =

@@ -1,6 +1,6 @@
 # Coupling of the DEM walls to the FE boundary bodies (deal.II-free sources: the deal.II code
 # stays in fem/).
-add_library(coupling STATIC compliant_boundary.cc plate_coupling.cc)
-target_include_directories(coupling PUBLIC ${PROJECT_SOURCE_DIR})
+add_library(coupling STATIC plate_coupling.cc)
+gb_library_includes(coupling)
 target_compile_options(coupling PRIVATE ${GB_WARNINGS} ${GB_FAST_FLAGS})
 target_link_libraries(coupling PUBLIC dem fem)

@@ -17,4 +17,14 @@ class SimulationError : public std::runtime_error {
   explicit SimulationError(const std::string& what) : std::runtime_error(what) {}
 };
 
+// Exit status of every executable (docs/user_guide.md): one mapping, used by
+// scenarios/common/run_main.h.
+enum ExitStatus : int {
+  kExitSuccess = 0,
+  kExitFailure = 1,           // an unexpected error (a bug, or the system refused something)
+  kExitBadInput = 2,          // InputError: bad parameter file, data file, option or checkpoint
+  kExitSimulationFailed = 3,  // SimulationError: the run became physically meaningless
+  kExitInterrupted = 4,       // stopped by SIGINT / SIGTERM or a stop request, checkpoint written
+};
+
 }  // namespace dem

@@ -29,14 +29,4 @@ struct TriangleMesh {
   void scale(double s);
 };
 
-// Reads an ASCII or binary STL file (format detected from content). Coordinates are
-// multiplied by `scale` (e.g. 1e-3 for files in mm). Throws InputError naming the file and
-// the line (ASCII) or triangle (binary) on a missing, malformed or truncated file.
-TriangleMesh read_stl(const std::string& path, double scale = 1.0,
-                      double weld_tolerance_relative = 1e-9);
-
-// Writes a binary STL (used for previews and tests).
-void write_stl_binary(const std::string& path, const TriangleMesh& mesh,
-                      const std::string& header = "dem triangle mesh");
-
 }  // namespace dem

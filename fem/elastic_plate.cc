@@ -161,7 +161,7 @@ void build_gmsh_mesh_unguarded(const PlateMeshSpec& s, Triangulation<3>& tria) {
 
   if (shape == Shape::kRibs) {
     // Ribs centred at x = i * spacing (one on the axis), kept when their whole width lies
-    // inside the disc's x range (dem/box_geometry.cc, build_ribs), clipped to the disc.
+    // inside the disc's x range (lab/box_geometry.cc, build_ribs), clipped to the disc.
     const double spacing = dem::rib_spacing(p);
     const int i_max = static_cast<int>(std::floor(radius / spacing)) + 1;
     gmsh::vectorpair ribs;
@@ -178,7 +178,7 @@ void build_gmsh_mesh_unguarded(const PlateMeshSpec& s, Triangulation<3>& tria) {
     occ::fuse({{3, body}}, clipped, out, out_map);
   } else {
     // Sawtooth: isosceles teeth with peaks (z = height) at x = k * base and valleys (z = 0)
-    // half way (dem/box_geometry.cc, build_sawtooth). The profile, closed at z = -thickness,
+    // half way (lab/box_geometry.cc, build_sawtooth). The profile, closed at z = -thickness,
     // is extruded along y and intersected with the disc cylinder: one solid.
     const double half = 0.5 * p.sawtooth_base;
     const long k_lo = static_cast<long>(std::floor(-(radius + margin) / half));

@@ -7,13 +7,13 @@
 // Plate frame: the particle-facing base face of the plate is the plane z = 0, projections
 // (ribs, teeth) rise above it to +z, the solid body fills -thickness <= z <= 0 inside the disc
 // x^2 + y^2 <= (diameter / 2)^2. This is the frame of dem::PlateSpec / make_plate() (see
-// dem/box_geometry.h), so the FE surface and the rigid DEM plate of the same spec coincide.
+// lab/box_geometry.h), so the FE surface and the rigid DEM plate of the same spec coincide.
 #include <array>
 #include <memory>
 #include <string>
 #include <vector>
 
-#include "dem/box_geometry.h"
+#include "lab/box_geometry.h"
 #include "dem/triangle_mesh.h"
 #include "dem/vec3.h"
 

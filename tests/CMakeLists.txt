@@ -1,10 +1,11 @@
 include(GoogleTest)
 
 # One binary for the DEM core; each test_*.cc adds its suites.
-file(GLOB DEM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/test_*.cc)
+file(GLOB DEM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dem/test_*.cc
+     ${CMAKE_CURRENT_SOURCE_DIR}/io/test_*.cc ${CMAKE_CURRENT_SOURCE_DIR}/lab/test_*.cc)
 add_executable(dem_tests ${DEM_TEST_SOURCES})
 target_compile_options(dem_tests PRIVATE ${GB_WARNINGS} -O2)
-target_link_libraries(dem_tests PRIVATE dem dem_parameters GTest::gtest GTest::gtest_main
+target_link_libraries(dem_tests PRIVATE lab io_parameters GTest::gtest GTest::gtest_main
                                         ${VTK_LIBRARIES})
 target_compile_definitions(dem_tests PRIVATE
   GB_SOURCE_DIR="${PROJECT_SOURCE_DIR}" GB_BINARY_DIR="${PROJECT_BINARY_DIR}")
@@ -24,9 +25,22 @@ endif()
 add_executable(check_vtk_series tools/check_vtk_series.cc)
 target_link_libraries(check_vtk_series PRIVATE ${VTK_LIBRARIES})
 
-# End-to-end: the settle executable runs and leaves series that VTK loads.
 set(GB_TEST_WORK ${CMAKE_CURRENT_BINARY_DIR}/work)
 file(MAKE_DIRECTORY ${GB_TEST_WORK})
+
+# The rooms include only what they may: dem/ no file format, apparatus or deal.II; coupling/
+# not the direct shear procedure (docs/architecture.md).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME architecture.rooms
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_rooms.py ${PROJECT_SOURCE_DIR})
+# cmake --install into a fresh prefix; the example scenario of docs/example_scenario builds
+# against the installed package (find_package) and runs.
+add_test(NAME architecture.install_and_example
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_install.sh ${PROJECT_BINARY_DIR}
+                 ${PROJECT_SOURCE_DIR} ${GB_TEST_WORK}/install_check)
+set_tests_properties(architecture.install_and_example PROPERTIES LABELS scenario TIMEOUT 600)
+
+# End-to-end: the settle executable runs and leaves series that VTK loads.
 add_test(NAME settle.runs COMMAND settle ${CMAKE_CURRENT_SOURCE_DIR}/inputs/settle_smoke.prm
          WORKING_DIRECTORY ${GB_TEST_WORK})
 set_tests_properties(settle.runs PROPERTIES FIXTURES_SETUP settle_output LABELS scenario)
@@ -166,7 +180,7 @@ file(GLOB COUPLING_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/co
 if(COUPLING_TEST_SOURCES)
   add_executable(coupling_tests ${COUPLING_TEST_SOURCES})
   target_compile_options(coupling_tests PRIVATE ${GB_WARNINGS} -O2)
-  target_link_libraries(coupling_tests PRIVATE coupling GTest::gtest GTest::gtest_main)
+  target_link_libraries(coupling_tests PRIVATE lab_compliant GTest::gtest GTest::gtest_main)
   gtest_discover_tests(coupling_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS coupling)
 endif()
 

@@ -11,7 +11,7 @@
 #include <iostream>
 #include <string>
 
-#include "dem/data_file.h"
+#include "io/data_file.h"
 #include "dem/errors.h"
 #include "dem/simulation.h"
 #include "dem/time_step.h"

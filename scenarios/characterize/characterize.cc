@@ -19,9 +19,11 @@
 
 #include "analysis/characterization.h"
 #include "dem/errors.h"
-#include "dem/output.h"
-#include "dem/parameters.h"
-#include "dem/platen_compression.h"
+#include "io/output.h"
+#include "io/parameters.h"
+#include "io/resources.h"
+#include "scenarios/common/run_main.h"
+#include "lab/platen_compression.h"
 
 namespace {
 
@@ -150,7 +152,7 @@ int main(int argc, char** argv) {
       prm_file = arg;
     }
   }
-  try {
+  return scenarios::run_main("characterize", [&]() -> int {
     if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
     const std::string where = prm_file.empty() ? std::string("defaults") : prm_file;
     const std::string dir =
@@ -285,7 +287,7 @@ int main(int argc, char** argv) {
     }
     if (plot) {
       const std::string cmd =
-          "/usr/bin/python3 " + quote(std::string(GB_SOURCE_DIR) + "/scripts/plot_hertz_fit.py") +
+          "/usr/bin/python3 " + quote(dem::resource_path("scripts/plot_hertz_fit.py")) +
           " " + quote(folder + "/fit.csv") + " --summary " + quote(folder + "/fit_summary.csv") +
           " --out " + quote(folder + "/hertz_fit.png");
       if (std::system(cmd.c_str()) != 0)
@@ -293,18 +295,6 @@ int main(int argc, char** argv) {
     }
     std::cout << "characterize: done; " << folder << "/fit.csv, " << folder << "/fit_summary.csv"
               << (plot ? ", " + folder + "/hertz_fit.png" : std::string()) << std::endl;
-  } catch (const dem::InputError& e) {
-    std::cerr << "characterize: error: " << e.what() << std::endl;
-    return 2;
-  } catch (const analysis::InputError& e) {
-    std::cerr << "characterize: error: " << e.what() << std::endl;
-    return 2;
-  } catch (const dem::SimulationError& e) {
-    std::cerr << "characterize: simulation failed: " << e.what() << std::endl;
-    return 3;
-  } catch (const std::exception& e) {
-    std::cerr << "characterize: error: " << e.what() << std::endl;
-    return 1;
-  }
-  return 0;
+    return dem::kExitSuccess;
+  });
 }

@@ -21,11 +21,12 @@
 #include "analysis/lab_data.h"
 #include "analysis/mohr_coulomb.h"
 #include "analysis/shear_curve.h"
-#include "coupling/compliant_boundary.h"
-#include "dem/direct_shear.h"
+#include "lab/compliant_boundary.h"
+#include "lab/direct_shear.h"
 #include "dem/errors.h"
-#include "dem/parameters.h"
-#include "dem/vtk_writer.h"
+#include "io/parameters.h"
+#include "io/resources.h"
+#include "io/vtk_writer.h"
 
 namespace {
 
@@ -262,7 +263,8 @@ std::optional<coupling::CompliantSettings> parse_boundary(dealii::ParameterHandl
   return s;
 }
 
-std::string source_data_table() { return std::string(GB_SOURCE_DIR) + "/data/lab_tables.csv"; }
+// The lab tables shipped with the project (installed or in the source tree).
+std::string source_data_table() { return dem::resource_path("data/lab_tables.csv"); }
 
 // Peak, residual and the matching lab row of one shear record. A record too short for the
 // curve features is an error where the peak is needed (`required`), otherwise only reported

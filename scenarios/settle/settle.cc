@@ -8,11 +8,13 @@
 #include <sstream>
 
 #include "dem/errors.h"
-#include "dem/output.h"
-#include "dem/parameters.h"
-#include "dem/pour.h"
+#include "io/output.h"
+#include "io/parameters.h"
+#include "lab/pour.h"
+#include "scenarios/common/run_main.h"
 #include "dem/time_step.h"
 #include "dem/triangle_mesh.h"
+#include "io/stl.h"
 
 namespace {
 
@@ -72,7 +74,7 @@ int main(int argc, char** argv) {
     }
     prm_file = arg;
   }
-  try {
+  return scenarios::run_main("settle", [&]() -> int {
     if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
     dem::TimeParameters time;
     time.parse_parameters(prm);
@@ -141,15 +143,6 @@ int main(int argc, char** argv) {
               << sim.particles().total_mass() * -time.gravity.z << " N; kinetic energy "
               << sim.particles().kinetic_energy() << " J; " << out.n_frames()
               << " frames in " << output.folder << "/scene.pvd" << std::endl;
-  } catch (const dem::InputError& e) {
-    std::cerr << "settle: error: " << e.what() << std::endl;
-    return 2;
-  } catch (const dem::SimulationError& e) {
-    std::cerr << "settle: simulation failed: " << e.what() << std::endl;
-    return 3;
-  } catch (const std::exception& e) {
-    std::cerr << "settle: error: " << e.what() << std::endl;
-    return 1;
-  }
-  return 0;
+    return dem::kExitSuccess;
+  });
 }

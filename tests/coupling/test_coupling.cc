@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "coupling/plate_coupling.h"
-#include "dem/pour.h"
+#include "lab/pour.h"
 #include "dem/simulation.h"
 #include "dem/time_step.h"
 #include "fem/elastic_plate.h"

@@ -10,7 +10,7 @@
 #include <unistd.h>
 
 #include "dem/errors.h"
-#include "dem/pour.h"
+#include "lab/pour.h"
 #include "dem/simulation.h"
 #include "dem/time_step.h"
 

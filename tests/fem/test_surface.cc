@@ -16,7 +16,7 @@
 
 #include <unistd.h>
 
-#include "dem/box_geometry.h"
+#include "lab/box_geometry.h"
 #include "fem/elastic_plate.h"
 
 namespace {

@@ -1,4 +1,4 @@
-#include "dem/data_file.h"
+#include "io/data_file.h"
 
 #include <zlib.h>
 

@@ -1,4 +1,4 @@
-#include "dem/direct_shear.h"
+#include "lab/direct_shear.h"
 
 #include <algorithm>
 #include <array>
@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "dem/errors.h"
-#include "dem/pour.h"
+#include "lab/pour.h"
 #include "dem/time_step.h"
 
 namespace dem {

@@ -1,4 +1,4 @@
-#include "dem/output.h"
+#include "io/output.h"
 
 #include <algorithm>
 #include <cmath>

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "dem/errors.h"
-#include "dem/measurement.h"
+#include "lab/measurement.h"
 
 using namespace dem;
 

@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "dem/csv_writer.h"
-#include "dem/parameters.h"
+#include "io/csv_writer.h"
+#include "io/parameters.h"
 #include "dem/simulation.h"
-#include "dem/vtk_writer.h"
+#include "io/vtk_writer.h"
 
 namespace dem {
 

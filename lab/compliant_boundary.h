@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "dem/direct_shear.h"
+#include "lab/direct_shear.h"
 #include "coupling/plate_coupling.h"
 #include "fem/elastic_plate.h"
 

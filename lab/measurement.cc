@@ -1,4 +1,4 @@
-#include "dem/measurement.h"
+#include "lab/measurement.h"
 
 #include "dem/errors.h"
 

@@ -1,4 +1,6 @@
 // STL input and output for TriangleMesh.
+#include "io/stl.h"
+
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -12,7 +14,6 @@
 #include <vector>
 
 #include "dem/errors.h"
-#include "dem/triangle_mesh.h"
 
 namespace dem {
 

@@ -33,12 +33,12 @@
 #include <string>
 #include <vector>
 
-#include "dem/csv_writer.h"
+#include "io/csv_writer.h"
 #include "dem/errors.h"
 #include "dem/particles.h"
 #include "dem/triangle_mesh.h"
 #include "dem/vec3.h"
-#include "dem/vtk_writer.h"
+#include "io/vtk_writer.h"
 
 namespace dem {
 namespace {

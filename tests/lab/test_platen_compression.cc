@@ -6,7 +6,7 @@
 
 #include "analysis/characterization.h"
 #include "dem/errors.h"
-#include "dem/platen_compression.h"
+#include "lab/platen_compression.h"
 
 namespace {
 

@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "dem/box_geometry.h"
-#include "dem/csv_writer.h"
+#include "lab/box_geometry.h"
+#include "io/csv_writer.h"
 #include "dem/material.h"
-#include "dem/measurement.h"
-#include "dem/output.h"
+#include "lab/measurement.h"
+#include "io/output.h"
 #include "dem/simulation.h"
 
 namespace dem {
@@ -66,7 +66,7 @@ struct DirectShearConfig {
   double cap_tilt_damping = 0.0;    // N m s / rad (spring)
   double cap_mass = 0.5;            // kg; tilt inertia m (R^2 / 4 + t^2 / 12) of a disc
   double cap_thickness = 10e-3;     // m, for the inertia only
-  // Particle-facing plate surfaces in the plate frame (dem/box_geometry.h) replacing the
+  // Particle-facing plate surfaces in the plate frame (lab/box_geometry.h) replacing the
   // generated ones, e.g. the FE surface of a compliant plate (empty: generated).
   TriangleMesh top_surface, bottom_surface;
   // Shearing.

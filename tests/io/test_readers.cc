@@ -17,9 +17,10 @@
 #include <string>
 #include <vector>
 
-#include "dem/data_file.h"
+#include "io/data_file.h"
 #include "dem/errors.h"
 #include "dem/triangle_mesh.h"
+#include "io/stl.h"
 
 namespace fs = std::filesystem;
 

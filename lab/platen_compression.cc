@@ -1,4 +1,4 @@
-#include "dem/platen_compression.h"
+#include "lab/platen_compression.h"
 
 #include <cmath>
 #include <memory>

@@ -14,9 +14,10 @@
 #include <utility>
 #include <vector>
 
-#include "dem/box_geometry.h"
+#include "lab/box_geometry.h"
 #include "dem/errors.h"
 #include "dem/triangle_mesh.h"
+#include "io/stl.h"
 
 using namespace dem;
 namespace fs = std::filesystem;

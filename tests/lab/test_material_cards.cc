@@ -9,7 +9,7 @@
 #include <string>
 
 #include "dem/material.h"
-#include "dem/parameters.h"
+#include "io/parameters.h"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "dem/parameters.h"
+#include "io/parameters.h"
 
 #include <deal.II/base/exceptions.h>
 #include <deal.II/base/parameter_handler.h>

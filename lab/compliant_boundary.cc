@@ -1,4 +1,4 @@
-#include "coupling/compliant_boundary.h"
+#include "lab/compliant_boundary.h"
 
 #include <algorithm>
 #include <chrono>
@@ -9,7 +9,7 @@
 
 #include "dem/errors.h"
 #include "dem/simulation.h"
-#include "dem/vtk_writer.h"
+#include "io/vtk_writer.h"
 
 namespace coupling {
 
@@ -71,7 +71,7 @@ void CompliantBoundary::attach(dem::DirectShear& test) {
   sim_ = &sim;
   for (auto& p : plates_) {
     if (s_.material.rigid()) break;
-    // The plate wall is the first wall attached to its body (dem/direct_shear.cc).
+    // The plate wall is the first wall attached to its body (lab/direct_shear.cc).
     p->coupling = std::make_unique<PlateCoupling>(*p->fe, sim, p->top ? test.cap_wall() : test.bottom_wall(),
                                                   p->top ? test.cap_body() : test.lower_body(), 0, p->top,
                                                   s_.interval);

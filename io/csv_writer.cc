@@ -1,4 +1,4 @@
-#include "dem/csv_writer.h"
+#include "io/csv_writer.h"
 
 #include <cerrno>
 #include <charconv>

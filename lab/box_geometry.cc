@@ -1,4 +1,6 @@
-#include "dem/box_geometry.h"
+#include "lab/box_geometry.h"
+
+#include "io/stl.h"
 
 #include <algorithm>
 #include <array>

@@ -11,9 +11,9 @@
 
 #include <unistd.h>
 
-#include "dem/direct_shear.h"
+#include "lab/direct_shear.h"
 #include "dem/errors.h"
-#include "dem/parameters.h"
+#include "io/parameters.h"
 
 using namespace dem;
 

@@ -1,4 +1,4 @@
-#include "dem/pour.h"
+#include "lab/pour.h"
 
 #include <algorithm>
 #include <cmath>
