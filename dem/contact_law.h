@@ -1,7 +1,9 @@
 #pragma once
 // Stateless contact kernels. History (accumulated tangential displacement, rolling spring
 // torque) is owned by the caller and stored beside the neighbour list or wall contact list.
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "dem/material.h"
 #include "dem/vec3.h"
@@ -23,54 +25,84 @@ struct ContactForce {
   double gamma_n = 0.0;  // normal damping coefficient (N s/m)
 };
 
+#if defined(__GNUC__)
+#define DEM_ALWAYS_INLINE inline __attribute__((always_inline))
+#else
+#define DEM_ALWAYS_INLINE inline
+#endif
+
+// Smallest positive normal double: the floor of a denominator that is zero only where the
+// quotient is not used (keeps the branch-free kernel free of 0/0).
+constexpr double kTinyPositive = std::numeric_limits<double>::min();
+
 // Hertz-Mindlin with tangential history, as LIGGGHTS "hertz tangential history"
-// (design.md section 4). Body i is the particle; j the other particle or the wall.
-//   n:       unit normal pointing from j to i
-//   overlap: delta > 0
-//   v_rel:   velocity of i's surface relative to j's at the contact point
-//   xi:      accumulated tangential displacement (in/out, 3 doubles)
+// (design.md section 4), in scalar components and without branches, so that a loop over
+// contacts that calls it can be vectorised. Body i is the particle; j the other particle
+// or the wall.
+//   e_star, g_star, damping, friction: the pair's PairCoefficients
+//   r_eff, m_eff: R*, m*;  overlap: delta > 0
+//   n:     unit normal pointing from j to i
+//   v:     velocity of i's surface relative to j's at the contact point
+//   s:     accumulated tangential displacement xi (in/out)
+// Returns the normal force magnitude F_n (along n) and the tangential force ft on i,
+// and k_n and gamma_n (used by rolling resistance and wall servo gains).
+DEM_ALWAYS_INLINE void hertz_mindlin_components(
+    double e_star, double g_star, double damping, double friction, double r_eff,
+    double m_eff, double overlap, double nx, double ny, double nz, double vx, double vy,
+    double vz, double dt, double& sx, double& sy, double& sz, double& fn_mag, double& ftx,
+    double& fty, double& ftz, double& kn_out, double& gamma_n_out) {
+  const double sqrt_rd = std::sqrt(r_eff * overlap);
+  const double kn = (4.0 / 3.0) * e_star * sqrt_rd;  // k_n = 4/3 E* sqrt(R* delta)
+  const double sn = 2.0 * e_star * sqrt_rd;          // S_n = 2 E* sqrt(R* delta)
+  const double st = 8.0 * g_star * sqrt_rd;          // S_t = k_t = 8 G* sqrt(R* delta)
+  const double gamma_n = damping * std::sqrt(sn * m_eff);  // -2 sqrt(5/6) beta sqrt(S_n m*)
+  const double gamma_t = damping * std::sqrt(st * m_eff);  // -2 sqrt(5/6) beta sqrt(S_t m*)
+
+  const double vn = vx * nx + vy * ny + vz * nz;
+  const double fn = kn * overlap - gamma_n * vn;  // F_n = k_n delta - gamma_n v_n
+  const double vtx = vx - nx * vn, vty = vy - ny * vn, vtz = vz - nz * vn;  // v_t = v - v_n n
+
+  // Rotate the stored spring into the current tangent plane, keeping its length:
+  // xi <- (xi - (xi.n) n) |xi| / |xi - (xi.n) n| (a zero spring stays zero).
+  const double s2_old = sx * sx + sy * sy + sz * sz;
+  const double sdn = sx * nx + sy * ny + sz * nz;
+  double px = sx - nx * sdn, py = sy - ny * sdn, pz = sz - nz * sdn;
+  const double s2_new = px * px + py * py + pz * pz;
+  const double keep = std::sqrt(s2_old / std::max(s2_new, kTinyPositive));
+  px *= keep; py *= keep; pz *= keep;
+  px += vtx * dt; py += vty * dt; pz += vtz * dt;  // xi += v_t dt
+
+  // Spring force; Coulomb limit |F_t| <= mu |F_n| with the spring truncated on sliding:
+  // sliding: F_t = mu |F_n| (-xi/|xi|), xi = -F_t / k_t; sticking: F_t = -k_t xi - gamma_t v_t.
+  double fx = px * (-st), fy = py * (-st), fz = pz * (-st);
+  const double ft_spring = st * std::sqrt(px * px + py * py + pz * pz);
+  const double ft_max = friction * std::fabs(fn);
+  const bool sliding = ft_spring > ft_max;  // implies ft_spring > 0 (ft_max >= 0)
+  const double cut = ft_max / std::max(ft_spring, kTinyPositive);
+  const double inv_st = -1.0 / st;
+  const double slx = fx * cut, sly = fy * cut, slz = fz * cut;
+  ftx = sliding ? slx : fx - vtx * gamma_t;
+  fty = sliding ? sly : fy - vty * gamma_t;
+  ftz = sliding ? slz : fz - vtz * gamma_t;
+  sx = sliding ? slx * inv_st : px;
+  sy = sliding ? sly * inv_st : py;
+  sz = sliding ? slz * inv_st : pz;
+  fn_mag = fn;
+  kn_out = kn;
+  gamma_n_out = gamma_n;
+}
+
+// The same law on Vec3 arguments (walls, tests).
+//   xi: accumulated tangential displacement (in/out, 3 doubles)
 inline ContactForce hertz_mindlin(const PairCoefficients& c, double r_eff, double m_eff,
                                   double overlap, const Vec3& n, const Vec3& v_rel, double dt,
                                   double* xi) {
-  const double sqrt_rd = std::sqrt(r_eff * overlap);
-  const double kn = (4.0 / 3.0) * c.e_star * sqrt_rd;  // k_n = 4/3 E* sqrt(R* delta)
-  const double sn = 2.0 * c.e_star * sqrt_rd;          // S_n = 2 E* sqrt(R* delta)
-  const double st = 8.0 * c.g_star * sqrt_rd;          // S_t = k_t = 8 G* sqrt(R* delta)
-  const double gamma_n = c.damping * std::sqrt(sn * m_eff);  // -2 sqrt(5/6) beta sqrt(S_n m*)
-  const double gamma_t = c.damping * std::sqrt(st * m_eff);  // -2 sqrt(5/6) beta sqrt(S_t m*)
-
-  const double vn = dot(v_rel, n);
-  const double fn_mag = kn * overlap - gamma_n * vn;  // F_n = k_n delta - gamma_n v_n
-  const Vec3 vt = v_rel - n * vn;
-
-  // Rotate the stored spring into the current tangent plane, keeping its length.
-  Vec3 s{xi[0], xi[1], xi[2]};
-  const double s2_old = norm2(s);
-  if (s2_old > 0.0) {
-    s -= n * dot(s, n);
-    const double s2_new = norm2(s);
-    if (s2_new > 0.0) s *= std::sqrt(s2_old / s2_new);
-  }
-  s += vt * dt;  // xi += v_t dt
-
-  // Spring force; Coulomb limit |F_t| <= mu |F_n| with the spring truncated on sliding.
-  Vec3 ft = s * (-st);
-  const double ft_spring = st * std::sqrt(norm2(s));
-  const double ft_max = c.friction * std::fabs(fn_mag);
-  if (ft_spring > ft_max) {
-    if (ft_spring > 0.0) {
-      ft *= ft_max / ft_spring;
-      s = ft * (-1.0 / st);
-    } else {
-      ft = Vec3{};
-    }
-  } else {
-    ft -= vt * gamma_t;  // F_t = -k_t xi - gamma_t v_t
-  }
-  xi[0] = s.x;
-  xi[1] = s.y;
-  xi[2] = s.z;
-  return {n * fn_mag, ft, kn, gamma_n};
+  double fn = 0.0, kn = 0.0, gamma_n = 0.0;
+  Vec3 ft;
+  hertz_mindlin_components(c.e_star, c.g_star, c.damping, c.friction, r_eff, m_eff, overlap,
+                           n.x, n.y, n.z, v_rel.x, v_rel.y, v_rel.z, dt, xi[0], xi[1], xi[2],
+                           fn, ft.x, ft.y, ft.z, kn, gamma_n);
+  return {n * fn, ft, kn, gamma_n};
 }
 
 // Rolling resistance torque on body i (the torque on j is its negative).

@@ -9,31 +9,100 @@
 
 namespace dem {
 
-namespace {
 
-// Contact of particle i with a wall: applies force and torque to the particle and returns
-// the contact force on the particle (the wall takes its negative at c).
-ContactForce wall_contact(ForceContext& ctx, int wall_material, std::size_t i, double overlap,
-                  const Vec3& n, const Vec3& c, const Vec3& wall_velocity, double* hist) {
-  ParticleData& p = ctx.particles;
-  const double r = p.radius[i];
-  const PairCoefficients& pc = ctx.materials.pair(p.material[i], wall_material);
-  const Vec3 w = p.omega(i);
-  const Vec3 arm = n * (-r);  // centre to contact point
-  const Vec3 v_rel = p.velocity(i) + cross(w, arm) - wall_velocity;
-  // Wall: R_j, m_j -> infinity, so R* = r_i and m* = m_i.
-  const ContactForce f = hertz_mindlin(pc, r, p.mass[i], overlap, n, v_rel, ctx.dt, hist);
-  const Vec3 ftot = f.normal + f.tangential;
-  Vec3 torque = cross(arm, f.tangential);
-  if (ctx.options.rolling != RollingModel::none && pc.rolling_friction > 0.0)
-    torque += rolling_torque(ctx.options.rolling, pc.rolling_friction, r, f.kn, norm(f.normal),
-                             n, w, ctx.dt, hist + 3);
-  p.fx[i] += ftot.x; p.fy[i] += ftot.y; p.fz[i] += ftot.z;
-  p.tx[i] += torque.x; p.ty[i] += torque.y; p.tz[i] += torque.z;
-  if (ctx.records) ctx.records->push_back({p.position(i), c, f.normal, f.tangential, ctx.wall_index});
-  ++ctx.n_contacts;
-  return f;
-}
+// Contacts of one wall with particles, gathered so that the contact law runs as one loop
+// over all of them (branch-free, vectorised by the compiler); the forces are then applied
+// in the order the contacts were gathered.
+struct WallContactBatch {
+  static constexpr std::size_t kSize = 64;
+  std::size_t size = 0;
+  std::uint32_t particle[kSize];
+  std::uint32_t triangle[kSize];  // mesh walls: the triangle in contact
+  double* hist[kSize];
+  double nx[kSize], ny[kSize], nz[kSize];  // unit normal, wall to particle
+  double overlap[kSize], r[kSize], m[kSize];
+  double vx[kSize], vy[kSize], vz[kSize], wx[kSize], wy[kSize], wz[kSize];
+  double ux[kSize], uy[kSize], uz[kSize];  // wall velocity at the contact point
+  double cx[kSize], cy[kSize], cz[kSize];  // contact point
+  double bx[kSize], by[kSize], bz[kSize];  // barycentric weights of the contact point (mesh)
+  double e_star[kSize], g_star[kSize], damping[kSize], friction[kSize];
+  double sx[kSize], sy[kSize], sz[kSize];  // tangential history (in/out)
+  double fn[kSize], ftx[kSize], fty[kSize], ftz[kSize], kn[kSize], gamma_n[kSize];
+
+  bool full() const { return size == kSize; }
+
+  void push(const ForceContext& ctx, int wall_material, std::size_t i, double delta,
+            const Vec3& n, const Vec3& c, const Vec3& wall_velocity, double* h,
+            std::uint32_t tri = 0, const Vec3& bary = {}) {
+    const ParticleData& p = ctx.particles;
+    const std::size_t k = size++;
+    particle[k] = static_cast<std::uint32_t>(i);
+    triangle[k] = tri;
+    hist[k] = h;
+    nx[k] = n.x; ny[k] = n.y; nz[k] = n.z;
+    overlap[k] = delta;
+    r[k] = p.radius[i]; m[k] = p.mass[i];
+    vx[k] = p.vx[i]; vy[k] = p.vy[i]; vz[k] = p.vz[i];
+    wx[k] = p.wx[i]; wy[k] = p.wy[i]; wz[k] = p.wz[i];
+    ux[k] = wall_velocity.x; uy[k] = wall_velocity.y; uz[k] = wall_velocity.z;
+    cx[k] = c.x; cy[k] = c.y; cz[k] = c.z;
+    bx[k] = bary.x; by[k] = bary.y; bz[k] = bary.z;
+    const PairCoefficients& pc = ctx.materials.pair(p.material[i], wall_material);
+    e_star[k] = pc.e_star; g_star[k] = pc.g_star; damping[k] = pc.damping; friction[k] = pc.friction;
+    sx[k] = h[0]; sy[k] = h[1]; sz[k] = h[2];
+  }
+
+  // The contact law over the batch. Wall: R_j, m_j -> infinity, so R* = r_i and m* = m_i.
+  void evaluate(double dt) {
+    for (std::size_t k = 0; k < size; ++k) {
+      const double ri = r[k];
+      const double ax = nx[k] * (-ri), ay = ny[k] * (-ri), az = nz[k] * (-ri);  // centre to contact
+      // Surface velocity relative to the wall: v + w x arm - u
+      const double rvx = (vx[k] + (wy[k] * az - wz[k] * ay)) - ux[k];
+      const double rvy = (vy[k] + (wz[k] * ax - wx[k] * az)) - uy[k];
+      const double rvz = (vz[k] + (wx[k] * ay - wy[k] * ax)) - uz[k];
+      double s0 = sx[k], s1 = sy[k], s2 = sz[k];
+      hertz_mindlin_components(e_star[k], g_star[k], damping[k], friction[k], ri, m[k],
+                               overlap[k], nx[k], ny[k], nz[k], rvx, rvy, rvz, dt, s0, s1, s2,
+                               fn[k], ftx[k], fty[k], ftz[k], kn[k], gamma_n[k]);
+      sx[k] = s0; sy[k] = s1; sz[k] = s2;
+    }
+  }
+
+  // Evaluates the law, applies force and torque to the particles in order, and calls
+  // on_contact(k, force on the particle) for the wall's share; empties the batch.
+  template <typename OnContact>
+  void flush(ForceContext& ctx, int wall_material, OnContact&& on_contact) {
+    evaluate(ctx.dt);
+    ParticleData& p = ctx.particles;
+    for (std::size_t k = 0; k < size; ++k) {
+      const std::uint32_t i = particle[k];
+      double* h = hist[k];
+      h[0] = sx[k]; h[1] = sy[k]; h[2] = sz[k];
+      const Vec3 n{nx[k], ny[k], nz[k]};
+      const Vec3 fnv = n * fn[k];
+      const Vec3 ft{ftx[k], fty[k], ftz[k]};
+      const Vec3 ftot = fnv + ft;
+      const Vec3 arm = n * (-r[k]);  // centre to contact point
+      Vec3 torque = cross(arm, ft);
+      if (ctx.options.rolling != RollingModel::none) {
+        const PairCoefficients& pc = ctx.materials.pair(p.material[i], wall_material);
+        if (pc.rolling_friction > 0.0)
+          torque += rolling_torque(ctx.options.rolling, pc.rolling_friction, r[k], kn[k],
+                                   norm(fnv), n, Vec3{wx[k], wy[k], wz[k]}, ctx.dt, h + 3);
+      }
+      p.fx[i] += ftot.x; p.fy[i] += ftot.y; p.fz[i] += ftot.z;
+      p.tx[i] += torque.x; p.ty[i] += torque.y; p.tz[i] += torque.z;
+      if (ctx.records)
+        ctx.records->push_back({p.position(i), Vec3{cx[k], cy[k], cz[k]}, fnv, ft, ctx.wall_index});
+      ++ctx.n_contacts;
+      on_contact(k, ftot);
+    }
+    size = 0;
+  }
+};
+
+namespace {
 
 inline bool nonzero(const double* h, int n) {
   for (int k = 0; k < n; ++k)
@@ -68,11 +137,17 @@ void PrimitiveWall::rebuild(const ParticleData& p, double skin, int history_size
   moved_ = 0.0;
 }
 
-void PrimitiveWall::apply_contact(ForceContext& ctx, std::size_t i, double overlap,
-                                  const Vec3& n, const Vec3& c, const Vec3& wall_velocity) {
-  const ContactForce f = wall_contact(ctx, material(), i, overlap, n, c, wall_velocity,
-                                      &history_[i * hsize_]);
-  add_load(c, -(f.normal + f.tangential), 1.5 * f.kn, f.gamma_n);
+void PrimitiveWall::queue_contact(ForceContext& ctx, WallContactBatch& batch, std::size_t i,
+                                  double overlap, const Vec3& n, const Vec3& c,
+                                  const Vec3& wall_velocity) {
+  batch.push(ctx, material(), i, overlap, n, c, wall_velocity, &history_[i * hsize_]);
+  if (batch.full()) flush_contacts(ctx, batch);
+}
+
+void PrimitiveWall::flush_contacts(ForceContext& ctx, WallContactBatch& batch) {
+  batch.flush(ctx, material(), [&](std::size_t k, const Vec3& f) {
+    add_load(Vec3{batch.cx[k], batch.cy[k], batch.cz[k]}, -f, 1.5 * batch.kn[k], batch.gamma_n[k]);
+  });
 }
 
 void PrimitiveWall::clear_history(std::size_t i) {
@@ -96,6 +171,7 @@ void PlaneWall::translate(const Vec3& d) {
 
 void PlaneWall::compute(ForceContext& ctx) {
   ParticleData& p = ctx.particles;
+  WallContactBatch batch;
   for (const std::uint32_t i : near_) {  // owned particles within reach
     const double d = (p.x[i] - point_.x) * normal_.x + (p.y[i] - point_.y) * normal_.y +
                      (p.z[i] - point_.z) * normal_.z;
@@ -105,8 +181,9 @@ void PlaneWall::compute(ForceContext& ctx) {
       continue;
     }
     const Vec3 c = p.position(i) - normal_ * d;
-    apply_contact(ctx, i, r - d, normal_, c, velocity());
+    queue_contact(ctx, batch, i, r - d, normal_, c, velocity());
   }
+  flush_contacts(ctx, batch);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -130,6 +207,7 @@ double CylinderWall::surface_distance(const Vec3& x) const {
 
 void CylinderWall::compute(ForceContext& ctx) {
   ParticleData& p = ctx.particles;
+  WallContactBatch batch;
   for (const std::uint32_t i : near_) {  // owned particles within reach
     const double dx = p.x[i] - cx_, dy = p.y[i] - cy_;
     const double r = p.radius[i];
@@ -144,8 +222,9 @@ void CylinderWall::compute(ForceContext& ctx) {
     const double gap = radius_ - rho;
     const Vec3 n{-dx / rho, -dy / rho, 0.0};  // from the wall towards the axis
     const Vec3 c{cx_ + dx / rho * radius_, cy_ + dy / rho * radius_, p.z[i]};
-    apply_contact(ctx, i, r - gap, n, c, velocity());
+    queue_contact(ctx, batch, i, r - gap, n, c, velocity());
   }
+  flush_contacts(ctx, batch);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -384,6 +463,21 @@ void MeshWall::compute(ForceContext& ctx) {
   };
   constexpr int kMaxHits = 16;
   Hit hits[kMaxHits];
+  WallContactBatch batch;
+  auto flush = [&]() {
+    batch.flush(ctx, material(), [&](std::size_t k, const Vec3& ftot) {
+      const Vec3 c{batch.cx[k], batch.cy[k], batch.cz[k]};
+      add_load(c, -ftot, 1.5 * batch.kn[k], batch.gamma_n[k]);
+      const std::uint32_t t = batch.triangle[k];
+      tri_force_[t] -= ftot;
+      if (!vertex_force_.empty()) {
+        const auto& tri = mesh_.triangles[t];
+        vertex_force_[tri[0]] -= ftot * batch.bx[k];
+        vertex_force_[tri[1]] -= ftot * batch.by[k];
+        vertex_force_[tri[2]] -= ftot * batch.bz[k];
+      }
+    });
+  };
   for (std::size_t i = 0; i < n; ++i) {  // owned range
     const std::uint32_t k0 = cand_offset_[i], k1 = cand_offset_[i + 1];
     if (k0 == k1) continue;
@@ -480,19 +574,11 @@ void MeshWall::compute(ForceContext& ctx) {
         vw = vertex_velocity_[tri[0]] * h.bary.x + vertex_velocity_[tri[1]] * h.bary.y +
              vertex_velocity_[tri[2]] * h.bary.z;
       }
-      const ContactForce f =
-          wall_contact(ctx, material(), i, r - d, nrm, h.q, vw, &cand_hist_[h.k * hsize_]);
-      const Vec3 ftot = f.normal + f.tangential;
-      add_load(h.q, -ftot, 1.5 * f.kn, f.gamma_n);
-      tri_force_[t] -= ftot;
-      if (!vertex_force_.empty()) {
-        const auto& tri = mesh_.triangles[t];
-        vertex_force_[tri[0]] -= ftot * h.bary.x;
-        vertex_force_[tri[1]] -= ftot * h.bary.y;
-        vertex_force_[tri[2]] -= ftot * h.bary.z;
-      }
+      batch.push(ctx, material(), i, r - d, nrm, h.q, vw, &cand_hist_[h.k * hsize_], t, h.bary);
+      if (batch.full()) flush();
     }
   }
+  flush();
 }
 
 // ---------------------------------------------------------------------------------------

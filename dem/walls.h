@@ -15,6 +15,8 @@
 
 namespace dem {
 
+struct WallContactBatch;  // contacts gathered for one evaluation of the law (walls.cc)
+
 // What a wall needs to compute its contacts in one step.
 struct ForceContext {
   ParticleData& particles;
@@ -105,10 +107,12 @@ class PrimitiveWall : public Wall {
   virtual double surface_distance(const Vec3& x) const = 0;
 
  protected:
-  // Applies the contact of particle i with overlap > 0, outward normal n (wall to particle),
-  // contact point c and wall velocity at c; updates history slot i.
-  void apply_contact(ForceContext& ctx, std::size_t i, double overlap, const Vec3& n,
-                     const Vec3& c, const Vec3& wall_velocity);
+  // Queues the contact of particle i with overlap > 0, outward normal n (wall to particle),
+  // contact point c and wall velocity at c (history slot i) in batch, which is evaluated
+  // and applied when full and by flush_contacts.
+  void queue_contact(ForceContext& ctx, WallContactBatch& batch, std::size_t i, double overlap,
+                     const Vec3& n, const Vec3& c, const Vec3& wall_velocity);
+  void flush_contacts(ForceContext& ctx, WallContactBatch& batch);
   void clear_history(std::size_t i);
   std::vector<double> history_;
   std::vector<std::uint32_t> near_;  // particles within reach, ascending
