@@ -61,6 +61,10 @@ constexpr std::size_t kNumColumns = sizeof(kColumns) / sizeof(kColumns[0]);
 std::vector<LabRow> read_lab_table(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open lab table");
+  return read_lab_table(in, path);
+}
+
+std::vector<LabRow> read_lab_table(std::istream& in, const std::string& path) {
 
   std::string line;
   std::size_t line_no = 0;

@@ -1,6 +1,7 @@
 #pragma once
 // Laboratory direct shear results (Kittu, Tables 3.3 to 3.7) read from data/lab_tables.csv,
 // and the comparison of a simulated peak with them.
+#include <istream>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,6 +30,8 @@ struct LabRow {
 // missing column, a wrong field count, a non-numeric value, a range with min > max, or an
 // empty table.
 std::vector<LabRow> read_lab_table(const std::string& path);
+// The same from a stream; `path` names it in messages.
+std::vector<LabRow> read_lab_table(std::istream& in, const std::string& path);
 
 // First row with the given boundary, normal stress (within 1e-6 kPa), density and material;
 // nullptr if none. material "" matches any material; the default picks the ball bearing

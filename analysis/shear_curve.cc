@@ -69,6 +69,11 @@ ShearCurve read_shear_curve_csv(const std::string& path, const std::string& x_co
                                 const std::string& y_col, const std::string& v_col) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open shear curve file");
+  return read_shear_curve_csv(in, path, x_col, y_col, v_col);
+}
+
+ShearCurve read_shear_curve_csv(std::istream& in, const std::string& path, const std::string& x_col,
+                                const std::string& y_col, const std::string& v_col) {
 
   std::string line;
   std::size_t line_no = 0;

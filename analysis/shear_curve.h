@@ -1,6 +1,7 @@
 #pragma once
 // Direct shear curves: reading a run's CSV and extracting the features compared with the
 // laboratory tests (peak, residual, initial stiffness, contraction, dilation rate at peak).
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,11 @@ struct ShearCurve {
 // named column, has a row with too few fields, a value that is not a finite number, a
 // displacement smaller than the one before it, or no data rows.
 ShearCurve read_shear_curve_csv(const std::string& path,
+                                const std::string& x_col = "shear_displacement_mm",
+                                const std::string& y_col = "shear_stress_kPa",
+                                const std::string& v_col = "vertical_displacement_mm");
+// The same from a stream; `path` names it in messages.
+ShearCurve read_shear_curve_csv(std::istream& in, const std::string& path,
                                 const std::string& x_col = "shear_displacement_mm",
                                 const std::string& y_col = "shear_stress_kPa",
                                 const std::string& v_col = "vertical_displacement_mm");

@@ -11,12 +11,12 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 void check_range(const std::string& mat, const char* what, double v, double lo, double hi,
-                 bool lo_open) {
-  const bool ok = (lo_open ? v > lo : v >= lo) && v <= hi;
+                 bool lo_open, bool hi_open = false) {
+  const bool ok = (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
   if (!ok) {
     std::ostringstream s;
     s << "material '" << mat << "': " << what << " = " << v << " is outside the allowed range "
-      << (lo_open ? "(" : "[") << lo << ", " << hi << "]";
+      << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
     throw InputError(s.str());
   }
 }
@@ -36,7 +36,9 @@ int MaterialTable::add(const Material& m) {
   // E = +infinity marks a rigid body: its compliance terms vanish from E* and G*.
   if (!std::isinf(m.youngs_modulus))
     check_range(m.name, "Young's modulus (Pa)", m.youngs_modulus, 0.0, 1e15, true);
-  check_range(m.name, "Poisson's ratio", m.poisson_ratio, -1.0, 0.5, true);
+  // nu = 0.5 is an incompressible solid: no grain or plate material is, and the FE plates
+  // (lambda = E nu / ((1 + nu)(1 - 2 nu))) cannot take it.
+  check_range(m.name, "Poisson's ratio", m.poisson_ratio, -1.0, 0.5, true, true);
   check_range(m.name, "density (kg/m3)", m.density, 0.0, 1e6, false);
   check_range(m.name, "restitution", m.restitution, 0.0, 1.0, true);
   check_range(m.name, "friction", m.friction, 0.0, 1e3, false);

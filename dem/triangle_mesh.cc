@@ -57,7 +57,8 @@ double TriangleMesh::area(std::size_t t) const {
 }
 
 TriangleMesh TriangleMesh::from_soup(const std::vector<std::array<Vec3, 3>>& soup,
-                                     double weld_tolerance) {
+                                     double weld_tolerance,
+                                     std::vector<std::size_t>* degenerate) {
   if (!(weld_tolerance >= 0.0) || !std::isfinite(weld_tolerance))
     throw std::invalid_argument("TriangleMesh::from_soup: weld tolerance must be finite and >= 0");
   if (soup.size() > (kNone - 1) / 3)
@@ -104,15 +105,22 @@ TriangleMesh TriangleMesh::from_soup(const std::vector<std::array<Vec3, 3>>& sou
   };
 
   mesh.triangles.reserve(soup.size());
-  for (const auto& tri : soup) {
+  for (std::size_t k = 0; k < soup.size(); ++k) {
+    const auto& tri = soup[k];
     const std::array<std::uint32_t, 3> t{weld(tri[0]), weld(tri[1]), weld(tri[2])};
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) {
+      if (degenerate) degenerate->push_back(k);
+      continue;
+    }
     const Vec3& a = mesh.vertices[t[0]];
     const Vec3& b = mesh.vertices[t[1]];
     const Vec3& c = mesh.vertices[t[2]];
     // Zero area: |cross| below round-off relative to the longest edge squared.
     const double l2 = std::max({norm2(b - a), norm2(c - b), norm2(a - c)});
-    if (norm(cross(b - a, c - a)) <= 1e-12 * l2) continue;
+    if (norm(cross(b - a, c - a)) <= 1e-12 * l2) {
+      if (degenerate) degenerate->push_back(k);
+      continue;
+    }
     mesh.triangles.push_back(t);
   }
 

@@ -21,9 +21,11 @@ struct TriangleMesh {
   double area(std::size_t t) const;
 
   // Builds a mesh from independent triangles, merging vertices closer than weld_tolerance.
-  // Degenerate (zero-area) triangles are dropped.
+  // Degenerate (zero-area) triangles are dropped; their 0-based indices in the soup are
+  // appended to *degenerate when it is given (file readers report them).
   static TriangleMesh from_soup(const std::vector<std::array<Vec3, 3>>& soup,
-                                double weld_tolerance);
+                                double weld_tolerance,
+                                std::vector<std::size_t>* degenerate = nullptr);
 
   void translate(const Vec3& d);
   void scale(double s);

@@ -28,6 +28,7 @@
 #include <petscksp.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -274,6 +275,20 @@ void read_mesh_file(const PlateMeshSpec& s, Triangulation<3>& tria) {
     GridIn<3> grid_in;
     grid_in.attach_triangulation(tria);
     grid_in.read_msh(in);
+  } catch (const dealii::ExceptionBase& e) {
+    // deal.II's text spans many lines (condition, file, stack trace): keep its message only.
+    std::ostringstream info;
+    e.print_info(info);
+    std::string msg;
+    for (const char c : info.str()) {
+      const bool space = std::isspace(static_cast<unsigned char>(c)) != 0;
+      if (space && (msg.empty() || msg.back() == ' ')) continue;
+      msg += space ? ' ' : c;
+    }
+    while (!msg.empty() && msg.back() == ' ') msg.pop_back();
+    if (msg.empty()) msg = e.get_exc_name();
+    throw std::runtime_error("plate mesh file '" + s.mesh_file +
+                             "' does not load as a Gmsh volume mesh: " + msg);
   } catch (const std::exception& e) {
     throw std::runtime_error("plate mesh file '" + s.mesh_file +
                              "' does not load as a Gmsh volume mesh: " + e.what());

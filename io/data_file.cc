@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -29,10 +30,21 @@ class LineReader {
   explicit LineReader(const std::string& path) : path_(path), file_(gzopen(path.c_str(), "rb")) {
     if (!file_) throw InputError(path + ": cannot open data file");
   }
+  // Lines of a text in memory (not compressed); path names it in messages.
+  LineReader(const std::string& path, const std::string& text) : path_(path), text_(&text) {}
 
   // Reads the next line without its line ending; false at end of file.
   bool next(std::string& line) {
     line.clear();
+    if (text_) {
+      if (pos_ >= text_->size()) return false;
+      const std::size_t end = std::min(text_->find('\n', pos_), text_->size());
+      line.assign(*text_, pos_, end - pos_);
+      pos_ = end + 1;
+      while (!line.empty() && line.back() == '\r') line.pop_back();
+      ++line_no_;
+      return true;
+    }
     std::array<char, 4096> buf;
     bool got = false;
     while (gzgets(file_.get(), buf.data(), static_cast<int>(buf.size())) != nullptr) {
@@ -62,6 +74,8 @@ class LineReader {
  private:
   std::string path_;
   std::unique_ptr<gzFile_s, GzClose> file_;
+  const std::string* text_ = nullptr;
+  std::size_t pos_ = 0;
   int line_no_ = 0;
 };
 
@@ -137,10 +151,79 @@ struct PendingVelocity {
 
 enum class Section { kHeader, kAtoms, kVelocities, kOther };
 
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
+
+struct Cell {
+  std::int64_t i, j, k;
+  bool operator==(const Cell& o) const { return i == o.i && j == o.j && k == o.k; }
+};
+struct CellHash {
+  std::size_t operator()(const Cell& c) const {
+    std::uint64_t h = static_cast<std::uint64_t>(c.i) * 0x9E3779B97F4A7C15ull;
+    h ^= static_cast<std::uint64_t>(c.j) * 0xC2B2AE3D27D4EB4Full + (h << 6) + (h >> 2);
+    h ^= static_cast<std::uint64_t>(c.k) * 0x165667B19E3779F9ull + (h << 6) + (h >> 2);
+    return static_cast<std::size_t>(h ^ (h >> 31));
+  }
+};
+
+// Refuses coinciding spheres (their contact normal is undefined) and overlaps above
+// max_fraction of the smaller radius; cells of the largest diameter, each pair once.
+void check_overlaps(const std::string& path, const ParticleData& p, const std::vector<int>& line_of,
+                    double max_fraction) {
+  const std::size_t n = p.size();
+  if (n < 2) return;
+  double r_max = 0.0;
+  for (std::size_t i = 0; i < n; ++i) r_max = std::max(r_max, p.radius[i]);
+  const double cell = 2.0 * r_max;
+  std::unordered_map<Cell, std::vector<std::uint32_t>, CellHash> grid;
+  grid.reserve(n);
+  auto cell_of = [&](std::size_t i) {
+    return Cell{static_cast<std::int64_t>(std::floor(p.x[i] / cell)),
+                static_cast<std::int64_t>(std::floor(p.y[i] / cell)),
+                static_cast<std::int64_t>(std::floor(p.z[i] / cell))};
+  };
+  for (std::size_t i = 0; i < n; ++i) grid[cell_of(i)].push_back(static_cast<std::uint32_t>(i));
+  auto atom = [&](std::size_t i) {
+    return "atom " + std::to_string(p.id[i]) + " (line " + std::to_string(line_of[i]) + ")";
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const Cell c = cell_of(i);
+    for (std::int64_t di = -1; di <= 1; ++di)
+      for (std::int64_t dj = -1; dj <= 1; ++dj)
+        for (std::int64_t dk = -1; dk <= 1; ++dk) {
+          const auto it = grid.find({c.i + di, c.j + dj, c.k + dk});
+          if (it == grid.end()) continue;
+          for (const std::uint32_t j : it->second) {
+            if (j <= i) continue;
+            const double dx = p.x[j] - p.x[i], dy = p.y[j] - p.y[i], dz = p.z[j] - p.z[i];
+            const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+            const double r_small = std::min(p.radius[i], p.radius[j]);
+            const double overlap = p.radius[i] + p.radius[j] - d;  // delta = r_i + r_j - |x_i - x_j|
+            if (d <= 1e-9 * r_small)
+              throw InputError(path + ": " + atom(i) + " and " + atom(j) +
+                               " coincide (centre distance " + fmt(d) +
+                               " m): the contact normal is undefined");
+            if (overlap > max_fraction * r_small)
+              throw InputError(path + ": " + atom(i) + " and " + atom(j) + " overlap by " +
+                               fmt(overlap) + " m = " + fmt(100.0 * overlap / r_small) +
+                               " % of the smaller radius; allowed: up to " +
+                               fmt(100.0 * max_fraction) +
+                               " % (raise the allowed overlap fraction for soft grains)");
+          }
+        }
+  }
+}
+
 }  // namespace
 
-DataFileContents read_lammps_data(const std::string& path, int material_of_type1) {
-  LineReader reader(path);
+namespace {
+
+DataFileContents read_data(LineReader& reader, const std::string& path, int material_of_type1,
+                           double max_overlap_fraction) {
   DataFileContents out;
   auto at = [&](int line) { return path + ": line " + std::to_string(line) + ": "; };
 
@@ -154,6 +237,7 @@ DataFileContents read_lammps_data(const std::string& path, int material_of_type1
   std::int64_t atom_lines = 0;
   std::unordered_map<std::int64_t, int> line_of_id;  // id -> line of its Atoms entry
   std::vector<PendingVelocity> velocities;
+  std::vector<int> atom_line;  // line of each particle's Atoms entry
 
   static constexpr const char* kAtomFields[] = {"id", "type", "diameter", "density", "x",
                                                 "y",  "z",    "ix",       "iy",      "iz"};
@@ -172,7 +256,8 @@ DataFileContents read_lammps_data(const std::string& path, int material_of_type1
           throw InputError(at(line) + "Atoms section reached but the header has no 'atoms' count");
         atoms_section_line = line;
         section = Section::kAtoms;
-        const auto expected = static_cast<std::size_t>(std::min<std::int64_t>(n_atoms, 1 << 26));
+        // The count is only a hint: a huge one must not allocate before any line is read.
+        const auto expected = static_cast<std::size_t>(std::min<std::int64_t>(n_atoms, 1 << 17));
         out.particles.reserve(expected);
         line_of_id.reserve(expected);
       } else if (text == "Velocities") {
@@ -247,12 +332,23 @@ DataFileContents read_lammps_data(const std::string& path, int material_of_type1
         if (!(d[1] > 0.0))
           throw InputError(at(line) + "non-positive density " + std::string(f[3]) + " for atom " +
                            std::to_string(id));
+        if (!(d[0] <= kMaxDataDiameter))
+          throw InputError(at(line) + "diameter " + std::string(f[2]) + " m of atom " +
+                           std::to_string(id) + " is absurd; allowed: (0, " +
+                           fmt(kMaxDataDiameter) + "] m");
+        for (std::size_t k = 2; k < 5; ++k)
+          if (!(std::fabs(d[k]) <= kMaxDataCoordinate))
+            throw InputError(at(line) + "coordinate " + kAtomFields[k + 2] + " = " +
+                             std::string(f[k + 2]) + " m of atom " + std::to_string(id) +
+                             " is absurd; allowed: [-" + fmt(kMaxDataCoordinate) + ", " +
+                             fmt(kMaxDataCoordinate) + "] m");
         const auto [it, inserted] = line_of_id.try_emplace(id, line);
         if (!inserted)
           throw InputError(at(line) + "duplicate atom id " + std::to_string(id) +
                            " (first on line " + std::to_string(it->second) + ")");
         out.particles.add(id, {d[2], d[3], d[4]}, 0.5 * d[0], d[1],
                           static_cast<int>(type - 1) + material_of_type1);
+        atom_line.push_back(line);
         break;
       }
       case Section::kVelocities: {
@@ -286,6 +382,8 @@ DataFileContents read_lammps_data(const std::string& path, int material_of_type1
                      " atoms but the Atoms section holds " + std::to_string(atom_lines) +
                      " lines (section starts on line " + std::to_string(atoms_section_line) + ")");
 
+  check_overlaps(path, out.particles, atom_line, max_overlap_fraction);
+
   // Velocities are matched by id; atoms without an entry keep zero velocity.
   std::unordered_map<std::int64_t, std::size_t> index_of_id;
   index_of_id.reserve(out.particles.size());
@@ -306,6 +404,28 @@ DataFileContents read_lammps_data(const std::string& path, int material_of_type1
     out.particles.set_omega(it->second, pv.w);
   }
   return out;
+}
+
+void check_fraction(const std::string& path, double max_overlap_fraction) {
+  if (!(max_overlap_fraction >= 0.0 && max_overlap_fraction <= 1.0))
+    throw InputError(path + ": allowed overlap fraction " + fmt(max_overlap_fraction) +
+                     " is outside [0, 1]");
+}
+
+}  // namespace
+
+DataFileContents read_lammps_data(const std::string& path, int material_of_type1,
+                                  double max_overlap_fraction) {
+  check_fraction(path, max_overlap_fraction);
+  LineReader reader(path);
+  return read_data(reader, path, material_of_type1, max_overlap_fraction);
+}
+
+DataFileContents parse_lammps_data(const std::string& text, const std::string& path,
+                                   int material_of_type1, double max_overlap_fraction) {
+  check_fraction(path, max_overlap_fraction);
+  LineReader reader(path, text);
+  return read_data(reader, path, material_of_type1, max_overlap_fraction);
 }
 
 }  // namespace dem

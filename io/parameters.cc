@@ -4,9 +4,14 @@
 #include <deal.II/base/parameter_handler.h>
 #include <deal.II/base/patterns.h>
 
-#include <fstream>
 #include <cctype>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
 #include <sstream>
+#include <vector>
 
 #include "dem/errors.h"
 
@@ -47,7 +52,161 @@ std::string one_line(const std::string& text) {
   return s;
 }
 
+// A real number in [lo, hi): deal.II's Patterns::Double has inclusive bounds only, and
+// Poisson's ratio must stay below 0.5.
+class DoubleBelow : public Patterns::PatternBase {
+ public:
+  DoubleBelow(double lo, double hi) : lo_(lo), hi_(hi) {}
+  bool match(const std::string& text) const override {
+    std::istringstream in(text);
+    double v = 0.0;
+    char rest = 0;
+    if (!(in >> v) || (in >> rest)) return false;
+    return std::isfinite(v) && v >= lo_ && v < hi_;
+  }
+  std::string description(const OutputStyle = Machine) const override {
+    return "[Double " + fmt(lo_) + " <= x < " + fmt(hi_) + "]";
+  }
+  std::unique_ptr<Patterns::PatternBase> clone() const override {
+    return std::make_unique<DoubleBelow>(lo_, hi_);
+  }
+
+ private:
+  double lo_, hi_;
+};
+
+// Where a line of the expanded parameter text came from.
+struct SourceLine {
+  std::string file;
+  int line;
+};
+
+std::string directory_of(const std::string& path) {
+  return path.find('/') == std::string::npos ? "" : path.substr(0, path.rfind('/') + 1);
+}
+
+// The text of a .prm line that deal.II reads: before an unescaped '#', without surrounding
+// blanks.
+std::string statement(const std::string& line) {
+  std::string s;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    if (line[i] == '#' && (i == 0 || line[i - 1] != '\\')) break;
+    s += line[i];
+  }
+  const std::size_t a = s.find_first_not_of(" \t\r");
+  if (a == std::string::npos) return "";
+  const std::size_t b = s.find_last_not_of(" \t\r");
+  return s.substr(a, b - a + 1);
+}
+
+constexpr int kMaxIncludeDepth = 16;
+
+// Appends the lines of path to text, with "include" lines replaced by the included file's
+// lines (a relative name is taken from the including file's folder, at every level; deal.II
+// itself would look in the working directory). Counts the 'set' lines.
+void expand_includes(const std::string& path, const std::string& included_from, int depth,
+                     std::string& text, std::vector<SourceLine>& lines, int& n_set) {
+  if (depth > kMaxIncludeDepth)
+    throw InputError(included_from + "include nesting deeper than " +
+                     std::to_string(kMaxIncludeDepth) + " levels (does a file include itself?)");
+  // Only regular files: a device or fifo (/dev/zero, /dev/stdin) would never end.
+  std::error_code ec;
+  std::ifstream file;
+  if (std::filesystem::is_regular_file(path, ec)) file.open(path);
+  if (!file.is_open()) {
+    if (included_from.empty()) throw InputError(path + ": cannot open parameter file");
+    throw InputError(included_from + "cannot open the included file '" + path + "'");
+  }
+  const std::string dir = directory_of(path);
+  std::string line;
+  int number = 0;
+  while (std::getline(file, line)) {
+    ++number;
+    const std::string st = statement(line);
+    if (st.compare(0, 8, "include ") == 0 || st.compare(0, 8, "INCLUDE ") == 0) {
+      std::string name = statement(st.substr(8));
+      const std::string from = path + ": line " + std::to_string(number) + ": ";
+      if (name.empty()) throw InputError(from + "'include' names no file");
+      if (name.front() != '/') name = dir + name;
+      expand_includes(name, from, depth + 1, text, lines, n_set);
+      continue;
+    }
+    if (st.compare(0, 4, "set ") == 0 || st.compare(0, 4, "SET ") == 0) ++n_set;
+    text += line;
+    text += '\n';
+    lines.push_back({path, number});
+  }
+  if (file.bad()) throw InputError(path + ": error while reading the parameter file");
+}
+
+// deal.II names a line of the expanded text "Line <n> of file <top>": name the file and line
+// it came from instead.
+std::string map_line_references(const std::string& msg, const std::string& top,
+                                const std::vector<SourceLine>& lines) {
+  const std::string head = "Line <", mid = "> of file <" + top + ">";
+  std::string out;
+  std::size_t pos = 0;
+  for (;;) {
+    const std::size_t a = msg.find(head, pos);
+    if (a == std::string::npos) break;
+    const std::size_t digits = a + head.size();
+    int n = 0;
+    const auto r = std::from_chars(msg.data() + digits, msg.data() + msg.size(), n);
+    if (r.ec != std::errc() || msg.compare(r.ptr - msg.data(), mid.size(), mid) != 0) {
+      out += msg.substr(pos, digits - pos);
+      pos = digits;
+      continue;
+    }
+    out += msg.substr(pos, a - pos);
+    if (n >= 1 && static_cast<std::size_t>(n) <= lines.size())
+      out += "Line <" + std::to_string(lines[n - 1].line) + "> of file <" + lines[n - 1].file + ">";
+    else
+      out += msg.substr(a, (r.ptr - msg.data()) + mid.size() - a);
+    pos = (r.ptr - msg.data()) + mid.size();
+  }
+  return out + msg.substr(pos);
+}
+
 }  // namespace
+
+std::vector<double> parse_number_list(const std::string& text, const std::string& entry,
+                                      const std::string& file, const std::string& unit,
+                                      double lo, double hi) {
+  const std::string where = (file.empty() ? std::string("defaults") : file) + ": " + entry +
+                            " = '" + text + "': ";
+  std::vector<double> v;
+  std::size_t start = 0, item = 0;
+  for (;;) {
+    const std::size_t comma = text.find(',', start);
+    const std::string field = statement(text.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    ++item;
+    if (field.empty()) {
+      if (comma != std::string::npos || item > 1)
+        throw InputError(where + "item " + std::to_string(item) +
+                         " is empty (a list of numbers separated by commas)");
+    } else {
+      const char* first = field.data();
+      const char* last = first + field.size();
+      if (*first == '+') ++first;
+      double x = 0.0;
+      const auto r = std::from_chars(first, last, x);
+      if (r.ec != std::errc() || r.ptr != last || !std::isfinite(x))
+        throw InputError(where + "item " + std::to_string(item) + " '" + field +
+                         "' is not a number" +
+                         (r.ec == std::errc() && r.ptr != first
+                              ? " (no unit suffix: the value is in " + unit + ")"
+                              : " (a list of numbers in " + unit + " separated by commas)"));
+      if (!(x >= lo && x <= hi))
+        throw InputError(where + "item " + std::to_string(item) + " = " + fmt(x) + " " + unit +
+                         " is outside the allowed range [" + fmt(lo) + ", " + fmt(hi) + "] " +
+                         unit);
+      v.push_back(x);
+    }
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return v;
+}
 
 void TimeParameters::declare_parameters(ParameterHandler& prm) {
   prm.enter_subsection("Time");
@@ -90,7 +249,7 @@ void MaterialParameters::declare_parameters(ParameterHandler& prm, const std::st
   prm.declare_entry("Young's modulus", fmt(d.youngs_modulus),
                     Patterns::Double(1e3, 1e13), "Young's modulus E (Pa).");
   prm.declare_entry("Poisson's ratio", fmt(d.poisson_ratio),
-                    Patterns::Double(-0.99, 0.5), "Poisson's ratio nu (-).");
+                    DoubleBelow(-0.99, 0.5), "Poisson's ratio nu (-), below 0.5.");
   prm.declare_entry("density", fmt(d.density), Patterns::Double(0.0, 1e5),
                     "Density (kg/m3); ignored for walls.");
   prm.declare_entry("restitution", fmt(d.restitution), Patterns::Double(0.01, 1.0),
@@ -151,28 +310,26 @@ void OutputParameters::parse_parameters(ParameterHandler& prm) {
 }
 
 void read_parameter_file(ParameterHandler& prm, const std::string& path) {
-  std::ifstream file(path);
-  if (!file) throw InputError(path + ": cannot open parameter file");
-  // "include other.prm" with a relative path names a file next to this one (deal.II itself
-  // would look in the working directory). Lines keep their numbers for the error messages.
-  const std::string dir = path.find('/') == std::string::npos ? "" : path.substr(0, path.rfind('/') + 1);
-  std::string text, line;
-  while (std::getline(file, line)) {
-    const std::size_t a = line.find_first_not_of(" \t");
-    if (!dir.empty() && a != std::string::npos && line.compare(a, 8, "include ") == 0) {
-      const std::size_t b = line.find_first_not_of(" \t", a + 8);
-      if (b != std::string::npos && line[b] != '/') line = line.substr(0, b) + dir + line.substr(b);
-    }
-    text += line + "\n";
-  }
+  // Included files are read here, line by line, so that a relative name is resolved against
+  // the including file at every level; error messages name the file and line of origin.
+  std::string text;
+  std::vector<SourceLine> lines;
+  int n_set = 0;
+  expand_includes(path, "", 0, text, lines, n_set);
+  if (n_set == 0)
+    throw InputError(path + ": the parameter file sets no entry (it is empty or holds only "
+                     "comments and subsection lines); refusing to run on the built-in defaults "
+                     "(give at least Output/folder; --print-parameters lists every entry)");
   std::istringstream in(text);
   try {
     prm.parse_input(in, path, "", false);
   } catch (const dealii::ExceptionBase& e) {
     std::ostringstream info;
     e.print_info(info);
-    std::string msg = one_line(info.str());
-    if (msg.rfind(path, std::string::npos) == std::string::npos) msg = path + ": " + msg;
+    std::string msg = map_line_references(one_line(info.str()), path, lines);
+    if (msg.find(path) == std::string::npos &&
+        (lines.empty() || msg.find(lines.front().file) == std::string::npos))
+      msg = path + ": " + msg;
     throw InputError(msg);
   }
 }

@@ -2,6 +2,7 @@
 // Parameter structs of the DEM core, read from deal.II ParameterHandler .prm files. Only
 // parameters.cc sees deal.II; this header forward-declares ParameterHandler.
 #include <string>
+#include <vector>
 
 #include "dem/contact_law.h"
 #include "dem/material.h"
@@ -47,8 +48,17 @@ struct OutputParameters {
 };
 
 // Reads a .prm file into prm. Throws InputError with a one-line message naming the file,
-// the line and the entry (unknown entry, value out of range, unreadable file).
+// the line and the entry (unknown entry, value out of range, unreadable file, a file that
+// sets no entry at all). "include other.prm" with a relative name is taken from the folder of
+// the file holding the include line, at every level of nesting.
 void read_parameter_file(dealii::ParameterHandler& prm, const std::string& path);
+
+// Parses a comma-separated list of plain numbers (an empty text is an empty list). Throws
+// InputError naming the file, the entry, the item and the allowed range for an item that is
+// not a number (unit suffixes such as '0.25mm' included), is empty or lies outside [lo, hi].
+std::vector<double> parse_number_list(const std::string& text, const std::string& entry,
+                                      const std::string& file, const std::string& unit,
+                                      double lo, double hi);
 // Writes all parameters with their documentation (the parameter reference).
 void print_parameter_reference(const dealii::ParameterHandler& prm, std::ostream& out);
 // Writes the resolved parameters, as a .prm, to path.

@@ -7,7 +7,9 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
+#include <stdexcept>
 #include <fstream>
 #include <iterator>
 #include <string>
@@ -24,6 +26,7 @@ using Soup = std::vector<std::array<Vec3, 3>>;
 constexpr std::size_t kHeaderBytes = 80;
 constexpr std::size_t kBinaryPrefix = 84;  // header + uint32 triangle count
 constexpr std::size_t kTriangleBytes = 50;
+constexpr double kMaxStlCoordinate = 1.0e4;  // m: a coordinate beyond 10 km is absurd here
 
 std::uint32_t read_u32_le(const unsigned char* p) {
   return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
@@ -135,7 +138,7 @@ class Tokens {
   int token_line_ = 1;
 };
 
-Soup parse_ascii(const std::string& path, const std::string& data) {
+Soup parse_ascii(const std::string& path, const std::string& data, std::vector<int>& facet_lines) {
   Tokens tokens(data);
   std::string tok;
   Soup soup;
@@ -191,6 +194,7 @@ Soup parse_ascii(const std::string& path, const std::string& data) {
       throw InputError(where() + "expected 'facet' or 'endsolid', found " + quote(tok));
     ++facet;
     in_facet = true;
+    facet_lines.push_back(tokens.line());
     expect("normal");
     for (int k = 0; k < 3; ++k) need();  // stored normal, recomputed later
     expect("outer");
@@ -225,8 +229,19 @@ TriangleMesh read_stl(const std::string& path, double scale, double weld_toleran
   if (!in) throw InputError(path + ": cannot open STL file");
   std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw InputError(path + ": error while reading STL file");
+  return parse_stl(data, path, scale, weld_tolerance_relative);
+}
 
+TriangleMesh parse_stl(const std::string& data, const std::string& path, double scale,
+                       double weld_tolerance_relative) {
+  if (!(scale > 0.0) || !std::isfinite(scale))
+    throw InputError(path + ": STL scale must be positive and finite, got " +
+                     std::to_string(scale));
+  if (!(weld_tolerance_relative >= 0.0) || !std::isfinite(weld_tolerance_relative))
+    throw InputError(path + ": STL weld tolerance must be finite and >= 0, got " +
+                     std::to_string(weld_tolerance_relative));
   Soup soup;
+  std::vector<int> facet_lines;  // ASCII: line of each facet keyword
   bool binary = false;
   if (data.size() >= kBinaryPrefix) {
     const std::uint64_t n =
@@ -236,7 +251,7 @@ TriangleMesh read_stl(const std::string& path, double scale, double weld_toleran
   if (binary) {
     soup = parse_binary(path, data);
   } else if (starts_with_solid(data)) {
-    soup = parse_ascii(path, data);
+    soup = parse_ascii(path, data, facet_lines);
   } else if (data.size() >= kBinaryPrefix) {
     const std::uint64_t n =
         read_u32_le(reinterpret_cast<const unsigned char*>(data.data()) + kHeaderBytes);
@@ -255,18 +270,47 @@ TriangleMesh read_stl(const std::string& path, double scale, double weld_toleran
 
   if (soup.empty()) throw InputError(path + ": STL file contains no triangles");
 
+  auto triangle = [&](std::size_t t) {
+    std::string s = "triangle " + std::to_string(t + 1);
+    if (t < facet_lines.size()) s += " (facet on line " + std::to_string(facet_lines[t]) + ")";
+    return s;
+  };
   Vec3 lo = soup[0][0], hi = soup[0][0];
-  for (auto& tri : soup)
-    for (auto& v : tri) {
+  for (std::size_t t = 0; t < soup.size(); ++t)
+    for (auto& v : soup[t]) {
       v *= scale;
+      for (const double c : {v.x, v.y, v.z})
+        if (!(std::fabs(c) <= kMaxStlCoordinate)) {
+          char buf[32];
+          std::snprintf(buf, sizeof buf, "%.6g", c);
+          char lim[32];
+          std::snprintf(lim, sizeof lim, "%g", kMaxStlCoordinate);
+          throw InputError(path + ": " + triangle(t) + ": vertex coordinate " + buf +
+                           " m (after the scale factor) is absurd; allowed: [-" + lim + ", " +
+                           lim + "] m");
+        }
       lo = {std::min(lo.x, v.x), std::min(lo.y, v.y), std::min(lo.z, v.z)};
       hi = {std::max(hi.x, v.x), std::max(hi.y, v.y), std::max(hi.z, v.z)};
     }
   const double tol = weld_tolerance_relative * norm(hi - lo);
-  TriangleMesh mesh = TriangleMesh::from_soup(soup, tol);
+  std::vector<std::size_t> degenerate;
+  TriangleMesh mesh;
+  try {
+    mesh = TriangleMesh::from_soup(soup, tol, &degenerate);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(path + ": " + e.what());
+  }
   if (mesh.triangles.empty())
     throw InputError(path + ": STL file contains no non-degenerate triangles (all " +
                      std::to_string(soup.size()) + " have zero area)");
+  if (!degenerate.empty())
+    throw InputError(path + ": " + triangle(degenerate.front()) +
+                     " has zero area (coinciding or collinear vertices)" +
+                     (degenerate.size() > 1
+                          ? "; " + std::to_string(degenerate.size()) + " such triangles of " +
+                                std::to_string(soup.size())
+                          : std::string()) +
+                     "; remove them from the mesh");
   return mesh;
 }
 

@@ -607,6 +607,37 @@ double projection_height(const PlateSpec& s) {
   return 0.0;
 }
 
+void check_projection_fits(const PlateSpec& s, double specimen_height, const std::string& which) {
+  const PlateType t = classify(s.type);
+  std::string entry;
+  switch (t.kind) {
+    case PlateKind::kFlat:
+      return;
+    case PlateKind::kRib:
+      entry = "Plates/rib height R";
+      break;
+    case PlateKind::kTallRib:
+      entry = "Plates/rib height T";
+      break;
+    case PlateKind::kSawtooth:
+      entry = "Plates/sawtooth height";
+      break;
+    case PlateKind::kFixedBalls:
+      entry = "the glued ball diameter";
+      break;
+    case PlateKind::kStl:
+      entry = "the largest z of Plates/stl file '" + s.stl_path + "'";
+      break;
+  }
+  const double h = projection_height(s);
+  const double limit = 0.5 * specimen_height;
+  if (!(h < limit))
+    throw InputError(entry + " = " + mm(h) + " of the " + which + " plate (" + s.type +
+                     ") reaches the shear plane: plate projections must stay below half the "
+                     "specimen height; allowed: < " + mm(limit) + " (Box/specimen height " +
+                     mm(specimen_height) + " / 2)");
+}
+
 double horizontal_area(const TriangleMesh& m) {
   double a = 0.0;
   for (std::size_t t = 0; t < m.n_triangles(); ++t) {

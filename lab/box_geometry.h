@@ -83,6 +83,12 @@ double rib_spacing(const PlateSpec& s);
 // diameter (F), the largest z of the file (STL), 0 (N).
 double projection_height(const PlateSpec& s);
 
+// Checks that a plate's projections stay inside its half of the specimen: the highest point
+// above the base face (projection_height) must lie below the shear plane at half the specimen
+// height. `which` names the plate ("bottom", "top"). Throws InputError naming the entry that
+// sets the height, its value and the allowed range.
+void check_projection_fits(const PlateSpec& s, double specimen_height, const std::string& which);
+
 // Sum over triangles facing up (n_z > 0) of their areas projected on the xy plane.
 double horizontal_area(const TriangleMesh& m);
 

@@ -19,6 +19,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr std::uint8_t kLowerTag = 1, kCapTag = 2;  // fixed-particle tags of glued balls
 constexpr double kRandomCloseVoidRatio = 0.5625;  // 1/0.64 - 1
+constexpr double kMinBoxOverGrain = 5.0;          // smallest box diameter / d_max accepted
 constexpr int kPhasePour = 0, kPhaseConsolidate = 1, kPhaseShear = 2, kPhaseDone = 3;
 
 void require(bool ok, const std::string& what) {
@@ -107,6 +108,13 @@ DirectShear::DirectShear(const DirectShearConfig& c) : cfg_(c) {
           "Shear/displacement must be in (0, box diameter)");
   require(cfg_.normal_stress > 0.0, "Preparation/normal stress must be positive");
   require(!cfg_.diameters.empty(), "Particles/diameters is empty");
+  // The box must hold several of the largest grains across (ASTM D3080 asks for 10 d_max in
+  // the lab; 5 d_max is the smallest box accepted here, see docs/user_guide.md).
+  const double d_largest = *std::max_element(cfg_.diameters.begin(), cfg_.diameters.end());
+  require(cfg_.diameter >= kMinBoxOverGrain * d_largest,
+          "Box/diameter = " + num(cfg_.diameter * 1e3) + " mm is below " + num(kMinBoxOverGrain) +
+              " x the largest of Particles/diameters (" + num(d_largest * 1e3) + " mm); allowed: >= " +
+              num(kMinBoxOverGrain * d_largest * 1e3) + " mm");
   // Random close packing of spheres has a solid fraction of about 0.64 (e = 0.5625); a
   // specimen prepared by pouring cannot be denser.
   require(cfg_.target_void_ratio == 0.0 || cfg_.target_void_ratio >= kRandomCloseVoidRatio,
@@ -119,8 +127,16 @@ DirectShear::DirectShear(const DirectShearConfig& c) : cfg_(c) {
   require(cfg_.frame_stiffness >= 0.0, "Cap/frame stiffness = " + num(cfg_.frame_stiffness) +
                                            " N/m is not allowed: it must be >= 0 (0: the servo moves the cap directly)");
   build_box();
+  for (const auto& [type, which] : {std::pair{cfg_.bottom_plate, "bottom"}, std::pair{cfg_.top_plate, "top"}}) {
+    PlateSpec p = cfg_.plate_defaults;
+    p.type = type;
+    p.d_max = d_max_;
+    check_projection_fits(p, cfg_.height, which);
+  }
   check_frame();
   if (cfg_.ring_lateral_stiffness > 0.0) sim_->add_step_hook([this](Simulation& s) { step_upper_box(s); });
+  parameter_hash_ = compute_parameter_hash();
+  n_setup_particles_ = sim_->particles().size();
 }
 
 void DirectShear::check_frame() const {

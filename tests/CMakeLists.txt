@@ -78,6 +78,76 @@ endif()
 
 add_executable(check_csv_band tools/check_csv_band.cc)
 
+# More bad input, each refused before anything runs with one line naming the file, the entry
+# or line, the value and the allowed range, and exit status 2 (docs/user_guide.md).
+set(ST $<TARGET_FILE:settle>)
+gb_bad_input(poisson_half "Line <3> of file <.*poisson_half\\.prm>.*value 0\\.5 for the entry named Poisson's ratio.*Double -0\\.99 <= x < 0\\.5"
+             --exit 2 --no-folder poisson_half_out -- ${ST} ${GB_IN}/poisson_half.prm)
+gb_bad_input(empty_prm "empty\\.prm: the parameter file sets no entry.*refusing to run on the built-in defaults"
+             --exit 2 --no-folder output -- ${ST} ${GB_IN}/empty.prm)
+gb_bad_input(comments_only_prm "comments_only\\.prm: the parameter file sets no entry"
+             --exit 2 --no-folder output -- ${ST} ${GB_IN}/comments_only.prm)
+gb_bad_input(include_relative_nested "Time/time step = 1e-05 s exceeds the Rayleigh time step"
+             --exit 2 --no-folder include_nested_out -- ${ST} ${GB_IN}/include_nested.prm)
+gb_bad_input(include_error_names_included_file "Line <2> of file <.*nested/bad_line\\.prm>.*safety factr"
+             --exit 2 --no-folder include_bad_out -- ${ST} ${GB_IN}/include_bad_line.prm)
+gb_bad_input(stl_zero_area_triangle "zero_area\\.stl: triangle 3 \\(facet on line 16\\) has zero area"
+             --exit 2 --no-folder zero_area_out -- ${ST} ${GB_IN}/zero_area_stl.prm)
+gb_bad_input(stl_huge_coordinate "huge_coordinate\\.stl: triangle 3 .*vertex coordinate 1e\\+308 m .*is absurd. allowed: \\[-10000, 10000\\] m"
+             --exit 2 --no-folder huge_coordinate_out -- ${ST} ${GB_IN}/huge_coordinate_stl.prm)
+if(GB_BUILD_BENCHMARKS)
+  set(BM $<TARGET_FILE:dem_benchmark>)
+  gb_bad_input(data_overlap "overlap\\.data: atom 5 \\(line 16\\) and atom 6 \\(line 17\\) overlap by 0\\.0002 m = 20 % of the smaller radius. allowed: up to 5 %"
+               --exit 2 -- ${BM} --data ${GB_IN}/overlap.data)
+  gb_bad_input(data_coinciding "coincide\\.data: atom 5 \\(line 16\\) and atom 6 \\(line 17\\) coincide"
+               --exit 2 -- ${BM} --data ${GB_IN}/coincide.data --max-overlap 1)
+  gb_bad_input(data_huge_sphere "huge_sphere\\.data: line 16: diameter 4\\.3e9 m of atom 5 is absurd. allowed: \\(0, 10\\] m"
+               --exit 2 -- ${BM} --data ${GB_IN}/huge_sphere.data)
+  gb_bad_input(data_huge_coordinate "huge_coordinate\\.data: line 16: coordinate x = 1e308 m of atom 5 is absurd"
+               --exit 2 -- ${BM} --data ${GB_IN}/huge_coordinate.data)
+  gb_bad_input(benchmark_max_overlap "--max-overlap = '2': allowed: a fraction of the smaller radius in \\[0, 1\\]"
+               --exit 2 -- ${BM} --data ${GB_IN}/overlap.data --max-overlap 2)
+  # Soft grains: the same overlap is accepted when allowed.
+  add_test(NAME bad_input.data_overlap_allowed
+           COMMAND ${BM} --data ${GB_IN}/overlap.data --max-overlap 0.25 --steps 10 --warmup 0)
+  set_tests_properties(bad_input.data_overlap_allowed PROPERTIES LABELS bad_input)
+endif()
+if(TARGET direct_shear)
+  set(DS $<TARGET_FILE:direct_shear>)
+  gb_bad_input(ds_plate_poisson_half "Line <4> of file <.*ds_plate_poisson_half\\.prm>.*value 0\\.5 for the entry named Poisson's ratio.*< 0\\.5"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_plate_poisson_half.prm)
+  gb_bad_input(ds_box_below_5_dmax "ds_box_too_small\\.prm: Box/diameter = 9 mm is below 5 x the largest of Particles/diameters \\(1\\.98 mm\\). allowed: >= 9\\.9 mm"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_box_too_small.prm)
+  gb_bad_input(ds_sawtooth_too_tall "ds_sawtooth_too_tall\\.prm: Plates/sawtooth height = 1\\.5 mm of the bottom plate \\(S\\) reaches the shear plane.*allowed: < 1 mm"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_sawtooth_too_tall.prm)
+  gb_bad_input(ds_rib_too_tall "ds_rib_too_tall\\.prm: Plates/rib height T = 4 mm of the bottom plate \\(T1\\.5\\) reaches the shear plane.*allowed: < 3\\.5 mm"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_rib_too_tall.prm)
+  gb_bad_input(ds_empty_prm "empty\\.prm: the parameter file sets no entry"
+               --exit 2 --no-folder output -- ${DS} ${GB_IN}/empty.prm)
+  gb_bad_input(ds_profiles_not_a_number "ds_profiles_abc\\.prm: Shear/profiles at = 'abc': item 1 'abc' is not a number"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_profiles_abc.prm)
+  gb_bad_input(ds_profiles_unit_suffix "ds_profiles_unit\\.prm: Shear/profiles at = '0\\.25mm': item 1 '0\\.25mm' is not a number \\(no unit suffix: the value is in m\\)"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_profiles_unit.prm)
+  gb_bad_input(ds_normal_stresses_not_a_number "ds_stresses_abc\\.prm: Analysis/normal stresses = '50000, abc': item 2 'abc' is not a number"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_stresses_abc.prm)
+  gb_bad_input(ds_bad_gmsh_file "ds_bad_mesh\\.prm: plate mesh file '.*bad_mesh\\.msh' does not load as a Gmsh volume mesh"
+               --exit 2 --no-folder ds_bad_out -- ${DS} ${GB_IN}/ds_bad_mesh.prm)
+  gb_bad_input(ds_unknown_option "direct_shear: error: unknown option '--restrat'"
+               --exit 2 -- ${DS} ${GB_IN}/ds_restart.prm --restrat)
+endif()
+if(TARGET characterize)
+  gb_bad_input(char_empty_prm "empty\\.prm: the parameter file sets no entry"
+               --exit 2 --no-folder output -- $<TARGET_FILE:characterize> ${GB_IN}/empty.prm)
+  gb_bad_input(char_unknown_option "characterize: error: unknown option '--bogus'"
+               --exit 2 -- $<TARGET_FILE:characterize> --bogus)
+endif()
+
+# Fuzz targets of the readers (tests/fuzz; a separate build folder, scripts/test.sh runs them).
+option(GB_FUZZ "Build the fuzz targets of the file readers (libFuzzer with clang)" OFF)
+if(GB_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+
 # Bad input of direct_shear: one-line error naming the parameter, nothing written.
 if(TARGET direct_shear)
   set(DS $<TARGET_FILE:direct_shear>)

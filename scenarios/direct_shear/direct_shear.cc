@@ -34,13 +34,10 @@ namespace P = dealii::Patterns;
 volatile std::sig_atomic_t g_stop = 0;  // set by SIGINT / SIGTERM; polled by the run loop
 void on_signal(int) { g_stop = 1; }
 
-std::vector<double> parse_list(const std::string& s) {
-  std::vector<double> v;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ','))
-    if (item.find_first_not_of(" \t") != std::string::npos) v.push_back(std::stod(item));
-  return v;
+// A list entry of plain numbers (no unit suffixes), refused naming the file and the entry.
+std::vector<double> parse_list(dealii::ParameterHandler& prm, const std::string& entry, const std::string& section,
+                               const std::string& file, const std::string& unit, double lo, double hi) {
+  return dem::parse_number_list(prm.get(entry), section + "/" + entry, file, unit, lo, hi);
 }
 
 void declare(dealii::ParameterHandler& prm) {
@@ -69,6 +66,8 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("rib width", "0.001", P::Double(1e-5, 0.1), "Rib width of R and T plates (m; assumed, see docs/geometry.md).");
   prm.declare_entry("rib height R", "0.001", P::Double(1e-5, 0.1), "Rib height of R plates (m; assumed).");
   prm.declare_entry("rib height T", "0.002", P::Double(1e-5, 0.1), "Rib height of T plates (m; assumed).");
+  prm.declare_entry("sawtooth base", "0.003", P::Double(1e-5, 0.1), "Tooth base of S plates along x (m; Ch. 3: 3 mm).");
+  prm.declare_entry("sawtooth height", "0.0015", P::Double(1e-5, 0.1), "Tooth height of S plates (m; Ch. 3: 1.5 mm).");
   prm.declare_entry("stl file", "", P::Anything(), "STL file of an STL plate (plate frame: axis at x = y = 0, base at z = 0).");
   prm.declare_entry("stl scale", "1", P::Double(1e-9, 1e9), "Factor from STL units to metres.");
   prm.leave_subsection();
@@ -150,7 +149,7 @@ void declare(dealii::ParameterHandler& prm) {
   prm.leave_subsection();
 }
 
-dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& prm_dir) {
+dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& prm_dir, const std::string& file) {
   dem::DirectShearConfig c;
   dem::TimeParameters time;
   time.parse_parameters(prm);
@@ -174,6 +173,8 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.plate_defaults.rib_width = prm.get_double("rib width");
   c.plate_defaults.rib_height_r = prm.get_double("rib height R");
   c.plate_defaults.rib_height_t = prm.get_double("rib height T");
+  c.plate_defaults.sawtooth_base = prm.get_double("sawtooth base");
+  c.plate_defaults.sawtooth_height = prm.get_double("sawtooth height");
   c.plate_defaults.stl_path = prm.get("stl file");
   if (!c.plate_defaults.stl_path.empty() && c.plate_defaults.stl_path.front() != '/')
     c.plate_defaults.stl_path = prm_dir + c.plate_defaults.stl_path;
@@ -181,7 +182,7 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   prm.leave_subsection();
   prm.enter_subsection("Particles");
   c.n_particles = prm.get_integer("number");
-  c.diameters = parse_list(prm.get("diameters"));
+  c.diameters = parse_list(prm, "diameters", "Particles", file, "m", 1e-7, 1);
   c.seed = prm.get_integer("seed");
   c.cloud_height_factor = prm.get_double("cloud height factor");
   prm.leave_subsection();
@@ -202,7 +203,7 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.shear_displacement = prm.get_double("displacement");
   c.record_interval = prm.get_double("record interval");
   c.frame_interval = prm.get_double("frame interval");
-  c.profile_at = parse_list(prm.get("profiles at"));
+  c.profile_at = parse_list(prm, "profiles at", "Shear", file, "m", 0, 10);
   c.measurement_radius = prm.get_double("measurement radius");
   prm.leave_subsection();
   prm.enter_subsection("Cap");
@@ -327,7 +328,7 @@ int main(int argc, char** argv) {
   try {
     if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
     const std::string prm_dir = prm_file.find('/') == std::string::npos ? "" : prm_file.substr(0, prm_file.rfind('/') + 1);
-    const dem::DirectShearConfig cfg = parse(prm, prm_dir);
+    const dem::DirectShearConfig cfg = parse(prm, prm_dir, prm_file);
     dem::OutputParameters out;
     out.parse_parameters(prm);
     prm.enter_subsection("Checkpoint");
@@ -336,7 +337,7 @@ int main(int argc, char** argv) {
     std::string specimen = prm.get("specimen");
     prm.leave_subsection();
     prm.enter_subsection("Analysis");
-    const std::vector<double> stresses = parse_list(prm.get("normal stresses"));
+    const std::vector<double> stresses = parse_list(prm, "normal stresses", "Analysis", prm_file, "Pa", 1, 1e9);
     std::string lab_table = prm.get("lab table");
     prm.leave_subsection();
     if (lab_table.empty()) lab_table = source_data_table();
@@ -369,7 +370,14 @@ int main(int argc, char** argv) {
       }
       compliant->configure(cfg_run);
     }
-    dem::DirectShear test(cfg_run);  // builds and checks everything before any output is written
+    // Builds and checks everything before any output is written; errors name the file.
+    std::unique_ptr<dem::DirectShear> built;
+    try {
+      built = std::make_unique<dem::DirectShear>(cfg_run);
+    } catch (const dem::InputError& e) {
+      throw dem::InputError(where + ": " + e.what());
+    }
+    dem::DirectShear& test = *built;
     if (compliant) {
       try {
         compliant->attach(test);
