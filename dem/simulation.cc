@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 #include "dem/binary_io.h"
@@ -61,18 +62,96 @@ void Simulation::rebuild_lists() {
   force_rebuild_ = false;
 }
 
+namespace {
+// Touching pairs are gathered into batches of kPairBatch contacts (structure of arrays);
+// the contact law runs as one branch-free loop over a batch, which the compiler vectorises,
+// and the forces are then added to the particles in the order of the pairs.
+constexpr std::size_t kPairBatch = 64;
+// Columns of the batch: inputs (gathered), the pair coefficients (unless uniform), the
+// history (in/out) and the results.
+enum PairColumn : std::size_t {
+  kDx, kDy, kDz, kRi, kRj, kMi, kMj, kDvx, kDvy, kDvz, kWsx, kWsy, kWsz,
+  kEstar, kGstar, kDamping, kFriction, kSx, kSy, kSz,
+  kFx, kFy, kFz, kTix, kTiy, kTiz, kTjx, kTjy, kTjz,  // force on i, torques on i and j
+  kNx, kNy, kNz, kFn, kFtx, kFty, kFtz, kKn, kReff, kPairColumns
+};
+
+// Contact law for the first nb contacts of a batch; b holds kPairColumns columns of
+// kPairBatch doubles. kUniform: every contact has the coefficients *uniform (the
+// coefficient columns are not read).
+template <bool kUniform>
+void pair_batch_law(double* __restrict b, std::size_t nb, double dt,
+                    const PairCoefficients& uniform) {
+  auto col = [b](PairColumn f) { return b + static_cast<std::size_t>(f) * kPairBatch; };
+  const double* __restrict dxa = col(kDx); const double* __restrict dya = col(kDy);
+  const double* __restrict dza = col(kDz); const double* __restrict ria = col(kRi);
+  const double* __restrict rja = col(kRj); const double* __restrict mia = col(kMi);
+  const double* __restrict mja = col(kMj); const double* __restrict dvxa = col(kDvx);
+  const double* __restrict dvya = col(kDvy); const double* __restrict dvza = col(kDvz);
+  const double* __restrict wsxa = col(kWsx); const double* __restrict wsya = col(kWsy);
+  const double* __restrict wsza = col(kWsz); const double* __restrict esa = col(kEstar);
+  const double* __restrict gsa = col(kGstar); const double* __restrict dma = col(kDamping);
+  const double* __restrict mua = col(kFriction);
+  double* __restrict sxa = col(kSx); double* __restrict sya = col(kSy);
+  double* __restrict sza = col(kSz);
+  double* __restrict fxa = col(kFx); double* __restrict fya = col(kFy);
+  double* __restrict fza = col(kFz);
+  double* __restrict tixa = col(kTix); double* __restrict tiya = col(kTiy);
+  double* __restrict tiza = col(kTiz); double* __restrict tjxa = col(kTjx);
+  double* __restrict tjya = col(kTjy); double* __restrict tjza = col(kTjz);
+  double* __restrict nxa = col(kNx); double* __restrict nya = col(kNy);
+  double* __restrict nza = col(kNz); double* __restrict fna = col(kFn);
+  double* __restrict ftxa = col(kFtx); double* __restrict ftya = col(kFty);
+  double* __restrict ftza = col(kFtz); double* __restrict kna = col(kKn);
+  double* __restrict reffa = col(kReff);
+  for (std::size_t m = 0; m < nb; ++m) {
+    const double dx = dxa[m], dy = dya[m], dz = dza[m];
+    const double ri = ria[m], rj = rja[m], mi = mia[m], mj = mja[m];
+    const double rsum = ri + rj;
+    const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double inv = 1.0 / dist;
+    const double nx = dx * inv, ny = dy * inv, nz = dz * inv;  // from j to i
+    const double overlap = rsum - dist;
+    const double r_eff = ri * rj / rsum;       // 1/R* = 1/R_i + 1/R_j
+    const double m_eff = mi * mj / (mi + mj);  // 1/m* = 1/m_i + 1/m_j
+    // Surface velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
+    const double wsx = wsxa[m], wsy = wsya[m], wsz = wsza[m];
+    const double vx = dvxa[m] - (wsy * nz - wsz * ny);
+    const double vy = dvya[m] - (wsz * nx - wsx * nz);
+    const double vz = dvza[m] - (wsx * ny - wsy * nx);
+    double sx = sxa[m], sy = sya[m], sz = sza[m];
+    double fn, ftx, fty, ftz, kn, gamma_n;
+    hertz_mindlin_components(kUniform ? uniform.e_star : esa[m], kUniform ? uniform.g_star : gsa[m],
+                             kUniform ? uniform.damping : dma[m], kUniform ? uniform.friction : mua[m],
+                             r_eff, m_eff, overlap, nx, ny, nz, vx, vy, vz, dt, sx, sy, sz, fn,
+                             ftx, fty, ftz, kn, gamma_n);
+    sxa[m] = sx; sya[m] = sy; sza[m] = sz;
+    // Force on i (j takes its negative); torque on i: (-r_i n) x F_t = -r_i (n x F_t), on j:
+    // (r_j n) x (-F_t) = -r_j (n x F_t). Stored as the products r (n x F_t) subtracted later.
+    const double fnx = nx * fn, fny = ny * fn, fnz = nz * fn;
+    fxa[m] = fnx + ftx; fya[m] = fny + fty; fza[m] = fnz + ftz;
+    const double cx = ny * ftz - nz * fty, cy = nz * ftx - nx * ftz, cz = nx * fty - ny * ftx;
+    tixa[m] = ri * cx; tiya[m] = ri * cy; tiza[m] = ri * cz;
+    tjxa[m] = rj * cx; tjya[m] = rj * cy; tjza[m] = rj * cz;
+    nxa[m] = nx; nya[m] = ny; nza[m] = nz;
+    fna[m] = fn; ftxa[m] = ftx; ftya[m] = fty; ftza[m] = ftz;
+    kna[m] = kn; reffa[m] = r_eff;
+  }
+}
+}  // namespace
+
 template <bool kRolling, bool kRecord>
 void Simulation::pair_forces() {
-  const auto& off = nlist_.offsets();
-  const auto& nb = nlist_.neighbors();
-  double* hist = nlist_.history().data();
+  const std::uint32_t* __restrict off = nlist_.offsets().data();
+  const std::uint32_t* __restrict nb = nlist_.neighbors().data();
+  double* __restrict hist = nlist_.history().data();
   std::uint8_t* __restrict touch = nlist_.touching().data();
   const int hs = nlist_.history_size();
   const double dt = settings_.dt;
   const RollingModel rolling = settings_.contact.rolling;
-  double* __restrict x = p_.x.data();
-  double* __restrict y = p_.y.data();
-  double* __restrict z = p_.z.data();
+  const double* __restrict x = p_.x.data();
+  const double* __restrict y = p_.y.data();
+  const double* __restrict z = p_.z.data();
   const double* __restrict vx = p_.vx.data();
   const double* __restrict vy = p_.vy.data();
   const double* __restrict vz = p_.vz.data();
@@ -90,73 +169,156 @@ void Simulation::pair_forces() {
   const int* __restrict mat = p_.material.data();
   std::size_t contacts = 0;
   const std::size_t n = p_.n_owned();
+  // One material for all particles (owned and ghosts): the coefficients are not gathered.
+  if (n == 0) {
+    stats_.pair_contacts = 0;
+    return;
+  }
+  const bool uniform = std::all_of(mat, mat + p_.size(), [&](int m) { return m == mat[0]; });
+  const PairCoefficients& pc0 = materials_.pair(mat[0], mat[0]);
   hit_buffer_.resize(nlist_.max_neighbors() + 1);
   std::uint32_t* __restrict hits = hit_buffer_.data();
-  for (std::size_t i = 0; i < n; ++i) {  // owned range; j runs over owned and ghosts
-    const double xi = x[i], yi = y[i], zi = z[i], ri = rad[i], mi = mass[i];
-    const int mati = mat[i];
-    double fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
-    // Pass 1: find the touching neighbours (a tight loop over the Verlet list); clear the
-    // history of pairs that came apart.
-    std::uint32_t n_hit = 0;
-    for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
-      const std::uint32_t j = nb[k];
-      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
-      const double rsum = ri + rad[j];
-      const bool hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
-      hits[n_hit] = k;
-      n_hit += hit;
-      if (!hit && touch[k]) {
-        double* h = hist + static_cast<std::size_t>(k) * hs;
-        for (int c = 0; c < hs; ++c) h[c] = 0.0;
-        touch[k] = 0;
+  pair_batch_.resize(kPairColumns * kPairBatch);
+  pair_batch_index_.resize(3 * kPairBatch);
+  double* __restrict b = pair_batch_.data();
+  std::uint32_t* __restrict bi = pair_batch_index_.data();  // particle i
+  std::uint32_t* __restrict bj = bi + kPairBatch;           // particle j
+  std::uint32_t* __restrict bk = bj + kPairBatch;           // pair slot k
+  double* __restrict const cdx = b + kDx * kPairBatch;
+  double* __restrict const cdy = b + kDy * kPairBatch;
+  double* __restrict const cdz = b + kDz * kPairBatch;
+  double* __restrict const cri = b + kRi * kPairBatch;
+  double* __restrict const crj = b + kRj * kPairBatch;
+  double* __restrict const cmi = b + kMi * kPairBatch;
+  double* __restrict const cmj = b + kMj * kPairBatch;
+  double* __restrict const cdvx = b + kDvx * kPairBatch;
+  double* __restrict const cdvy = b + kDvy * kPairBatch;
+  double* __restrict const cdvz = b + kDvz * kPairBatch;
+  double* __restrict const cwsx = b + kWsx * kPairBatch;
+  double* __restrict const cwsy = b + kWsy * kPairBatch;
+  double* __restrict const cwsz = b + kWsz * kPairBatch;
+  double* __restrict const csx = b + kSx * kPairBatch;
+  double* __restrict const csy = b + kSy * kPairBatch;
+  double* __restrict const csz = b + kSz * kPairBatch;
+  const double* __restrict const cfx = b + kFx * kPairBatch;
+  const double* __restrict const cfy = b + kFy * kPairBatch;
+  const double* __restrict const cfz = b + kFz * kPairBatch;
+  const double* __restrict const ctix = b + kTix * kPairBatch;
+  const double* __restrict const ctiy = b + kTiy * kPairBatch;
+  const double* __restrict const ctiz = b + kTiz * kPairBatch;
+  const double* __restrict const ctjx = b + kTjx * kPairBatch;
+  const double* __restrict const ctjy = b + kTjy * kPairBatch;
+  const double* __restrict const ctjz = b + kTjz * kPairBatch;
+  std::size_t n_batch = 0;
+  // Force and torque on the particle whose contacts are being added, committed when the
+  // next particle's contacts start and at the end (the sums run in the order of the pairs).
+  std::uint32_t cur = 0;
+  double fxi = 0, fyi = 0, fzi = 0, txi = 0, tyi = 0, tzi = 0;
+  std::size_t i = 0, q = 0, n_hit = 0;  // particle, its next touching pair, its pair count
+  bool pass1 = true;                    // particle i's touching pairs are still to be found
+  while (i < n) {                       // owned range; j runs over owned and ghosts
+    // Fill the batch from the touching pairs of particles i, i+1, ...
+    while (i < n && n_batch < kPairBatch) {
+      const double xi = x[i], yi = y[i], zi = z[i], ri = rad[i];
+      if (pass1) {
+        // Pass 1: find the touching neighbours (a tight loop over the Verlet list); clear
+        // the history of pairs that came apart.
+        n_hit = 0;
+        for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
+          const std::uint32_t j = nb[k];
+          const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
+          const double rsum = ri + rad[j];
+          const bool hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+          hits[n_hit] = k;
+          n_hit += hit;
+          if (!hit && touch[k]) {
+            double* h = hist + static_cast<std::size_t>(k) * hs;
+            for (int c = 0; c < hs; ++c) h[c] = 0.0;
+            touch[k] = 0;
+          }
+        }
+        contacts += n_hit;
+        q = 0;
+        pass1 = false;
+      }
+      // Pass 2: gather the touching pairs into the batch.
+      const double mi = mass[i];
+      const double vxi = vx[i], vyi = vy[i], vzi = vz[i], wxi = wx[i], wyi = wy[i], wzi = wz[i];
+      const std::size_t take = std::min(n_hit - q, kPairBatch - n_batch);
+      for (std::size_t t = 0; t < take; ++t, ++q) {
+        const std::uint32_t k = hits[q];
+        const std::uint32_t j = nb[k];
+        touch[k] = 1;
+        const double* h = hist + static_cast<std::size_t>(k) * hs;
+        const double rj = rad[j];
+        const std::size_t m = n_batch + t;
+        bi[m] = static_cast<std::uint32_t>(i); bj[m] = j; bk[m] = k;
+        cdx[m] = xi - x[j]; cdy[m] = yi - y[j]; cdz[m] = zi - z[j];
+        cri[m] = ri; crj[m] = rj; cmi[m] = mi; cmj[m] = mass[j];
+        cdvx[m] = vxi - vx[j]; cdvy[m] = vyi - vy[j]; cdvz[m] = vzi - vz[j];
+        cwsx[m] = ri * wxi + rj * wx[j];
+        cwsy[m] = ri * wyi + rj * wy[j];
+        cwsz[m] = ri * wzi + rj * wz[j];
+        csx[m] = h[0]; csy[m] = h[1]; csz[m] = h[2];
+      }
+      n_batch += take;
+      if (q == n_hit) {  // particle i done
+        ++i;
+        pass1 = true;
       }
     }
-    contacts += n_hit;
-    // Pass 2: contact forces.
-    for (std::uint32_t m = 0; m < n_hit; ++m) {
-      const std::uint32_t k = hits[m];
-      const std::uint32_t j = nb[k];
-      touch[k] = 1;
-      double* h = hist + static_cast<std::size_t>(k) * hs;
-      const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
-      const double rsq = dx * dx + dy * dy + dz * dz;
-      const double rsum = ri + rad[j];
-      const double dist = std::sqrt(rsq);
-      const double inv = 1.0 / dist;
-      const Vec3 nrm{dx * inv, dy * inv, dz * inv};  // from j to i
-      const double overlap = rsum - dist;
-      const double rj = rad[j], mj = mass[j];
-      const double r_eff = ri * rj / rsum;        // 1/R* = 1/R_i + 1/R_j
-      const double m_eff = mi * mj / (mi + mj);   // 1/m* = 1/m_i + 1/m_j
-      // Surface velocity of i relative to j: v_i - v_j - (r_i w_i + r_j w_j) x n
-      const Vec3 wsum{ri * wx[i] + rj * wx[j], ri * wy[i] + rj * wy[j], ri * wz[i] + rj * wz[j]};
-      const Vec3 v_rel = Vec3{vx[i] - vx[j], vy[i] - vy[j], vz[i] - vz[j]} - cross(wsum, nrm);
-      const PairCoefficients& pc = materials_.pair(mati, mat[j]);
-      const ContactForce f = hertz_mindlin(pc, r_eff, m_eff, overlap, nrm, v_rel, dt, h);
-      const Vec3 ft = f.tangential;
-      const double Fx = f.normal.x + ft.x, Fy = f.normal.y + ft.y, Fz = f.normal.z + ft.z;
+    if (n_batch == 0) break;
+    // The contact law over the batch, then the forces in the order of the pairs.
+    if (uniform) {
+      pair_batch_law<true>(b, n_batch, dt, pc0);
+    } else {
+      for (std::size_t m = 0; m < n_batch; ++m) {
+        const PairCoefficients& pc = materials_.pair(mat[bi[m]], mat[bj[m]]);
+        b[kEstar * kPairBatch + m] = pc.e_star;
+        b[kGstar * kPairBatch + m] = pc.g_star;
+        b[kDamping * kPairBatch + m] = pc.damping;
+        b[kFriction * kPairBatch + m] = pc.friction;
+      }
+      pair_batch_law<false>(b, n_batch, dt, pc0);
+    }
+    for (std::size_t m = 0; m < n_batch; ++m) {
+      const std::uint32_t ii = bi[m], j = bj[m];
+      if (ii != cur) {
+        fx[cur] += fxi; fy[cur] += fyi; fz[cur] += fzi;
+        tx[cur] += txi; ty[cur] += tyi; tz[cur] += tzi;
+        cur = ii;
+        fxi = fyi = fzi = txi = tyi = tzi = 0.0;
+      }
+      double* h = hist + static_cast<std::size_t>(bk[m]) * hs;
+      h[0] = csx[m]; h[1] = csy[m]; h[2] = csz[m];
+      const double Fx = cfx[m], Fy = cfy[m], Fz = cfz[m];
       fxi += Fx; fyi += Fy; fzi += Fz;
       fx[j] -= Fx; fy[j] -= Fy; fz[j] -= Fz;
-      // Torque on i: (-r_i n) x F_t; on j: (r_j n) x (-F_t) = -r_j n x F_t.
-      const Vec3 nxf = cross(nrm, ft);
-      txi -= ri * nxf.x; tyi -= ri * nxf.y; tzi -= ri * nxf.z;
-      tx[j] -= rj * nxf.x; ty[j] -= rj * nxf.y; tz[j] -= rj * nxf.z;
-      if constexpr (kRolling) {
-        if (pc.rolling_friction > 0.0) {
-          const Vec3 wrel{wx[i] - wx[j], wy[i] - wy[j], wz[i] - wz[j]};
-          const Vec3 m = rolling_torque(rolling, pc.rolling_friction, r_eff, f.kn,
-                                        norm(f.normal), nrm, wrel, dt, h + 3);
-          txi += m.x; tyi += m.y; tzi += m.z;
-          tx[j] -= m.x; ty[j] -= m.y; tz[j] -= m.z;
+      txi -= ctix[m]; tyi -= ctiy[m]; tzi -= ctiz[m];
+      tx[j] -= ctjx[m]; ty[j] -= ctjy[m]; tz[j] -= ctjz[m];
+      if constexpr (kRolling || kRecord) {
+        const Vec3 nrm{b[kNx * kPairBatch + m], b[kNy * kPairBatch + m], b[kNz * kPairBatch + m]};
+        const Vec3 fnv = nrm * b[kFn * kPairBatch + m];
+        const Vec3 ft{b[kFtx * kPairBatch + m], b[kFty * kPairBatch + m], b[kFtz * kPairBatch + m]};
+        if constexpr (kRolling) {
+          const PairCoefficients& pc = materials_.pair(mat[ii], mat[j]);
+          if (pc.rolling_friction > 0.0) {
+            const Vec3 wrel{wx[ii] - wx[j], wy[ii] - wy[j], wz[ii] - wz[j]};
+            const Vec3 mr = rolling_torque(rolling, pc.rolling_friction, b[kReff * kPairBatch + m],
+                                           b[kKn * kPairBatch + m], norm(fnv), nrm, wrel, dt, h + 3);
+            txi += mr.x; tyi += mr.y; tzi += mr.z;
+            tx[j] -= mr.x; ty[j] -= mr.y; tz[j] -= mr.z;
+          }
         }
+        if constexpr (kRecord)
+          records_.push_back({Vec3{x[ii], y[ii], z[ii]}, Vec3{x[j], y[j], z[j]}, fnv, ft, -1});
       }
-      if constexpr (kRecord)
-        records_.push_back({Vec3{xi, yi, zi}, Vec3{x[j], y[j], z[j]}, f.normal, ft, -1});
     }
-    fx[i] += fxi; fy[i] += fyi; fz[i] += fzi;
-    tx[i] += txi; ty[i] += tyi; tz[i] += tzi;
+    n_batch = 0;
   }
+  // The last particle with contacts (the accumulators are zero if there was none).
+  fx[cur] += fxi; fy[cur] += fyi; fz[cur] += fzi;
+  tx[cur] += txi; ty[cur] += tyi; tz[cur] += tzi;
   stats_.pair_contacts = contacts;
 }
 
@@ -205,9 +367,12 @@ namespace {
 // Velocity-Verlet passes over the owned range [0, n). `kicks` half kicks v += dt/2 F/m,
 // w += dt/2 T/I (two: the end of one step and the start of the next, in one pass), then,
 // if `move`, the drift x += dt v, returning the largest squared displacement since the
-// neighbour list was built. Fixed particles keep their velocities.
-template <int kKicks, bool kMove>
-double integrate(ParticleData& p, std::size_t n, double dt, const NeighborList& nl) {
+// neighbour list was built (kRef: positions at the build are known). Fixed particles keep
+// their velocities (kFixed: some particles are fixed; without, the loop vectorises). The largest squared displacement is reduced on its bit pattern: for
+// non-negative doubles the integer order is the numeric order, and an integer maximum
+// vectorises.
+template <int kKicks, bool kMove, bool kRef, bool kFixed>
+std::int64_t integrate_pass(ParticleData& p, std::size_t n, double dt, const NeighborList& nl) {
   const double half = 0.5 * dt;
   double* __restrict x = p.x.data(); double* __restrict y = p.y.data();
   double* __restrict z = p.z.data();
@@ -220,13 +385,14 @@ double integrate(ParticleData& p, std::size_t n, double dt, const NeighborList& 
   const double* __restrict im = p.inv_mass.data();
   const double* __restrict ii = p.inv_inertia.data();
   const std::uint8_t* __restrict fixed = p.fixed.data();
-  const bool ref = kMove && nl.has_reference(n);
   const double* __restrict x0 = nl.x_at_build();
   const double* __restrict y0 = nl.y_at_build();
   const double* __restrict z0 = nl.z_at_build();
-  double dmax2 = 0.0;
+  std::int64_t dmax2_bits = 0;
+  // The arrays are distinct (GCC does not take __restrict on local pointers into account).
+#pragma GCC ivdep
   for (std::size_t i = 0; i < n; ++i) {
-    const double mobile = fixed[i] ? 0.0 : half;
+    const double mobile = (kFixed && fixed[i]) ? 0.0 : half;
     const double a = im[i] * mobile, b = ii[i] * mobile;
     double ux = vx[i], uy = vy[i], uz = vz[i];
     for (int k = 0; k < kKicks; ++k) {
@@ -236,12 +402,33 @@ double integrate(ParticleData& p, std::size_t n, double dt, const NeighborList& 
     vx[i] = ux; vy[i] = uy; vz[i] = uz;
     if constexpr (kMove) {
       x[i] += dt * ux; y[i] += dt * uy; z[i] += dt * uz;
-      if (ref) {
+      if constexpr (kRef) {
         const double dx = x[i] - x0[i], dy = y[i] - y0[i], dz = z[i] - z0[i];
-        dmax2 = std::max(dmax2, dx * dx + dy * dy + dz * dz);
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        std::int64_t bits;
+        std::memcpy(&bits, &d2, sizeof bits);
+        dmax2_bits = std::max(dmax2_bits, bits);
       }
     }
   }
+  return dmax2_bits;
+}
+
+template <int kKicks, bool kMove>
+double integrate(ParticleData& p, std::size_t n, double dt, const NeighborList& nl) {
+  const std::uint8_t* fixed = p.fixed.data();
+  unsigned any_fixed = 0;
+  for (std::size_t i = 0; i < n; ++i) any_fixed |= fixed[i];
+  const bool ref = kMove && nl.has_reference(n);
+  std::int64_t bits;
+  if (any_fixed)
+    bits = ref ? integrate_pass<kKicks, kMove, true, true>(p, n, dt, nl)
+               : integrate_pass<kKicks, kMove, false, true>(p, n, dt, nl);
+  else
+    bits = ref ? integrate_pass<kKicks, kMove, true, false>(p, n, dt, nl)
+               : integrate_pass<kKicks, kMove, false, false>(p, n, dt, nl);
+  double dmax2;
+  std::memcpy(&dmax2, &bits, sizeof dmax2);
   return dmax2;
 }
 }  // namespace

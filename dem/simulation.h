@@ -109,6 +109,8 @@ class Simulation {
   std::vector<std::function<void(Simulation&)>> hooks_;
   std::vector<ContactForceRecord> records_;
   std::vector<std::uint32_t> hit_buffer_;  // touching neighbours of one particle
+  std::vector<double> pair_batch_;            // touching pairs gathered for the contact law
+  std::vector<std::uint32_t> pair_batch_index_;  // their particles i, j and pair slots
   StepStatistics stats_;
   double time_ = 0.0;
   std::size_t step_ = 0;

@@ -1,15 +1,36 @@
-// Throughput benchmark: the settled 29,298-sphere packing of shared/bench with the physics of
-// shared/bench/liggghts_bench.in (Hertz-Mindlin with tangential history, E = 54.6 GPa,
-// nu = 0.3, e = 0.6, mu = 0.0963, dt = 2.5e-7 s, skin 0.3 mm, gravity, plane z = 0 and
-// cylinder r = 31.75 mm). Runs warm-up steps, then times the requested steps.
-//   dem_benchmark --data packing29k.data[.gz] [--steps 4000] [--warmup 1000] [--sort 1000]
+// Throughput benchmark on the shared 29,298-sphere cases of shared/bench with the physics of
+// shared/bench/liggghts_bench.in and liggghts_confined.in (Hertz-Mindlin with tangential
+// history, E = 54.6 GPa, nu = 0.3, e = 0.6, mu = 0.0963, dt = 2.5e-7 s, skin 0.3 mm,
+// gravity, plane z = 0 and cylinder r = 31.75 mm; the confined case adds the plane z = TOP
+// with normal -z). Runs warm-up steps, then times the requested steps.
+//
+//   dem_benchmark --data FILE[.gz] [--top Z] [--steps 4000] [--warmup 1000] [--sort 1000]
+//                 [--max-overlap 0.05]   (largest initial overlap / smaller radius accepted)
+//       one case: the walls of the sparse case, plus the top plane z = Z if --top is given
+//   dem_benchmark --bench DIR [--case sparse|confined|both] [--steps N] [--warmup N] ...
+//       the shared cases from DIR: sparse = packing29k.data.gz (4,000 timed steps),
+//       confined = confined29k.data.gz with TOP = 0.035478581202732 m (2,000 timed steps);
+//       --steps / --warmup override both.
+//   --mesh-plates H (either form): the plane z = 0 and the top plane become flat triangle
+//       meshes (MeshWall) with square cells of H m, two triangles each: the same geometry,
+//       to measure the cost of mesh-wall contacts against the primitive planes.
+//
+// Prints particle-steps per second, the mean contact counts over the timed steps (sphere-
+// sphere and wall contacts, per particle), nanoseconds per contact per step, peak memory
+// and the translational kinetic energy (LIGGGHTS' compute ke) after the warm-up and at the end.
 #include <sys/resource.h>
+#include <time.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <iomanip>
 #include <iostream>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "io/data_file.h"
 #include "dem/errors.h"
@@ -17,17 +38,153 @@
 #include "dem/time_step.h"
 
 namespace {
+
+// Height of the top plane of the confined case (shared/bench/README.md).
+constexpr double kConfinedTop = 0.035478581202732;
+constexpr double kCylinderRadius = 0.03175;  // m
+constexpr double kTimeStep = 2.5e-7;         // s
+constexpr double kSkin = 0.3e-3;             // m
+constexpr long kSparseSteps = 4000, kConfinedSteps = 2000, kWarmupSteps = 1000;
+
+struct BenchCase {
+  std::string name;
+  std::string data;
+  bool has_top = false;
+  double top = 0.0;
+  long steps = kSparseSteps;
+  long warmup = kWarmupSteps;
+  double mesh_cell = 0.0;  // > 0: the planes as triangle meshes with this cell size (m)
+};
+
+// Flat square plate z = height over [-half, half]^2 with cells of about `cell` m, two
+// triangles per cell, normal +z (up) or -z.
+dem::TriangleMesh flat_plate(double height, double half, double cell, bool up) {
+  const int nc = std::max(1, static_cast<int>(std::ceil(2.0 * half / cell)));
+  const double h = 2.0 * half / nc;
+  dem::TriangleMesh m;
+  for (int iy = 0; iy <= nc; ++iy)
+    for (int ix = 0; ix <= nc; ++ix) m.vertices.push_back({-half + ix * h, -half + iy * h, height});
+  auto v = [nc](int ix, int iy) { return static_cast<std::uint32_t>(iy * (nc + 1) + ix); };
+  for (int iy = 0; iy < nc; ++iy)
+    for (int ix = 0; ix < nc; ++ix) {
+      const std::uint32_t a = v(ix, iy), b = v(ix + 1, iy), c = v(ix + 1, iy + 1), d = v(ix, iy + 1);
+      if (up) {
+        m.triangles.push_back({a, b, c});
+        m.triangles.push_back({a, c, d});
+      } else {
+        m.triangles.push_back({a, c, b});
+        m.triangles.push_back({a, d, c});
+      }
+    }
+  return m;
+}
+
+// CPU time of this process (s): on a shared machine it is less disturbed than wall time.
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 double translational_ke(const dem::ParticleData& p) {
   double e = 0.0;
   for (std::size_t i = 0; i < p.n_owned(); ++i)
     e += 0.5 * p.mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
   return e;
 }
+
+void run_case(const BenchCase& c, long sort, double max_overlap) {
+  dem::MaterialTable materials;
+  dem::Material steel{"steel", 5.46e10, 0.3, 7780, 0.6, 0.0963, 0.0};
+  materials.add(steel);
+  dem::DataFileContents contents = dem::read_lammps_data(c.data, 0, max_overlap);
+  const std::size_t n = contents.particles.n_owned();
+  dem::SimulationSettings s;
+  s.dt = dem::choose_time_step(kTimeStep, 0.2, dem::rayleigh_time_step(contents.particles, materials));
+  s.skin = kSkin;
+  s.sort_interval = static_cast<int>(sort);
+  dem::Simulation sim(std::move(contents.particles), std::move(materials), s);
+  constexpr double kPlateHalf = 1.1 * kCylinderRadius;  // half width of a meshed plate (m)
+  if (c.mesh_cell > 0.0)
+    sim.add_wall(std::make_unique<dem::MeshWall>("zplane", 0, flat_plate(0.0, kPlateHalf, c.mesh_cell, true)));
+  else
+    sim.add_wall(std::make_unique<dem::PlaneWall>("zplane", 0, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
+  sim.add_wall(std::make_unique<dem::CylinderWall>("zcylinder", 0, 0.0, 0.0, kCylinderRadius));
+  if (c.has_top && c.mesh_cell > 0.0)
+    sim.add_wall(std::make_unique<dem::MeshWall>("ztop", 0, flat_plate(c.top, kPlateHalf, c.mesh_cell, false)));
+  else if (c.has_top)
+    sim.add_wall(std::make_unique<dem::PlaneWall>("ztop", 0, dem::Vec3{0, 0, c.top}, dem::Vec3{0, 0, -1}));
+
+  // Contact counts summed over the timed steps (a hook runs after each force computation).
+  bool counting = false;
+  double pair_sum = 0.0, wall_sum = 0.0;
+  sim.add_step_hook([&](dem::Simulation& m) {
+    if (!counting) return;
+    pair_sum += static_cast<double>(m.statistics().pair_contacts);
+    wall_sum += static_cast<double>(m.statistics().wall_contacts);
+  });
+
+  std::cout << std::setprecision(12);
+  std::cout << "case                 " << c.name << " (" << c.data << ")\n";
+  const auto t0 = std::chrono::steady_clock::now();
+  std::cout << "translational KE at step 0: " << translational_ke(sim.particles()) << " J\n";
+  sim.run(static_cast<std::size_t>(c.warmup));
+  std::cout << "translational KE at step " << c.warmup << ": " << translational_ke(sim.particles())
+            << " J\n";
+  const auto t1 = std::chrono::steady_clock::now();
+  const double cpu1 = cpu_seconds();
+  const std::size_t builds0 = sim.neighbor_list().n_builds();
+  counting = true;
+  sim.run(static_cast<std::size_t>(c.steps));
+  counting = false;
+  const auto t2 = std::chrono::steady_clock::now();
+  const double cpu = cpu_seconds() - cpu1;
+  sim.check_state();
+  const double loop = std::chrono::duration<double>(t2 - t1).count();
+  const double warm = std::chrono::duration<double>(t1 - t0).count();
+  const double steps = static_cast<double>(c.steps);
+  const double pairs = pair_sum / steps, walls = wall_sum / steps;  // mean contacts per step
+  const double per_contact = (pairs + walls) > 0.0 ? loop / (steps * (pairs + walls)) : 0.0;
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const double peak = static_cast<double>(ru.ru_maxrss) * 1024.0;  // ru_maxrss is in KiB
+  std::cout << "particles            " << n << "\n"
+            << "walls                " << sim.n_walls() << (c.has_top ? " (plane z = 0, cylinder, top plane)" : " (plane z = 0, cylinder)")
+            << (c.mesh_cell > 0.0 ? ", planes as triangle meshes\n" : "\n")
+            << "warm-up steps        " << c.warmup << " (" << warm << " s)\n"
+            << "timed steps          " << c.steps << "\n"
+            << "loop time            " << loop << " s (CPU time " << cpu << " s)\n"
+            << "particle-steps/s     " << n * steps / loop << "\n"
+            << "peak memory          " << peak / (1024.0 * 1024.0) << " MiB\n"
+            << "peak memory/particle " << peak / n << " bytes\n"
+            << "neighbour pairs      " << sim.neighbor_list().n_pairs() << "\n"
+            << "list builds (timed)  " << sim.neighbor_list().n_builds() - builds0 << "\n"
+            << "contacts             " << sim.statistics().pair_contacts << " pair, "
+            << sim.statistics().wall_contacts << " wall (last step)\n"
+            << "contacts (mean)      " << pairs << " sphere-sphere, " << walls << " wall\n"
+            << "contacts/particle    " << pairs / n << " sphere-sphere (coordination number "
+            << 2.0 * pairs / n << "), " << walls / n << " wall\n"
+            << "ns/contact/step      " << per_contact * 1e9 << "\n"
+            << "ns/particle-step     " << loop / (steps * n) * 1e9 << "\n"
+            << "kinetic energy       " << sim.particles().kinetic_energy() << " J (translational "
+            << translational_ke(sim.particles()) << " J, as LIGGGHTS' compute ke)\n";
+}
+
+const char* kUsage =
+    "usage: dem_benchmark --data FILE [--top Z] [--steps N>0] [--warmup N>=0] [--sort N>=0] "
+    "[--max-overlap F] [--mesh-plates H]\n"
+    "       dem_benchmark --bench DIR [--case sparse|confined|both] [--steps N>0] [--warmup N>=0] "
+    "[--sort N>=0] [--max-overlap F] [--mesh-plates H]\n";
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string data;
-  long steps = 4000, warmup = 1000, sort = 1000;
+  std::string data, bench_dir, which = "both";
+  long steps = -1, warmup = -1, sort = 1000;
+  bool has_top = false;
+  double top = 0.0;
+  double max_overlap = dem::kDefaultMaxOverlapFraction;
+  double mesh_cell = 0.0;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     auto next = [&]() -> const char* {
@@ -38,60 +195,74 @@ int main(int argc, char** argv) {
       return argv[++a];
     };
     if (arg == "--data") data = next();
+    else if (arg == "--bench") bench_dir = next();
+    else if (arg == "--case") which = next();
     else if (arg == "--steps") steps = std::atol(next());
     else if (arg == "--warmup") warmup = std::atol(next());
     else if (arg == "--sort") sort = std::atol(next());
+    else if (arg == "--top") {
+      const std::string v = next();
+      char* end = nullptr;
+      top = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(top > 0.0)) {
+        std::cerr << "dem_benchmark: error: --top = '" << v
+                  << "': allowed: the height of the top plane in m, > 0" << std::endl;
+        return 2;
+      }
+      has_top = true;
+    }
+    else if (arg == "--mesh-plates") {
+      const std::string v = next();
+      char* end = nullptr;
+      mesh_cell = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(mesh_cell >= 1e-4 && mesh_cell <= 0.1)) {
+        std::cerr << "dem_benchmark: error: --mesh-plates = '" << v
+                  << "': allowed: a cell size in m in [1e-4, 0.1]" << std::endl;
+        return 2;
+      }
+    }
+    else if (arg == "--max-overlap") {
+      const std::string v = next();
+      char* end = nullptr;
+      max_overlap = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !(max_overlap >= 0.0 && max_overlap <= 1.0)) {
+        std::cerr << "dem_benchmark: error: --max-overlap = '" << v
+                  << "': allowed: a fraction of the smaller radius in [0, 1]" << std::endl;
+        return 2;
+      }
+    }
     else {
-      std::cerr << "usage: dem_benchmark --data FILE [--steps N] [--warmup N] [--sort N]\n";
+      std::cerr << kUsage;
       return 2;
     }
   }
-  if (data.empty() || steps <= 0 || warmup < 0 || sort < 0) {
-    std::cerr << "usage: dem_benchmark --data FILE [--steps N>0] [--warmup N>=0] [--sort N>=0]\n";
+  const bool one = !data.empty(), shared = !bench_dir.empty();
+  if (one == shared || steps == 0 || steps < -1 || warmup < -1 || sort < 0 ||
+      (shared && which != "sparse" && which != "confined" && which != "both") ||
+      (shared && has_top)) {
+    std::cerr << kUsage;
     return 2;
   }
+  std::vector<BenchCase> cases;
+  if (one) {
+    cases.push_back({has_top ? "confined" : "sparse", data, has_top, top, kSparseSteps, kWarmupSteps});
+  } else {
+    if (which != "confined")
+      cases.push_back({"sparse", bench_dir + "/packing29k.data.gz", false, 0.0, kSparseSteps, kWarmupSteps});
+    if (which != "sparse")
+      cases.push_back({"confined", bench_dir + "/confined29k.data.gz", true, kConfinedTop,
+                       kConfinedSteps, kWarmupSteps});
+  }
+  for (BenchCase& c : cases) {
+    if (steps > 0) c.steps = steps;
+    if (warmup >= 0) c.warmup = warmup;
+    c.mesh_cell = mesh_cell;
+  }
   try {
-    dem::MaterialTable materials;
-    dem::Material steel{"steel", 5.46e10, 0.3, 7780, 0.6, 0.0963, 0.0};
-    materials.add(steel);
-    dem::DataFileContents contents = dem::read_lammps_data(data, 0);
-    const std::size_t n = contents.particles.n_owned();
-    dem::SimulationSettings s;
-    s.dt = dem::choose_time_step(2.5e-7, 0.2, dem::rayleigh_time_step(contents.particles, materials));
-    s.skin = 0.3e-3;
-    s.sort_interval = static_cast<int>(sort);
-    dem::Simulation sim(std::move(contents.particles), std::move(materials), s);
-    sim.add_wall(std::make_unique<dem::PlaneWall>("zplane", 0, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
-    sim.add_wall(std::make_unique<dem::CylinderWall>("zcylinder", 0, 0.0, 0.0, 0.03175));
-
-    const auto t0 = std::chrono::steady_clock::now();
-    std::cout << "translational KE at step 0: " << translational_ke(sim.particles()) << " J\n";
-    sim.run(static_cast<std::size_t>(warmup));
-    std::cout << "translational KE at step " << warmup << ": " << translational_ke(sim.particles())
-              << " J\n";
-    const auto t1 = std::chrono::steady_clock::now();
-    const std::size_t builds0 = sim.neighbor_list().n_builds();
-    sim.run(static_cast<std::size_t>(steps));
-    const auto t2 = std::chrono::steady_clock::now();
-    sim.check_state();
-    const double loop = std::chrono::duration<double>(t2 - t1).count();
-    const double warm = std::chrono::duration<double>(t1 - t0).count();
-    rusage ru{};
-    getrusage(RUSAGE_SELF, &ru);
-    const double peak = static_cast<double>(ru.ru_maxrss) * 1024.0;  // ru_maxrss is in KiB
-    std::cout << "particles            " << n << "\n"
-              << "warm-up steps        " << warmup << " (" << warm << " s)\n"
-              << "timed steps          " << steps << "\n"
-              << "loop time            " << loop << " s\n"
-              << "particle-steps/s     " << n * static_cast<double>(steps) / loop << "\n"
-              << "peak memory          " << peak / (1024.0 * 1024.0) << " MiB\n"
-              << "peak memory/particle " << peak / n << " bytes\n"
-              << "neighbour pairs      " << sim.neighbor_list().n_pairs() << "\n"
-              << "list builds (timed)  " << sim.neighbor_list().n_builds() - builds0 << "\n"
-              << "contacts             " << sim.statistics().pair_contacts << " pair, "
-              << sim.statistics().wall_contacts << " wall\n"
-              << "kinetic energy       " << sim.particles().kinetic_energy() << " J (translational "
-              << translational_ke(sim.particles()) << " J, as LIGGGHTS' compute ke)\n";
+    for (std::size_t k = 0; k < cases.size(); ++k) {
+      if (k > 0) std::cout << "\n";
+      run_case(cases[k], sort, max_overlap);
+    }
   } catch (const dem::InputError& e) {
     std::cerr << "dem_benchmark: error: " << e.what() << std::endl;
     return 2;
