@@ -6,6 +6,7 @@
 #include <ostream>
 #include <stdexcept>
 
+#include "dem/binary_io.h"
 #include "dem/errors.h"
 #include "dem/simulation.h"
 
@@ -288,41 +289,46 @@ void RigidBody::move_to(Simulation& sim, const Vec3& position) {
 }
 
 void RigidBody::save(std::ostream& out) const {
-  auto put = [&](const auto& v) { out.write(reinterpret_cast<const char*>(&v), sizeof v); };
-  put(position_); put(start_); put(velocity_); put(omega_); put(rotation_);
-  put(prescribed_); put(applied_); put(mode_); put(servo_); put(force_); put(moment_);
-  put(stiffness_); put(damping_); put(integral_);
-  put(spring_k_); put(spring_c_); put(angle_);
+  bin::put_string(out, name_);
+  bin::put(out, position_); bin::put(out, start_); bin::put(out, velocity_); bin::put(out, omega_);
+  bin::put(out, rotation_); bin::put(out, prescribed_); bin::put(out, applied_); bin::put(out, mode_);
+  bin::put(out, servo_); bin::put(out, force_); bin::put(out, moment_); bin::put(out, stiffness_);
+  bin::put(out, damping_); bin::put(out, integral_);
+  bin::put(out, spring_k_); bin::put(out, spring_c_); bin::put(out, angle_);
+  bin::put(out, tspring_k_); bin::put(out, tspring_c_);
+  bin::put(out, frame_k_); bin::put(out, frame_c_); bin::put(out, actuator_);
+  bin::put(out, static_cast<std::uint64_t>(offsets_.size()));
   for (std::size_t a = 0; a < offsets_.size(); ++a) {
-    const std::uint64_t n = offsets_[a].size();
-    put(n);
-    out.write(reinterpret_cast<const char*>(offsets_[a].data()), n * sizeof(Vec3));
-    out.write(reinterpret_cast<const char*>(rates_[a].data()), n * sizeof(Vec3));
+    bin::put_array(out, offsets_[a]);
+    bin::put_array(out, rates_[a]);
   }
 }
 
-void RigidBody::load(std::istream& in, int format) {
-  auto get = [&](auto& v) { in.read(reinterpret_cast<char*>(&v), sizeof v); };
-  get(position_); get(start_); get(velocity_); get(omega_); get(rotation_);
-  get(prescribed_); get(applied_); get(mode_); get(servo_); get(force_); get(moment_);
-  get(stiffness_); get(damping_); get(integral_);
-  if (format >= 2) {
-    get(spring_k_); get(spring_c_); get(angle_);
-    for (std::size_t a = 0; a < offsets_.size(); ++a) {
-      std::uint64_t n = 0;
-      get(n);
-      if (n != 0 && n != body_vertices_[a].size())
-        throw InputError("rigid body '" + name_ + "': checkpoint deformation size differs");
-      offsets_[a].resize(n);
-      rates_[a].resize(n);
-      in.read(reinterpret_cast<char*>(offsets_[a].data()), n * sizeof(Vec3));
-      in.read(reinterpret_cast<char*>(rates_[a].data()), n * sizeof(Vec3));
-    }
-  } else {
-    spring_k_ = spring_c_ = {};
-    angle_ = Vec3{};
+void RigidBody::load(std::istream& in) {
+  std::string name;
+  bin::get_string(in, name);
+  if (name != name_) throw InputError("it holds rigid body '" + name + "' where this run has '" + name_ + "'");
+  bin::get(in, position_); bin::get(in, start_); bin::get(in, velocity_); bin::get(in, omega_);
+  bin::get(in, rotation_); bin::get(in, prescribed_); bin::get(in, applied_); bin::get(in, mode_);
+  for (DofMode m : mode_)
+    if (static_cast<int>(m) < static_cast<int>(DofMode::prescribed) || static_cast<int>(m) > static_cast<int>(DofMode::spring))
+      throw InputError("rigid body '" + name_ + "': unknown degree-of-freedom mode in the checkpoint");
+  bin::get(in, servo_); bin::get(in, force_); bin::get(in, moment_); bin::get(in, stiffness_);
+  bin::get(in, damping_); bin::get(in, integral_);
+  bin::get(in, spring_k_); bin::get(in, spring_c_); bin::get(in, angle_);
+  bin::get(in, tspring_k_); bin::get(in, tspring_c_);
+  bin::get(in, frame_k_); bin::get(in, frame_c_); bin::get(in, actuator_);
+  std::uint64_t n = 0;
+  bin::get(in, n);
+  if (n != offsets_.size())
+    throw InputError("rigid body '" + name_ + "': it carries " + std::to_string(n) + " walls, this run " +
+                     std::to_string(offsets_.size()));
+  for (std::size_t a = 0; a < offsets_.size(); ++a) {
+    bin::get_array(in, offsets_[a]);
+    bin::get_array(in, rates_[a]);
+    if ((!offsets_[a].empty() && offsets_[a].size() != body_vertices_[a].size()) || rates_[a].size() != offsets_[a].size())
+      throw InputError("rigid body '" + name_ + "': checkpoint deformation size differs");
   }
-  if (!in) throw InputError("rigid body '" + name_ + "': truncated checkpoint");
 }
 
 }  // namespace dem

@@ -111,12 +111,10 @@ class RigidBody {
   // Moves the body (and what it carries) instantly to a new reference position, at rest.
   void move_to(Simulation& sim, const Vec3& position);
 
-  // save / load: checkpoint format 2 holds the rotational springs but not the translational
-  // springs, the series spring of a servo nor the actuator position: whoever sets those
-  // applies them again after load (DirectShear keeps them in its own checkpoint state).
+  // Binary state for checkpoints: motion, modes, servo loops and their integrals, springs,
+  // series frame springs and actuators, deformation. load checks the name and the walls.
   void save(std::ostream& out) const;
-  // format: checkpoint format (1 lacks the springs and angles).
-  void load(std::istream& in, int format = 2);
+  void load(std::istream& in);
 
  private:
   std::string name_;

@@ -480,83 +480,62 @@ void Simulation::check_state() const {
   }
 }
 
-namespace {
-// Format 2 added the rigid bodies' rotational springs and tilt angles; format 1 files load
-// with those zero.
-constexpr char kCheckpointMagic[8] = {'G', 'B', 'D', 'E', 'M', 'C', 'K', '2'};
+void Simulation::save_state(std::ostream& out) const {
+  bin::put(out, settings_.dt);
+  bin::put(out, time_);
+  bin::put(out, static_cast<std::uint64_t>(step_));
+  bin::put(out, static_cast<std::uint64_t>(last_sort_step_));
+  bin::put(out, initialised_);
+  bin::put(out, force_rebuild_);
+  bin::put(out, record_next_);
+  bin::put(out, stats_);
+  p_.save(out);
+  nlist_.save(out);
+  bin::put(out, static_cast<std::uint64_t>(walls_.size()));
+  for (const auto& w : walls_) w->save(out);
+  bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
+  for (const auto& b : bodies_) b->save(out);
+  // The materials' friction may have been changed during the run.
+  bin::put(out, static_cast<std::uint64_t>(materials_.size()));
+  for (int i = 0; i < materials_.size(); ++i)
+    for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
+  if (!out) throw InputError("simulation state: write failed");
 }
 
-void Simulation::save_checkpoint(const std::string& path, const std::string& extra) const {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError("checkpoint '" + path + "': cannot write");
-    out.write(kCheckpointMagic, sizeof kCheckpointMagic);
-    bin::put(out, settings_.dt);
-    bin::put(out, time_);
-    bin::put(out, static_cast<std::uint64_t>(step_));
-    bin::put(out, static_cast<std::uint64_t>(last_sort_step_));
-    bin::put(out, initialised_);
-    bin::put(out, force_rebuild_);
-    bin::put(out, stats_);
-    p_.save(out);
-    nlist_.save(out);
-    bin::put(out, static_cast<std::uint64_t>(walls_.size()));
-    for (const auto& w : walls_) w->save(out);
-    bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
-    for (const auto& b : bodies_) b->save(out);
-    bin::put_string(out, extra);
-    // The materials' friction may have been changed during the run.
-    for (int i = 0; i < materials_.size(); ++i)
-      for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
-    out.flush();
-    if (!out) throw InputError("checkpoint '" + path + "': write failed (disk full?)");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-    throw InputError("checkpoint '" + path + "': cannot rename the temporary file into place");
-}
-
-std::string Simulation::load_checkpoint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError("checkpoint '" + path + "': cannot open (no such file?)");
-  try {
-    char magic[sizeof kCheckpointMagic];
-    in.read(magic, sizeof magic);
-    if (!in || !std::equal(magic, magic + 7, kCheckpointMagic) || (magic[7] != '1' && magic[7] != '2'))
-      throw InputError("not a checkpoint of this program");
-    const int format = magic[7] - '0';
-    double dt = 0;
-    bin::get(in, dt);
-    if (dt != settings_.dt) throw InputError("its time step differs from this run's");
-    std::uint64_t step = 0, sort = 0, n = 0;
-    bin::get(in, time_);
-    bin::get(in, step);
-    bin::get(in, sort);
-    step_ = static_cast<std::size_t>(step);
-    last_sort_step_ = static_cast<std::size_t>(sort);
-    bin::get(in, initialised_);
-    bin::get(in, force_rebuild_);
-    bin::get(in, stats_);
-    p_.load(in);
-    nlist_.load(in);
-    bin::get(in, n);
-    if (n != walls_.size()) throw InputError("it holds " + std::to_string(n) + " walls, this run " + std::to_string(walls_.size()));
-    for (auto& w : walls_) w->load(in);
-    bin::get(in, n);
-    if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
-    for (auto& b : bodies_) b->load(in, format);
-    std::string extra;
-    bin::get_string(in, extra);
-    for (int i = 0; i < materials_.size(); ++i)
-      for (int j = 0; j < materials_.size(); ++j) {
-        double mu = 0;
-        bin::get(in, mu);
-        materials_.set_friction_now(i, j, mu);
-      }
-    return extra;
-  } catch (const InputError& e) {
-    throw InputError("checkpoint '" + path + "': " + e.what());
-  }
+void Simulation::load_state(std::istream& in) {
+  double dt = 0;
+  bin::get(in, dt);
+  if (dt != settings_.dt) throw InputError("its time step differs from this run's");
+  std::uint64_t step = 0, sort = 0, n = 0;
+  bin::get(in, time_);
+  bin::get(in, step);
+  bin::get(in, sort);
+  step_ = static_cast<std::size_t>(step);
+  last_sort_step_ = static_cast<std::size_t>(sort);
+  bin::get(in, initialised_);
+  bin::get(in, force_rebuild_);
+  bin::get(in, record_next_);
+  bin::get(in, stats_);
+  const std::size_t n_particles = p_.size(), n_owned = p_.n_owned();
+  p_.load(in);
+  if (p_.size() != n_particles || p_.n_owned() != n_owned)
+    throw InputError("it holds " + std::to_string(p_.size()) + " particles, this run " + std::to_string(n_particles));
+  nlist_.load(in);
+  bin::get(in, n);
+  if (n != walls_.size()) throw InputError("it holds " + std::to_string(n) + " walls, this run " + std::to_string(walls_.size()));
+  for (auto& w : walls_) w->load(in);
+  bin::get(in, n);
+  if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
+  for (auto& b : bodies_) b->load(in);
+  bin::get(in, n);
+  if (n != static_cast<std::uint64_t>(materials_.size()))
+    throw InputError("it holds " + std::to_string(n) + " materials, this run " + std::to_string(materials_.size()));
+  for (int i = 0; i < materials_.size(); ++i)
+    for (int j = 0; j < materials_.size(); ++j) {
+      double mu = 0;
+      bin::get(in, mu);
+      materials_.set_friction_now(i, j, mu);
+    }
 }
 
 }  // namespace dem

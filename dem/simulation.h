@@ -2,6 +2,7 @@
 // The DEM time stepper: velocity Verlet for translation and rotation, gravity, particle and
 // wall contacts, neighbour list upkeep with periodic re-sorting by cell.
 #include <functional>
+#include <iosfwd>
 #include <memory>
 #include <string>
 #include <vector>
@@ -83,15 +84,15 @@ class Simulation {
   // Checks for NaN or infinite state; throws SimulationError naming the particle.
   void check_state() const;
 
-  // Writes the complete state (particles, neighbour list and history, walls, bodies, time)
-  // to path atomically (temporary file, then rename). A run restored with load_checkpoint
-  // into a simulation built with the same configuration continues bit for bit as if it had
-  // not been interrupted.
-  // `extra` is stored with it for the caller's own state (e.g. the phase of a scenario).
-  void save_checkpoint(const std::string& path, const std::string& extra = "") const;
-  // Throws InputError naming the file if it is missing, truncated or does not match.
-  // Returns the caller's `extra` state.
-  std::string load_checkpoint(const std::string& path);
+  // Writes the complete state (particles, neighbour list and history, walls, bodies, time,
+  // the friction table as changed during the run) to out. A simulation built with the same
+  // configuration that reads it with load_state continues bit for bit as if it had not been
+  // interrupted. The checkpoint archive around it (checksum, identity, atomic write) is
+  // io/checkpoint.h's.
+  void save_state(std::ostream& out) const;
+  // Throws InputError saying what differs if the state is truncated or does not match this
+  // set-up (time step, particle count, walls, bodies, neighbour list, materials).
+  void load_state(std::istream& in);
 
  private:
   void rebuild_lists();

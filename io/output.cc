@@ -4,9 +4,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <cstdlib>
+#include <fstream>
 #include <iomanip>
+#include <iterator>
 
 #include "dem/errors.h"
+#include "io/checkpoint.h"
 
 namespace dem {
 
@@ -31,10 +35,101 @@ void prepare_output_folder(const std::string& folder, bool overwrite) {
       throw InputError("Output/folder = '" + folder +
                        "' is not empty; choose another folder or set 'overwrite = true' in "
                        "subsection Output");
+    if (overwrite) remove_run_outputs(folder);
   } else {
     fs::create_directories(folder, ec);
     if (ec) throw InputError("Output/folder = '" + folder + "': cannot create: " + ec.message());
   }
+}
+
+namespace {
+bool is_run_output(const fs::path& p) {
+  static const char* const kExt[] = {".csv", ".pvd", ".vtu", ".vtp", ".ckpt", ".tmp", ".log"};
+  static const char* const kNames[] = {"parameters.prm", "mohr_coulomb.txt", "diagnosis.txt", "summary.txt"};
+  const std::string ext = p.extension().string(), name = p.filename().string();
+  for (const char* e : kExt)
+    if (ext == e) return true;
+  for (const char* n : kNames)
+    if (name == n) return true;
+  return false;
+}
+}  // namespace
+
+std::size_t remove_run_outputs(const std::string& folder) {
+  std::size_t removed = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(folder, ec)) {
+    const fs::path p = e.path();
+    const std::string name = p.filename().string();
+    if (e.is_directory(ec)) {
+      if (name == "vtk" || name.rfind("sigma_", 0) == 0) {
+        removed += remove_run_outputs(p.string());
+        fs::remove(p, ec);  // only if nothing else is left in it
+      }
+    } else if (is_run_output(p)) {
+      if (!fs::remove(p, ec) || ec)
+        throw InputError("Output/folder = '" + folder + "': cannot remove the earlier run's '" + name +
+                         "' (overwrite = true): " + ec.message());
+      ++removed;
+    }
+  }
+  return removed;
+}
+
+std::size_t cut_csv_back(const std::string& path, std::size_t max_step) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return 0;
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  in.close();
+  std::string kept;
+  std::size_t rows = 0, pos = 0;
+  bool header = true;
+  while (pos < text.size()) {
+    const std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) break;  // an unterminated last line: a row cut by a kill
+    const std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    if (header) {
+      kept += line + "\n";
+      header = false;
+      continue;
+    }
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank line
+    const std::size_t comma = line.find(',');
+    const std::string first = line.substr(0, comma);
+    char* stop = nullptr;
+    const double step = std::strtod(first.c_str(), &stop);
+    if (stop == first.c_str() || *stop != '\0' || !std::isfinite(step)) continue;  // not a row
+    if (step > static_cast<double>(max_step)) break;  // rows are in step order
+    kept += line + "\n";
+    ++rows;
+  }
+  if (kept != text) write_file_atomically(path, kept);
+  return rows;
+}
+
+std::vector<PvdEntry> cut_pvd_back(const std::string& path, double max_time) {
+  std::vector<PvdEntry> entries;
+  std::ifstream in(path);
+  if (!in) return entries;
+  auto attribute = [](const std::string& line, const std::string& key, std::string& value) {
+    const std::size_t k = line.find(" " + key + "=\"");
+    if (k == std::string::npos) return false;
+    const std::size_t b = k + key.size() + 3, e = line.find('"', b);
+    if (e == std::string::npos) return false;
+    value = line.substr(b, e - b);
+    return true;
+  };
+  for (std::string line; std::getline(in, line);) {
+    if (line.find("<DataSet") == std::string::npos) continue;
+    std::string t, part, file;
+    if (!attribute(line, "timestep", t) || !attribute(line, "part", part) || !attribute(line, "file", file)) continue;
+    char* stop = nullptr;
+    const double time = std::strtod(t.c_str(), &stop);
+    if (stop == t.c_str() || !(time <= max_time)) continue;
+    entries.push_back({time, file, std::atoi(part.c_str())});
+  }
+  return entries;
 }
 
 TriangleMesh wall_surface(const Wall& w, const Vec3& lo, const Vec3& hi) {
@@ -112,6 +207,38 @@ void DemOutput::after_step(Simulation& sim, bool force) {
   }
 }
 
+DemOutputState DemOutput::state() const {
+  DemOutputState s;
+  s.frames = frame_;
+  s.next_frame = next_frame_;
+  s.next_row = next_row_;
+  s.extent_lo = extent_lo_;
+  s.extent_hi = extent_hi_;
+  s.extent_set = extent_set_;
+  return s;
+}
+
+void DemOutput::resume(const DemOutputState& s, double time, std::size_t step) {
+  frame_ = static_cast<std::size_t>(s.frames);
+  next_frame_ = s.next_frame;
+  next_row_ = s.next_row;
+  extent_lo_ = s.extent_lo;
+  extent_hi_ = s.extent_hi;
+  extent_set_ = s.extent_set;
+  // The frames written after the checkpoint (by the run that was stopped or killed later) are
+  // dropped from the series; their files are written again under the same names.
+  for (PvdSeries* series : {&particles_pvd_, &contacts_pvd_, &walls_pvd_, &scene_pvd_}) {
+    const char* name = series == &particles_pvd_ ? "particles.pvd"
+                       : series == &contacts_pvd_ ? "contacts.pvd"
+                       : series == &walls_pvd_    ? "walls.pvd"
+                                                  : "scene.pvd";
+    for (const PvdEntry& e : cut_pvd_back(folder_ + "/" + prefix_ + name, time)) series->add(e.time, e.file, e.part);
+  }
+  const std::string csv = folder_ + "/" + prefix_ + "timeseries.csv";
+  cut_csv_back(csv, step);
+  append_csv_ = static_cast<bool>(std::ifstream(csv));
+}
+
 void DemOutput::write_csv_row(const Simulation& sim) {
   if (!csv_) {
     std::vector<std::string> cols = {"step", "time_s", "kinetic_energy_J", "contacts",
@@ -120,7 +247,7 @@ void DemOutput::write_csv_row(const Simulation& sim) {
       const std::string& n = sim.wall(k).name();
       for (const char* c : {"_fx_N", "_fy_N", "_fz_N"}) cols.push_back(n + c);
     }
-    csv_ = std::make_unique<CsvWriter>(folder_ + "/" + prefix_ + "timeseries.csv", cols);
+    csv_ = std::make_unique<CsvWriter>(folder_ + "/" + prefix_ + "timeseries.csv", cols, append_csv_);
   }
   std::vector<double> row = {static_cast<double>(sim.step_count()), sim.time(),
                              sim.particles().kinetic_energy(),

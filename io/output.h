@@ -2,6 +2,7 @@
 // Output of a DEM run: VTK frames (particles, contact network, walls) as .pvd time series,
 // a CSV time series, and progress lines for long runs.
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <ostream>
@@ -16,8 +17,38 @@
 namespace dem {
 
 // Creates `folder` if needed. Throws InputError if it exists, is not empty and overwrite is
-// false, so that earlier results are never silently replaced.
+// false, so that earlier results are never silently replaced. With overwrite = true the
+// outputs of an earlier run in it are removed first (see remove_run_outputs), so that two
+// runs never mix.
 void prepare_output_folder(const std::string& folder, bool overwrite);
+// Removes what a run writes into folder: CSV tables, .pvd series, the vtk/ frames,
+// checkpoints (and their temporaries), parameters.prm, geometry and fit summaries, and the
+// same inside sub-folders of per-stress runs (sigma_*); other files are kept. Returns the
+// number of files removed.
+std::size_t remove_run_outputs(const std::string& folder);
+
+// Cuts a CSV table whose first column is the step back to the header and the complete rows
+// of steps <= max_step (a restart continues after that step): later rows, blank lines and
+// an unterminated last line are dropped. The file is replaced atomically. Returns the rows
+// kept; a missing file is left missing (returns 0).
+std::size_t cut_csv_back(const std::string& path, std::size_t max_step);
+// Cuts a .pvd collection back to the datasets at times <= max_time (rewritten atomically).
+// Returns the entries kept as (time, file, part); a missing file gives none.
+struct PvdEntry {
+  double time;
+  std::string file;
+  int part;
+};
+std::vector<PvdEntry> cut_pvd_back(const std::string& path, double max_time);
+
+// What a DemOutput must carry over a restart so that it writes the frames and rows of an
+// uninterrupted run (and asks for contact records at the same steps).
+struct DemOutputState {
+  std::uint64_t frames = 0;
+  double next_frame = 0.0, next_row = 0.0;
+  Vec3 extent_lo, extent_hi;
+  bool extent_set = false;
+};
 
 // Triangulated picture of a wall for output: a mesh wall's own mesh; a plane as a square
 // patch covering `extent_lo`..`extent_hi`; a cylinder as a tube of that height.
@@ -37,6 +68,15 @@ class DemOutput {
   void write_frame(Simulation& sim);
   void write_csv_row(const Simulation& sim);
   std::size_t n_frames() const { return frame_; }
+  // Writes the buffered rows of timeseries.csv to the file.
+  void flush() {
+    if (csv_) csv_->flush();
+  }
+  DemOutputState state() const;
+  // Continues the output of a run restored from a checkpoint written at `time`, `step` with
+  // this output state: the .pvd series are cut back to the frames at or before `time` and
+  // continued, timeseries.csv to the rows at or before `step` and appended to.
+  void resume(const DemOutputState& s, double time, std::size_t step);
   // Called by each write_frame with the folder and a stem "vtk/<prefix>" to begin file names
   // with, and the frame number; the datasets it writes and returns (paths relative to the
   // folder) join the frame in scene.pvd.
@@ -54,6 +94,7 @@ class DemOutput {
   std::unique_ptr<CsvWriter> csv_;
   double next_frame_ = 0.0, next_row_ = 0.0;
   std::size_t frame_ = 0;
+  bool append_csv_ = false;  // a resumed run appends to the kept timeseries.csv
   Vec3 extent_lo_, extent_hi_;
   bool extent_set_ = false;
   ExtraFrameWriter extra_;

@@ -9,6 +9,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "dem/binary_io.h"
 #include "dem/errors.h"
 #include "lab/pour.h"
 #include "dem/time_step.h"
@@ -477,37 +478,107 @@ void DirectShear::step_upper_box(Simulation& sim) {
   cap.drive(sim, 0, upper_->velocity().x);
 }
 
-// Separates the direct shear state from an add-on's (the compliant boundary) in a checkpoint.
-static const std::string kAddOnMarker = "\n@add-on\n";
+std::uint64_t DirectShear::compute_parameter_hash() const {
+  // Everything that shapes the trajectory: the configuration's numbers, the materials, the
+  // generated plate surfaces (type, sizes, STL content) and the time step.
+  std::string b;
+  auto put = [&](const auto& v) { b.append(reinterpret_cast<const char*>(&v), sizeof v); };
+  auto put_string = [&](const std::string& t) {
+    put(t.size());
+    b += t;
+  };
+  auto put_mesh = [&](const TriangleMesh& m) {
+    put(m.vertices.size());
+    for (const Vec3& v : m.vertices) put(v);
+    put(m.triangles.size());
+    for (const auto& t : m.triangles) put(t);
+  };
+  auto put_material = [&](const Material& m) {
+    put_string(m.name);
+    for (double v : {m.youngs_modulus, m.poisson_ratio, m.density, m.restitution, m.friction, m.rolling_friction}) put(v);
+  };
+  const DirectShearConfig& c = cfg_;
+  for (double v : {c.diameter, c.height, c.ring_gap, c.ring_wall, c.cap_clearance, c.ring_lateral_stiffness,
+                   c.upper_box_mass, c.frame_stiffness, c.cloud_height_factor, c.time_step, c.safety_factor,
+                   c.preparation_friction, c.settle_time_max, c.settle_kinetic_energy, c.normal_stress,
+                   c.consolidation_time, c.target_void_ratio, c.spin_time, c.spin_rate, c.servo_gain,
+                   c.servo_max_speed, c.cap_tilt_stiffness, c.cap_tilt_damping, c.cap_mass, c.cap_thickness,
+                   c.shear_velocity, c.shear_displacement, c.record_interval, c.frame_interval,
+                   c.measurement_radius, sim_->dt()})
+    put(v);
+  put(c.n_particles);
+  put(c.seed);
+  put(static_cast<int>(c.rolling));
+  put_string(c.top_plate);
+  put_string(c.bottom_plate);
+  put_string(c.cap_tilt);
+  put(c.diameters.size());
+  for (double d : c.diameters) put(d);
+  put(c.profile_at.size());
+  for (double d : c.profile_at) put(d);
+  put_material(c.particle);
+  put_material(c.box);
+  put_material(c.plate);
+  for (const PlateGeometry* g : {&top_, &bottom_}) {
+    put_mesh(g->mesh);
+    put(g->ball_centres.size());
+    for (const Vec3& v : g->ball_centres) put(v);
+    put(g->ball_radius);
+  }
+  return fnv1a64(b);
+}
 
-std::string DirectShear::checkpoint_extra() const {
+CheckpointIdentity DirectShear::identity() const { return {parameter_hash_, n_setup_particles_}; }
+
+void DirectShear::save_checkpoint(const std::string& path, const DemOutputState* output) const {
   DirectShearState st = state_;
   st.has_upper_box = st.phase >= kPhaseShear && cfg_.ring_lateral_stiffness > 0.0;
   st.upper_box_x = upper_->position().x;
   st.upper_box_v = upper_->velocity().x;
   st.has_actuator = st.phase >= kPhaseShear && cfg_.frame_stiffness > 0.0;
   st.actuator_z = sim_->body(b_cap_).actuator(2);
-  std::string s = st.serialise();
-  if (add_on_) s += kAddOnMarker + add_on_->save_state();
-  return s;
-}
-
-void DirectShear::apply_checkpoint_extra(const std::string& extra) {
-  state_ = DirectShearState::parse(extra);
-  const std::size_t k = extra.find(kAddOnMarker);
-  if (add_on_) {
-    if (k == std::string::npos)
-      throw InputError("checkpoint: it was written without the compliant boundary this run uses");
-    add_on_->load_state(extra.substr(k + kAddOnMarker.size()));
-  }
+  // Payload: the engine's state, then the procedure's: phase state, the upper box (a body
+  // outside the simulation), the displacement profile's reference positions, the output
+  // counters (frames, next frame and row times) and the add-on's state.
+  std::ostringstream o(std::ios::binary);
+  sim_->save_state(o);
+  bin::put_string(o, st.serialise());
+  upper_->save(o);
+  bin::put_array(o, profile_reference_);
+  const std::uint8_t has_output = output != nullptr;
+  bin::put(o, has_output);
+  bin::put(o, output ? *output : DemOutputState{});
+  const std::uint8_t has_add_on = add_on_ != nullptr;
+  bin::put(o, has_add_on);
+  bin::put_string(o, add_on_ ? add_on_->save_state() : std::string());
+  write_checkpoint(path, identity(), o.str());
 }
 
 void DirectShear::load_checkpoint(const std::string& path) {
-  apply_checkpoint_extra(sim_->load_checkpoint(path));
+  std::istringstream in(read_checkpoint(path, identity()), std::ios::binary);
   try {
+    sim_->load_state(in);
+    std::string text;
+    bin::get_string(in, text);
+    state_ = DirectShearState::parse(text);
+    upper_->load(in);
+    bin::get_array(in, profile_reference_);
+    std::uint8_t has_output = 0, has_add_on = 0;
+    bin::get(in, has_output);
+    bin::get(in, output_state_);
+    has_output_state_ = has_output != 0;
+    bin::get(in, has_add_on);
+    std::string add_on;
+    bin::get_string(in, add_on);
+    if (add_on_ && !has_add_on) throw InputError("it was written without the compliant boundary this run uses");
+    if (!add_on_ && has_add_on) throw InputError("it was written with a compliant boundary this run does not use");
+    if (add_on_) add_on_->load_state(add_on);
+    if (in.peek() != std::char_traits<char>::eof()) throw InputError("unexpected data after the state");
     restore_frame();
   } catch (const InputError& e) {
-    throw InputError("'" + path + "': " + e.what());
+    std::string what = e.what();
+    if (what.rfind("checkpoint: ", 0) == 0) what = what.substr(12);
+    throw InputError("checkpoint '" + path + "': " + what);
   }
 }
 
@@ -528,8 +599,17 @@ void DirectShear::load_specimen(const std::string& path) {
   std::vector<double> mu(static_cast<std::size_t>(n * n));
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) mu[i * n + j] = sim.materials().pair(i, j).friction;
-  const std::string extra = sim.load_checkpoint(path);
-  state_ = DirectShearState::parse(extra);  // a specimen is taken without add-on state
+  // A specimen may be sheared with other frictions or stresses than it was prepared with:
+  // its parameter hash is not compared, the set-up (particles, walls, bodies) is.
+  std::istringstream in(read_checkpoint(path, identity(), false), std::ios::binary);
+  try {
+    sim.load_state(in);
+    std::string text;
+    bin::get_string(in, text);
+    state_ = DirectShearState::parse(text);  // a specimen is taken without add-on state
+  } catch (const InputError& e) {
+    throw InputError("Checkpoint/specimen = '" + path + "': " + e.what());
+  }
   // The frame springs start with the shear (start_shear); a specimen that is already being
   // sheared would carry the motion of the frame it was sheared with.
   const bool frame = cfg_.ring_lateral_stiffness > 0.0 || cfg_.frame_stiffness > 0.0;
@@ -564,11 +644,9 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
                       const std::function<bool()>& stop, std::ostream& log, bool restarted) {
   Simulation& sim = *sim_;
   const std::string ckpt = folder + "/checkpoint.ckpt";
-  // A restarted run writes its VTK series under a new prefix, so no earlier frame is replaced.
-  std::string prefix;
-  for (int k = 1; restarted && prefix.empty(); ++k)
-    if (!std::ifstream(folder + "/restart" + std::to_string(k) + "_scene.pvd")) prefix = "restart" + std::to_string(k) + "_";
-  DemOutput vtk(folder, out, prefix);
+  // A restarted run continues the series and tables of the run it continues: they are cut
+  // back to the checkpoint's step first, so that no row or frame appears twice.
+  DemOutput vtk(folder, out);
   std::vector<std::string> cols = csv_columns();
   const auto spheres = cfg_.measurement_radius > 0.0
                            ? default_measurement_spheres(cfg_.diameter, cfg_.height, 0.5 * cfg_.height, cfg_.measurement_radius)
@@ -589,14 +667,28 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
   std::unique_ptr<CsvWriter> csv;
   const std::string csv_path = folder + "/shear.csv";
   auto open_csv = [&](bool append) { csv = std::make_unique<CsvWriter>(csv_path, cols, append); };
-  if (restarted && state_.phase >= kPhaseShear) open_csv(true);
-
-  if (cfg_.preparation_friction >= 0.0 && state_.phase == kPhasePour && sim.step_count() == 0)
-    sim.set_pair_friction(m_particle_, m_particle_, cfg_.preparation_friction);
-  if (sim.step_count() == 0) {
-    sim.setup();
-    vtk.after_step(sim, true);
+  if (restarted) {
+    // Nothing here touches the trajectory: the output counters come from the checkpoint, so
+    // frames, rows and their contact records fall on the uninterrupted run's steps.
+    cut_csv_back(csv_path, sim.step_count());
+    if (has_output_state_) vtk.resume(output_state_, sim.time(), sim.step_count());
+    if (state_.phase >= kPhaseShear) open_csv(true);
+  } else {
+    if (cfg_.preparation_friction >= 0.0 && state_.phase == kPhasePour && sim.step_count() == 0)
+      sim.set_pair_friction(m_particle_, m_particle_, cfg_.preparation_friction);
+    if (sim.step_count() == 0) {
+      sim.setup();
+      vtk.after_step(sim, true);
+    }
   }
+  auto checkpoint = [&](const std::string& path) {
+    // Rows written so far go to disk first: a kill after the checkpoint must not lose rows
+    // that precede it (the restart appends after them).
+    vtk.flush();
+    if (csv) csv->flush();
+    const DemOutputState os = vtk.state();
+    save_checkpoint(path, &os);
+  };
   auto last_ckpt = std::chrono::steady_clock::now();
   auto t0 = std::chrono::steady_clock::now();
   auto last_line = t0;
@@ -627,16 +719,17 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
 
   while (state_.phase != kPhaseDone) {
     if (stop && stop()) {
-      sim.save_checkpoint(ckpt, checkpoint_extra());
+      checkpoint(ckpt);
       log << "direct_shear: stopped at t = " << sim.time() << " s; checkpoint " << ckpt
           << " (continue with --restart)" << std::endl;
       return false;
     }
     if (checkpoint_minutes > 0.0 &&
         std::chrono::duration<double>(std::chrono::steady_clock::now() - last_ckpt).count() > 60.0 * checkpoint_minutes) {
-      sim.save_checkpoint(ckpt, checkpoint_extra());
+      checkpoint(ckpt);
       last_ckpt = std::chrono::steady_clock::now();
     }
+    if (checkpoint_hook_ && checkpoint_hook_()) checkpoint(ckpt);
     std::size_t n = chunk;
     bool want_row = false, want_frame = false;
     if (state_.phase == kPhaseShear) {
@@ -693,7 +786,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
           log << "direct_shear: warning: consolidation time ran out at sigma_n = "
               << normal_stress() * 1e-3 << " kPa (target " << cfg_.normal_stress * 1e-3
               << " kPa); raise Preparation/settle time max or servo max speed" << std::endl;
-        sim.save_checkpoint(folder + "/specimen.ckpt", checkpoint_extra());
+        save_checkpoint(folder + "/specimen.ckpt");
         start_shear(log);
         profile_reference_ = positions_by_id(sim.particles());
         open_csv(false);
@@ -747,7 +840,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
     }
   }
   if (csv) csv->flush();
-  sim.save_checkpoint(ckpt, checkpoint_extra());
+  checkpoint(ckpt);
   static const char* stage[] = {"pour", "consolidation", "shear"};
   log << "direct_shear: wall time" << (restarted ? " of this restart" : "");
   for (std::size_t k = 0; k < 3; ++k)

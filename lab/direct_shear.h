@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "lab/box_geometry.h"
+#include "io/checkpoint.h"
 #include "io/csv_writer.h"
 #include "dem/material.h"
 #include "lab/measurement.h"
@@ -133,8 +134,19 @@ class DirectShear {
   // plates) and normal stress, so that one specimen can be sheared with other boundary
   // frictions. Returns nothing; throws InputError naming the file on a mismatch.
   void load_specimen(const std::string& path);
-  // Loads a checkpoint of this run (--restart): simulation, phase state, add-on state.
+  // Writes a checkpoint archive of this run (io/checkpoint.h): the simulation, the phase
+  // state, the upper box, the displacement profile's reference, the output counters (when
+  // given) and the add-on's state.
+  void save_checkpoint(const std::string& path, const DemOutputState* output = nullptr) const;
+  // Loads a checkpoint of this run (--restart); throws InputError with a one-line message
+  // naming the file and what differs (corrupt, other particle count or parameters, ...).
   void load_checkpoint(const std::string& path);
+  // What identifies this run's checkpoints: the hash of the parameters that shape the
+  // trajectory and the particle count of the set-up.
+  CheckpointIdentity identity() const;
+  // Polled by run() at each pause of the step loop (as `stop`): when it returns true a
+  // checkpoint is written and the run goes on (besides Checkpoint/interval minutes).
+  void set_checkpoint_hook(std::function<bool()> f) { checkpoint_hook_ = std::move(f); }
   void set_add_on(std::shared_ptr<DirectShearAddOn> a) { add_on_ = std::move(a); }
 
   // Indices of the rigid bodies and plate walls in simulation(), for couplings.
@@ -186,8 +198,7 @@ class DirectShear {
   void start_consolidation(std::ostream& log);
   void start_shear(std::ostream& log);
   std::vector<double> csv_row() const;
-  std::string checkpoint_extra() const;
-  void apply_checkpoint_extra(const std::string& extra);
+  std::uint64_t compute_parameter_hash() const;
   void set_cap_tilt();
   void check_frame() const;
   void start_frame();
@@ -202,11 +213,16 @@ class DirectShear {
   double area_ = 0.0, z_bottom_face_ = 0.0, projection_volume_ = 0.0;
   std::size_t w_bottom_ = 0, w_lower_ = 0, w_upper_ = 0, w_column_ = 0, w_cap_ = 0;
   std::size_t b_lower_ = 0, b_cap_ = 0;
-  std::unique_ptr<RigidBody> upper_;  // upper box: driven by a step hook, outside the checkpoint
+  std::unique_ptr<RigidBody> upper_;  // upper box: driven by a step hook, outside the simulation
   int m_particle_ = 0, m_box_ = 0, m_plate_ = 0;
   std::size_t n_mobile_ = 0;
   double d50_ = 0.0, d_max_ = 0.0;
   std::vector<Vec3> profile_reference_;
+  std::uint64_t parameter_hash_ = 0;
+  std::uint64_t n_setup_particles_ = 0;
+  DemOutputState output_state_;   // of the checkpoint loaded (--restart)
+  bool has_output_state_ = false;
+  std::function<bool()> checkpoint_hook_;
   std::shared_ptr<DirectShearAddOn> add_on_;
 };
 

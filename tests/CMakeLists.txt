@@ -210,29 +210,44 @@ if(TARGET direct_shear)
   endforeach()
 endif()
 
-# Restart: a run stopped at a given step (as on SIGINT) and continued with --restart writes
-# exactly the shear record of an uninterrupted run.
+# Restart chain: one run of tests/inputs/ds_restart.prm taken to its end through 21
+# interruptions, each continued with --restart: 16 stops (a checkpoint and exit 4, the code
+# path of SIGTERM), 4 kills with SIGKILL 7000-20000 steps after a checkpoint (rows, frames and
+# a half-written CSV line past the checkpoint are left behind) and one SIGTERM from outside at
+# an unplanned step; spread over the pour (326000 steps), the consolidation (about 225000)
+# and the shear (101685), before and after the displacement profile (50843 steps into the
+# shear). Points are steps into a phase, so they stay in their phase when the trajectory
+# changes. The shear record, the time series and the .pvd series must be the uninterrupted
+# run's byte for byte (no row or frame twice). The chain costs about one run.
 if(TARGET direct_shear)
   file(WRITE ${GB_TEST_WORK}/ds_restart_whole.prm
-       "include ${GB_IN}/ds_restart.prm\nsubsection Output\n  set folder = ds_restart_whole\nend\n")
-  file(WRITE ${GB_TEST_WORK}/ds_restart_split.prm
-       "include ${GB_IN}/ds_restart.prm\nsubsection Output\n  set folder = ds_restart_split\nend\n"
-       "subsection Checkpoint\n  set stop at step = 720000\nend\n")
+       "include ${GB_IN}/ds_restart.prm\nsubsection Output\n  set folder = ds_restart_whole\n  set overwrite = true\nend\n")
+  file(WRITE ${GB_TEST_WORK}/ds_restart_chain.prm
+       "include ${GB_IN}/ds_restart.prm\nsubsection Output\n  set folder = ds_restart_chain\nend\n"
+       "subsection Checkpoint\n"
+       "  set stop at step = pour+30000, pour+90000, pour+210000, pour+290000, consolidation+10000, "
+       "consolidation+50000, consolidation+140000, consolidation+190000, shear+3000, shear+20000, shear+35000, "
+       "shear+50000, shear+52000, shear+65000, shear+90000, shear+100000\n"
+       "  set at steps = pour+140000, consolidation+90000, shear+40000, shear+75000\n"
+       "  set kill at step = pour+160000, consolidation+105000, shear+47000, shear+83000\nend\n")
   add_test(NAME direct_shear.restart.whole COMMAND ${DS} ds_restart_whole.prm WORKING_DIRECTORY ${GB_TEST_WORK})
-  add_test(NAME direct_shear.restart.stop
-           COMMAND sh -c "$<TARGET_FILE:direct_shear> ds_restart_split.prm; test $? -eq 4"
+  add_test(NAME direct_shear.restart.chain
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/restart_chain.sh $<TARGET_FILE:direct_shear> ds_restart_chain.prm
+                   ds_restart_chain - 14 4 --sigterm 6
            WORKING_DIRECTORY ${GB_TEST_WORK})
-  add_test(NAME direct_shear.restart.resume COMMAND ${DS} ds_restart_split.prm --restart
-           WORKING_DIRECTORY ${GB_TEST_WORK})
-  add_test(NAME direct_shear.restart.csv_identical
-           COMMAND ${CMAKE_COMMAND} -E compare_files ds_restart_whole/shear.csv ds_restart_split/shear.csv
-           WORKING_DIRECTORY ${GB_TEST_WORK})
-  set_tests_properties(direct_shear.restart.whole PROPERTIES FIXTURES_SETUP ds_restart LABELS scenario)
-  set_tests_properties(direct_shear.restart.stop PROPERTIES FIXTURES_SETUP ds_restart LABELS scenario)
-  set_tests_properties(direct_shear.restart.resume PROPERTIES FIXTURES_SETUP ds_restart
-                       DEPENDS direct_shear.restart.stop LABELS scenario)
-  set_tests_properties(direct_shear.restart.csv_identical PROPERTIES FIXTURES_REQUIRED ds_restart
-                       DEPENDS "direct_shear.restart.whole;direct_shear.restart.resume" LABELS scenario)
+  set_tests_properties(direct_shear.restart.whole PROPERTIES FIXTURES_SETUP ds_restart LABELS scenario TIMEOUT 900)
+  set_tests_properties(direct_shear.restart.chain PROPERTIES FIXTURES_SETUP ds_restart LABELS scenario TIMEOUT 1200)
+  foreach(f shear.csv timeseries.csv scene.pvd particles.pvd)
+    string(REPLACE "." "_" fname ${f})
+    add_test(NAME direct_shear.restart.identical.${fname}
+             COMMAND ${CMAKE_COMMAND} -E compare_files ds_restart_whole/${f} ds_restart_chain/${f}
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    set_tests_properties(direct_shear.restart.identical.${fname} PROPERTIES FIXTURES_REQUIRED ds_restart
+                         DEPENDS "direct_shear.restart.whole;direct_shear.restart.chain" LABELS scenario)
+  endforeach()
+  # --restart does not combine with modes that start over.
+  gb_bad_input(ds_restart_mohr_coulomb "--restart continues the run in Output/folder from its checkpoint and cannot be combined with --mohr-coulomb"
+               -- ${DS} ${GB_IN}/ds_restart.prm --restart --mohr-coulomb)
 endif()
 
 # One binary for the FE plates (deal.II + PETSc); the whole binary runs in well under a minute.
@@ -260,7 +275,7 @@ if(TARGET direct_shear)
   file(READ ${GB_IN}/ds_compliant.prm GB_COMPLIANT)
   string(REPLACE "include ds_restart.prm" "include ${GB_IN}/ds_restart.prm" GB_COMPLIANT "${GB_COMPLIANT}")
   file(WRITE ${GB_TEST_WORK}/ds_compliant_run.prm
-       "${GB_COMPLIANT}subsection Output\n  set folder = ds_compliant_out\nend\n")
+       "${GB_COMPLIANT}subsection Output\n  set folder = ds_compliant_out\n  set overwrite = true\nend\n")
   add_test(NAME direct_shear.compliant.runs COMMAND ${DS} ds_compliant_run.prm WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(direct_shear.compliant.runs PROPERTIES FIXTURES_SETUP ds_compliant LABELS "scenario;coupling" TIMEOUT 900)
   foreach(series scene walls)
@@ -271,14 +286,17 @@ if(TARGET direct_shear)
   add_test(NAME direct_shear.compliant.plate_deflects
            COMMAND check_csv_band ${GB_TEST_WORK}/ds_compliant_out/shear.csv plate_max_displacement_um max 1e-6 100)
   set_tests_properties(direct_shear.compliant.plate_deflects PROPERTIES FIXTURES_REQUIRED ds_compliant LABELS scenario)
-  # Restart of a coupled run: the same run stopped during the pour and continued with
-  # --restart writes the uninterrupted run's shear record exactly (the plates' FE state is in
-  # the checkpoint). Between the two halves, a restart with a divergence threshold the first
+  # Restart of a coupled run with a free-tilting cap: the same run stopped in the pour (step
+  # 100000), in the consolidation (60000 steps into it) and killed with SIGKILL in the shear
+  # (40000 steps into it, 10000 after a checkpoint), each continued with --restart, writes the uninterrupted
+  # run's shear record exactly (the plates' FE state and the cap's tilt are in the checkpoint).
+  # After the first stop, a restart with a divergence threshold the first
   # coupling step exceeds (Boundary/divergence fraction = 1e-9: 3 pm on the 3 mm plate) must
   # stop with the diagnosis and leave the checkpoint as it was.
   file(WRITE ${GB_TEST_WORK}/ds_compliant_split.prm
        "${GB_COMPLIANT}subsection Output\n  set folder = ds_compliant_split\nend\n"
-       "subsection Checkpoint\n  set stop at step = 100000\nend\n")
+       "subsection Checkpoint\n  set stop at step = 100000, consolidation+60000\n  set at steps = shear+30000\n"
+       "  set kill at step = shear+40000\nend\n")
   file(WRITE ${GB_TEST_WORK}/ds_compliant_diverge.prm
        "include ds_compliant_split.prm\nsubsection Boundary\n  set divergence fraction = 1e-9\nend\n")
   add_test(NAME direct_shear.compliant_restart.stop
@@ -291,7 +309,9 @@ if(TARGET direct_shear)
   add_test(NAME direct_shear.divergence.checkpoint_kept
            COMMAND ${CMAKE_COMMAND} -E compare_files ds_compliant_kept.ckpt ds_compliant_split/checkpoint.ckpt
            WORKING_DIRECTORY ${GB_TEST_WORK})
-  add_test(NAME direct_shear.compliant_restart.resume COMMAND ${DS} ds_compliant_split.prm --restart
+  add_test(NAME direct_shear.compliant_restart.resume
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/restart_chain.sh $<TARGET_FILE:direct_shear> ds_compliant_split.prm
+                   ds_compliant_split - 1 1 --continue
            WORKING_DIRECTORY ${GB_TEST_WORK})
   add_test(NAME direct_shear.compliant_restart.csv_identical
            COMMAND ${CMAKE_COMMAND} -E compare_files ds_compliant_out/shear.csv ds_compliant_split/shear.csv

@@ -8,7 +8,9 @@
 #include <deal.II/base/parameter_handler.h>
 #include <deal.II/base/patterns.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <limits>
 #include <csignal>
 #include <filesystem>
@@ -138,9 +140,18 @@ void declare(dealii::ParameterHandler& prm) {
   prm.leave_subsection();
   prm.enter_subsection("Checkpoint");
   prm.declare_entry("interval minutes", "10", P::Double(0, 1e6), "Wall-clock minutes between checkpoints (0: only at the end and on a signal).");
-  prm.declare_entry("stop at step", "0", P::Integer(0),
-                    "Stop with a checkpoint once this step is reached, as on SIGINT (0: never; "
-                    "for testing restarts).");
+  prm.declare_entry("stop at step", "0", P::Anything(),
+                    "Stop with a checkpoint once a listed point is reached, as on SIGTERM (for testing "
+                    "restarts): a comma-separated list of steps N or points N steps into a phase, "
+                    "pour+N, consolidation+N, shear+N; a run or a --restart stops at the first point "
+                    "after the step it starts from (0 or empty: never).");
+  prm.declare_entry("at steps", "", P::Anything(),
+                    "Also write the checkpoint (and go on) at each listed point (as in stop at step).");
+  prm.declare_entry("kill at step", "", P::Anything(),
+                    "For testing restarts after a crash: the process kills itself with SIGKILL (no "
+                    "checkpoint, no flush) at each listed point (as in stop at step) if it started "
+                    "before the point of Checkpoint/at steps ahead of it in the same phase (so the "
+                    "restart from that checkpoint goes on).");
   prm.declare_entry("specimen", "", P::Anything(), "A prepared specimen (specimen.ckpt of an earlier run with the same box, plates and particles) to shear instead of preparing one.");
   prm.leave_subsection();
   prm.enter_subsection("Analysis");
@@ -323,6 +334,11 @@ int main(int argc, char** argv) {
       prm_file = arg;
     }
   }
+  if (restart && (mohr || preview)) {
+    std::cerr << "direct_shear: error: --restart continues the run in Output/folder from its checkpoint and cannot be "
+                 "combined with " << (mohr ? "--mohr-coulomb" : "--preview") << ", which starts over\n";
+    return 2;
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   try {
@@ -333,7 +349,34 @@ int main(int argc, char** argv) {
     out.parse_parameters(prm);
     prm.enter_subsection("Checkpoint");
     const double ckpt_minutes = prm.get_double("interval minutes");
-    const long stop_at = prm.get_integer("stop at step");
+    // Testing points: "N" (step N) or "pour+N", "consolidation+N", "shear+N" (N steps into the
+    // phase; phase -1: an absolute step).
+    auto points = [&](const char* entry) {
+      std::vector<std::pair<int, double>> v;
+      std::istringstream in(prm.get(entry));
+      for (std::string item; std::getline(in, item, ',');) {
+        const std::string all = item;
+        item.erase(0, item.find_first_not_of(" \t"));
+        item.erase(item.find_last_not_of(" \t") + 1);
+        if (item.empty()) continue;
+        int phase = -1;
+        const std::size_t plus = item.find('+');
+        if (plus != std::string::npos) {
+          const std::string ph = item.substr(0, plus);
+          phase = ph == "pour" ? 0 : ph == "consolidation" ? 1 : ph == "shear" ? 2 : -2;
+          item = item.substr(plus + 1);
+        }
+        char* end = nullptr;
+        const double n = std::strtod(item.c_str(), &end);
+        if (phase == -2 || end == item.c_str() || *end != '\0' || !(n >= 0.0) || n != std::floor(n))
+          throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": Checkpoint/" + entry +
+                                ": item '" + all + "' is not a step N or pour+N, consolidation+N, shear+N (N >= 0)");
+        v.emplace_back(phase, n);
+      }
+      return v;
+    };
+    const auto stop_points = points("stop at step"), ckpt_points = points("at steps"),
+               kill_points = points("kill at step");
     std::string specimen = prm.get("specimen");
     prm.leave_subsection();
     prm.enter_subsection("Analysis");
@@ -408,8 +451,40 @@ int main(int argc, char** argv) {
       dem::write_resolved_parameters(prm, out.folder + "/parameters.prm");
     }
     const dem::Simulation* running = nullptr;
+    double start_step = 0.0;
+    // The step of a testing point: +inf before its phase, -1 after it.
+    auto step_of = [&](const std::pair<int, double>& p) {
+      if (p.first < 0) return p.second;
+      const int phase = test.state().phase;
+      if (phase < p.first) return std::numeric_limits<double>::infinity();
+      if (phase > p.first) return -1.0;
+      return std::round(test.state().phase_start_time / test.simulation().dt()) + p.second;
+    };
+    // Reached in this run: after the step it started from, at or before the present step.
+    auto reached = [&](const std::pair<int, double>& p) {
+      const double s = step_of(p);
+      return s > start_step && static_cast<double>(running->step_count()) >= s && s > 0.0;
+    };
     auto stop = [&] {
-      return g_stop != 0 || (stop_at > 0 && running && running->step_count() >= static_cast<std::size_t>(stop_at));
+      if (running) {
+        for (const auto& k : kill_points) {
+          // The checkpoint point ahead of the kill, in the same phase.
+          std::pair<int, double> ahead{k.first, -1.0};
+          for (const auto& c : ckpt_points)
+            if (c.first == k.first && c.second < k.second) ahead.second = std::max(ahead.second, c.second);
+          if (ahead.second >= 0.0 && reached(k) && start_step < step_of(ahead)) std::raise(SIGKILL);
+        }
+        for (const auto& p : stop_points)
+          if (reached(p)) return true;
+      }
+      return g_stop != 0;
+    };
+    std::vector<bool> ckpt_done(ckpt_points.size(), false);
+    auto checkpoint_now = [&] {
+      bool now = false;
+      for (std::size_t k = 0; k < ckpt_points.size(); ++k)
+        if (!ckpt_done[k] && reached(ckpt_points[k])) now = ckpt_done[k] = true;
+      return now;
     };
 
     if (mohr) {
@@ -446,23 +521,13 @@ int main(int argc, char** argv) {
     if (restart) {
       test.load_checkpoint(ckpt);
       std::cout << "direct_shear: restarting from " << ckpt << " at t = " << test.simulation().time() << " s" << std::endl;
-      // Keep the shear record up to the checkpoint's step; later rows are written again.
-      const std::string csv = out.folder + "/shear.csv";
-      if (std::ifstream in{csv}) {
-        std::string line, kept;
-        std::getline(in, line);
-        kept = line + "\n";
-        while (std::getline(in, line))
-          if (std::stod(line.substr(0, line.find(','))) <= test.simulation().step_count()) kept += line + "\n";
-        in.close();
-        std::ofstream(csv + ".tmp") << kept;
-        std::filesystem::rename(csv + ".tmp", csv);
-      }
     } else if (!specimen.empty()) {
       test.load_specimen(specimen);
       std::cout << "direct_shear: shearing the prepared specimen " << specimen << std::endl;
     }
-    if (!restart) running = &test.simulation();  // "stop at step" applies to the first run only
+    running = &test.simulation();
+    start_step = static_cast<double>(running->step_count());
+    test.set_checkpoint_hook(checkpoint_now);
     const auto wall_start = std::chrono::steady_clock::now();
     const bool finished = test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart);
     if (compliant && !bs->material.rigid()) {

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <cstring>
 #include <random>
+#include <sstream>
 #include <string>
 
 #include <unistd.h>
@@ -20,7 +22,7 @@ namespace {
 
 // A pour into a cylinder with a mesh floor and a servo-controlled cap plate: particle
 // contacts, mesh and primitive walls, a rigid body, re-sorting and list rebuilds.
-Simulation build() {
+Simulation build(RollingModel rolling = RollingModel::epsd) {
   MaterialTable mt;
   Material m;
   m.name = "grain";
@@ -43,7 +45,7 @@ Simulation build() {
   SimulationSettings s;
   s.dt = choose_time_step(0.0, 0.2, rayleigh_time_step(p, mt), "time step");
   s.sort_interval = 200;
-  s.contact.rolling = RollingModel::epsd;
+  s.contact.rolling = rolling;
   Simulation sim(std::move(p), std::move(mt), s);
   std::vector<std::array<Vec3, 3>> soup;
   for (int i = -5; i < 5; ++i)
@@ -79,9 +81,6 @@ std::string row(const Simulation& sim) {
 }  // namespace
 
 TEST(Checkpoint, SplitRunReproducesUnsplitRunExactly) {
-  const auto dir = std::filesystem::temp_directory_path() / ("gb_ckpt_" + std::to_string(::getpid()));
-  std::filesystem::create_directories(dir);
-  const std::string path = (dir / "run.ckpt").string();
   const int first = 40000, second = 20000, every = 500;
 
   Simulation whole = build();
@@ -93,10 +92,11 @@ TEST(Checkpoint, SplitRunReproducesUnsplitRunExactly) {
 
   Simulation part = build();
   part.run(first);
-  part.save_checkpoint(path);
-  EXPECT_FALSE(std::filesystem::exists(path + ".tmp")) << "checkpoint written via a temporary";
+  std::stringstream state(std::ios::in | std::ios::out | std::ios::binary);
+  part.save_state(state);
   Simulation restarted = build();
-  restarted.load_checkpoint(path);
+  restarted.load_state(state);
+  EXPECT_EQ(state.peek(), std::char_traits<char>::eof()) << "the whole state is read back";
   std::string continued;
   for (int k = 0; k < second / every; ++k) {
     restarted.run(every);
@@ -107,19 +107,51 @@ TEST(Checkpoint, SplitRunReproducesUnsplitRunExactly) {
   EXPECT_GT(whole.statistics().pair_contacts, 30u) << "the particles should have landed";
   EXPECT_EQ(std::count(reference.begin(), reference.end(), '\n'), second / every);
   EXPECT_EQ(continued, reference);
-  std::filesystem::remove_all(dir);
 }
 
-TEST(Checkpoint, MissingOrForeignFileIsRefused) {
+TEST(Checkpoint, TruncatedOrForeignStateIsRefused) {
   Simulation sim = build();
-  try {
-    sim.load_checkpoint("/nonexistent/run.ckpt");
-    ADD_FAILURE() << "missing checkpoint accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/run.ckpt"), std::string::npos);
+  sim.run(100);
+  std::stringstream full(std::ios::in | std::ios::out | std::ios::binary);
+  sim.save_state(full);
+  const std::string bytes = full.str();
+  for (std::size_t cut : {std::size_t{0}, std::size_t{5}, bytes.size() / 2, bytes.size() - 1}) {
+    Simulation other = build();
+    std::istringstream in(bytes.substr(0, cut), std::ios::binary);
+    EXPECT_THROW(other.load_state(in), InputError) << "cut at " << cut;
   }
-  const auto file = std::filesystem::temp_directory_path() / ("gb_bad_" + std::to_string(::getpid()));
-  { std::FILE* f = std::fopen(file.c_str(), "wb"); std::fputs("not a checkpoint", f); std::fclose(f); }
-  EXPECT_THROW(sim.load_checkpoint(file.string()), InputError);
-  std::filesystem::remove(file);
+  // Another time step: refused.
+  std::string other_dt = bytes;
+  double dt = 0;
+  std::memcpy(&dt, other_dt.data(), sizeof dt);
+  dt *= 0.5;
+  std::memcpy(other_dt.data(), &dt, sizeof dt);
+  Simulation other = build();
+  std::istringstream in(other_dt, std::ios::binary);
+  try {
+    other.load_state(in);
+    ADD_FAILURE() << "another time step accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("time step"), std::string::npos) << e.what();
+  }
+}
+
+// What a restart (or any output) does first must not touch the trajectory: a run whose
+// contact records are requested now and then (for VTK frames and measurements) follows the
+// run that never asks for them bit for bit.
+TEST(Checkpoint, ContactRecordsDoNotTouchTheTrajectory) {
+  for (RollingModel rolling : {RollingModel::epsd, RollingModel::none}) {
+    Simulation plain = build(rolling), recorded = build(rolling);
+    std::string a, b;
+    for (int k = 0; k < 60; ++k) {
+      plain.run(500);
+      recorded.run(499);
+      recorded.request_contact_records();
+      recorded.step();
+      a += row(plain);
+      b += row(recorded);
+    }
+    EXPECT_GT(recorded.contact_records().size(), 0u);
+    EXPECT_EQ(a, b) << (rolling == RollingModel::none ? "without" : "with") << " rolling resistance";
+  }
 }

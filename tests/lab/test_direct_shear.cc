@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <string>
 
@@ -13,6 +14,8 @@
 
 #include "lab/direct_shear.h"
 #include "dem/errors.h"
+#include "io/checkpoint.h"
+#include "io/output.h"
 #include "io/parameters.h"
 
 using namespace dem;
@@ -41,7 +44,7 @@ TEST(DirectShearSpecimen, LoadTakesTheNewBoundaryFriction) {
   a.box.friction = 0.1;
   DirectShear first(a);
   first.simulation().run(10);
-  first.simulation().save_checkpoint(path, first.state().serialise());
+  first.save_checkpoint(path);
   const int mp = first.simulation().materials().find("particle");
   const int mpl = first.simulation().materials().find("plate");
   const int mb = first.simulation().materials().find("box");
@@ -298,4 +301,135 @@ TEST(DirectShearFrameInput, BadStiffnessNamesTheParameter) {
   c = small_box();
   c.ring_lateral_stiffness = 1e6;
   EXPECT_EQ(message(c), "");
+}
+
+// The checkpoint archive (io/checkpoint.h): a byte flipped anywhere is refused with a
+// one-line message naming the file, and nothing crashes; another set-up or other parameters
+// are refused naming what differs.
+namespace {
+std::string read_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+void write_bytes(const std::string& path, const std::string& b) { std::ofstream(path, std::ios::binary) << b; }
+std::string load_error(const DirectShearConfig& c, const std::string& path) {
+  DirectShear t(c);
+  try {
+    t.load_checkpoint(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(CheckpointArchive, Crc32CheckValue) {
+  EXPECT_EQ(crc32("123456789", 9), 0xCBF43926u);
+  EXPECT_EQ(crc32("", 0), 0u);
+}
+
+TEST(CheckpointArchive, FlippedBytesAreRefusedWithOneLine) {
+  const std::string dir = (std::filesystem::temp_directory_path() / ("gb_flip_" + std::to_string(getpid()))).string();
+  std::filesystem::create_directories(dir);
+  const std::string good = dir + "/good.ckpt", bad = dir + "/bad.ckpt";
+  DirectShearConfig c = small_box();
+  {
+    DirectShear t(c);
+    t.simulation().run(200);
+    t.save_checkpoint(good);
+  }
+  EXPECT_FALSE(std::filesystem::exists(good + ".tmp"));
+  EXPECT_EQ(load_error(c, good), "");
+  const std::string bytes = read_bytes(good);
+  ASSERT_GT(bytes.size(), 1000u);
+  // 50 positions: every header field, the checksum and the payload spread evenly.
+  std::vector<std::size_t> at = {0, 3, 7, 8, 11, 12, 19, 20, 27, 28, 35, 36, 37, bytes.size() - 4, bytes.size() - 1};
+  while (at.size() < 50) at.push_back(40 + (at.size() - 15) * (bytes.size() - 48) / 35);
+  int refused = 0;
+  for (std::size_t k : at) {
+    std::string b = bytes;
+    b[k] = static_cast<char>(b[k] ^ 0x10);
+    write_bytes(bad, b);
+    const std::string e = load_error(c, bad);
+    EXPECT_NE(e, "") << "flipped byte " << k << " of " << bytes.size() << " was accepted";
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    EXPECT_NE(e.find(bad), std::string::npos) << e;
+    refused += !e.empty();
+  }
+  EXPECT_EQ(refused, 50);
+  // Truncated at several lengths, and an empty file.
+  for (std::size_t n : {std::size_t{0}, std::size_t{10}, std::size_t{40}, bytes.size() / 2, bytes.size() - 1}) {
+    write_bytes(bad, bytes.substr(0, n));
+    const std::string e = load_error(c, bad);
+    EXPECT_NE(e.find(bad), std::string::npos) << n << ": " << e;
+  }
+  // Other parameters (a restart must continue the same run) and a checkpoint of the old
+  // format are refused, saying so.
+  DirectShearConfig other = c;
+  other.shear_velocity *= 2.0;
+  EXPECT_NE(load_error(other, good).find("written with other parameters"), std::string::npos) << load_error(other, good);
+  write_bytes(bad, "GBDEMCK2" + bytes.substr(8));
+  EXPECT_NE(load_error(c, bad).find("older format"), std::string::npos) << load_error(c, bad);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(CheckpointArchive, OtherParticleCountIsRefused) {
+  const std::string path = (std::filesystem::temp_directory_path() / ("gb_n300_" + std::to_string(getpid()) + ".ckpt")).string();
+  DirectShearConfig c = small_box();
+  c.diameter = 14e-3;
+  c.height = 7e-3;
+  c.cloud_height_factor = 1.5;
+  c.n_particles = 300;
+  DirectShear(c).save_checkpoint(path);
+  c.n_particles = 320;
+  const std::string e = load_error(c, path);
+  EXPECT_NE(e.find("it holds 300 particles, this run's set-up 320"), std::string::npos) << e;
+  // Nor as a prepared specimen.
+  DirectShear t(c);
+  try {
+    t.load_specimen(path);
+    ADD_FAILURE() << "a 300-sphere specimen loaded into a 320-sphere set-up";
+  } catch (const InputError& e2) {
+    EXPECT_NE(std::string(e2.what()).find("300 particles"), std::string::npos) << e2.what();
+  }
+  std::filesystem::remove(path);
+}
+
+// Restart output: a table is cut back to the checkpoint's step (a partial last row and blank
+// lines dropped), a .pvd collection to its time; overwrite removes an earlier run's outputs.
+TEST(RestartOutput, CsvAndPvdAreCutBack) {
+  const std::string dir = (std::filesystem::temp_directory_path() / ("gb_cut_" + std::to_string(getpid()))).string();
+  std::filesystem::create_directories(dir);
+  const std::string csv = dir + "/t.csv";
+  write_bytes(csv, "step,x\n10,1\n\n20,2\n30,3\n40,4\n50,");
+  EXPECT_EQ(cut_csv_back(csv, 30), 3u);
+  EXPECT_EQ(read_bytes(csv), "step,x\n10,1\n20,2\n30,3\n");
+  write_bytes(csv, "step,x\n10,1\n20,2\n2");
+  EXPECT_EQ(cut_csv_back(csv, 100), 2u);
+  EXPECT_EQ(read_bytes(csv), "step,x\n10,1\n20,2\n");
+  EXPECT_EQ(cut_csv_back(dir + "/missing.csv", 5), 0u);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/missing.csv"));
+  const std::string pvd = dir + "/s.pvd";
+  write_bytes(pvd, "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\">\n  <Collection>\n"
+                   "    <DataSet timestep=\"0\" group=\"\" part=\"0\" file=\"vtk/a_0.vtu\"/>\n"
+                   "    <DataSet timestep=\"0.0050000000000000001\" group=\"\" part=\"1\" file=\"vtk/b_1.vtp\"/>\n"
+                   "    <DataSet timestep=\"0.010000000000000002\" group=\"\" part=\"0\" file=\"vtk/a_2.vtu\"/>\n"
+                   "  </Collection>\n</VTKFile>\n");
+  const auto kept = cut_pvd_back(pvd, 0.005);
+  ASSERT_EQ(kept.size(), 2u);
+  EXPECT_EQ(kept[1].file, "vtk/b_1.vtp");
+  EXPECT_EQ(kept[1].part, 1);
+  // overwrite = true: the earlier run's outputs go, other files stay.
+  std::filesystem::create_directories(dir + "/vtk");
+  write_bytes(dir + "/vtk/p_000001.vtu", "x");
+  write_bytes(dir + "/checkpoint.ckpt", "x");
+  write_bytes(dir + "/notes.md", "mine");
+  prepare_output_folder(dir, true);
+  EXPECT_FALSE(std::filesystem::exists(csv));
+  EXPECT_FALSE(std::filesystem::exists(pvd));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/vtk"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/checkpoint.ckpt"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/notes.md"));
+  EXPECT_THROW(prepare_output_folder(dir, false), InputError);
+  std::filesystem::remove_all(dir);
 }
