@@ -993,14 +993,18 @@ std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases,
 
 std::string detectability_markdown(const EnsembleLibrary& lib) {
   std::ostringstream o;
-  o << "| effect | prior | smallest detectable magnitude (2 replicate sd) | observable |\n|---|---|---|---|\n";
+  o << "| effect | prior | weakest at | detectable (2 replicate sd) | observable |\n|---|---|---|---|---|\n";
   for (std::size_t k = 0; k < lib.effects.size(); ++k) {
     const Effect* e = lib.effects[k];
     const Detectability& d = lib.detectability[k];
+    std::string where, obs;
+    if (d.below) where = "at or below " + e->format(e->from_unit(*d.below)), obs = d.observable_below;
+    if (d.above)
+      where += (where.empty() ? "" : "; ") + std::string("at or above ") + e->format(e->from_unit(*d.above)),
+          obs += (obs.empty() ? "" : "; ") + d.observable_above;
     o << "| " << e->name << " | " << e->format(e->prior_low) << " - " << e->format(e->prior_high) << " | "
-      << (d.u ? e->format(e->from_unit(*d.u)) + (d.weak_end == 0.0 ? " and above" : " and below")
-              : std::string("not detectable within the prior"))
-      << " | " << (d.u ? d.observable : "-") << " |\n";
+      << e->format(e->from_unit(d.weakest)) << " | " << (where.empty() ? "not within the prior" : where) << " | "
+      << (obs.empty() ? "-" : obs) << " |\n";
   }
   return o.str();
 }

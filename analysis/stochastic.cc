@@ -351,21 +351,28 @@ Detectability smallest_detectable(const EmulatorFn& emulator, const Eigen::Vecto
   const std::size_t m = std::max<std::size_t>(points, 2);
   std::vector<double> shift(m);
   std::vector<Eigen::Index> which(m);
+  auto at = [&](std::size_t j) { return static_cast<double>(j) / static_cast<double>(m - 1); };
   for (std::size_t j = 0; j < m; ++j) {
-    const Eigen::VectorXd z = (emulator(static_cast<double>(j) / static_cast<double>(m - 1)).mean - mu0).cwiseAbs().cwiseQuotient(sd);
+    const Eigen::VectorXd z = (emulator(at(j)).mean - mu0).cwiseAbs().cwiseQuotient(sd);
     shift[j] = z.maxCoeff(&which[j]);
   }
+  auto name = [&](std::size_t j) {
+    return which[j] < static_cast<Eigen::Index>(names.size()) ? names[static_cast<std::size_t>(which[j])]
+                                                               : std::to_string(which[j]);
+  };
   Detectability d;
-  d.weak_end = shift.front() <= shift.back() ? 0.0 : 1.0;
-  for (std::size_t s = 0; s < m; ++s) {
-    const std::size_t j = d.weak_end == 0.0 ? s : m - 1 - s;
+  const std::size_t w = static_cast<std::size_t>(std::min_element(shift.begin(), shift.end()) - shift.begin());
+  d.weakest = at(w);
+  for (std::size_t j = w; j-- > 0;)
     if (shift[j] >= k) {
-      d.u = static_cast<double>(j) / static_cast<double>(m - 1);
-      d.observable = which[j] < static_cast<Eigen::Index>(names.size()) ? names[static_cast<std::size_t>(which[j])]
-                                                                        : std::to_string(which[j]);
+      d.below = at(j), d.observable_below = name(j);
       break;
     }
-  }
+  for (std::size_t j = w + 1; j < m; ++j)
+    if (shift[j] >= k) {
+      d.above = at(j), d.observable_above = name(j);
+      break;
+    }
   return d;
 }
 

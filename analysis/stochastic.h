@@ -203,14 +203,15 @@ double attribution_statistic(const std::vector<EffectModel>& effects, const Eige
 // Detectability
 // ---------------------------------------------------------------------------------------------
 
-// The position u nearest the weak end of the prior at which some observable's emulated shift
-// from the baseline mean reaches k replicate sd: |mu_i(u) - baseline_i| >= k sd_i. The weak end
-// is the end of the prior where the largest whitened shift is smaller. nullopt when no u in
-// [0, 1] reaches it. Scanned on `points` grid points.
+// Where an effect becomes detectable: from the position of its smallest emulated shift (the
+// baseline's own value where the prior holds it, else the weak end of the prior), the nearest
+// positions below and above at which some observable's shift from the baseline mean reaches k
+// replicate sd, |mu_i(u) - baseline_i| >= k sd_i. Scanned on `points` grid points; a side
+// without such a position is nullopt.
 struct Detectability {
-  std::optional<double> u;  // smallest detectable position (on the unit scale)
-  double weak_end = 0.0;    // 0 or 1
-  std::string observable;   // index into the features, as a name if names are given
+  double weakest = 0.0;                  // u of the smallest largest-shift
+  std::optional<double> below, above;    // nearest detectable positions on either side
+  std::string observable_below, observable_above;  // which observable reaches k sd there
 };
 Detectability smallest_detectable(const EmulatorFn& emulator, const Eigen::VectorXd& baseline_mean,
                                   const Eigen::VectorXd& replicate_sd, double k = 2.0,

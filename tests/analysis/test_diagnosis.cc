@@ -272,8 +272,9 @@ TEST(DiagnosisEnsemble, AnalyticModelCaseListIsScoredOnDetectability) {
   EXPECT_EQ(lib.noise.ensemble, 20u);
   // Detectability of plate friction: the peak moves 10 m kPa against a seed sd of 0.3 kPa,
   // so 2 sd are reached at 0.06 above the baseline's own friction 0 (prior 0.05 - 0.5: at once).
-  ASSERT_TRUE(lib.detectability[1].u);
-  EXPECT_LT(*lib.detectability[1].u, 0.1);
+  EXPECT_EQ(lib.detectability[1].weakest, 0.0);
+  ASSERT_TRUE(lib.detectability[1].above);
+  EXPECT_LT(*lib.detectability[1].above, 0.1);
   const std::string d = temp_dir("ensemble");
   const std::string list = write(d, "cases.csv",
                                  "# effect, magnitude, replicate seeds, stresses, noise kPa, noise mm\n"

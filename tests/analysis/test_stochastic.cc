@@ -182,7 +182,8 @@ TEST(StochasticEmulator, RecoversAQuadraticMeanAndItsSdIsCalibrated) {
 TEST(StochasticEmulator, LackOfFitKeepsTheIntervalHonestWhenTheMeanIsNotQuadratic) {
   // A cubic mean 8 u^3 with sd 0.3 at 5 magnitudes x 6 seeds: the best quadratic misses the
   // design means by up to ~0.2 (about the sd of a 6-seed mean, 0.12, or more). Without the
-  // lack-of-fit term the 90 % interval covers the truth in ~70 % of the fits; with it, >= 85 %.
+  // lack-of-fit term the 90 % interval covers the truth in 44 % of the fits (measured); with
+  // it, >= 85 % is required (98 % measured: conservative).
   std::mt19937_64 g(19);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   std::normal_distribution<double> z(0.0, 1.0);
@@ -366,7 +367,7 @@ TEST(StochasticDecision, TheFourAnswersOnTheAnalyticLibrary) {
   std::mt19937_64 g(18);
   const Library L;
   std::vector<double> null;
-  for (int k = 0; k < 199; ++k) null.push_back(attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)));
+  for (int k = 0; k < 999; ++k) null.push_back(attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)));
   DecisionSettings s;
   s.no_effect_threshold = null_threshold(null, 0.05);
   // No effect: "no effect needed" or "not detectable", not an attribution, in 95 % of 200
@@ -410,19 +411,29 @@ TEST(StochasticDetectability, SmallestMagnitudeOfAQuadraticShift) {
   const VectorXd sd = VectorXd::Ones(2);
   const auto up = known([](double u) { VectorXd m(2); m << 10 * u * u, 0.5 * u; return m; }, MatrixXd::Zero(2, 2));
   const Detectability d = smallest_detectable(up, VectorXd::Zero(2), sd, 2.0, {"peak", "residual"});
-  ASSERT_TRUE(d.u);
-  EXPECT_NEAR(*d.u, std::sqrt(0.2), 0.003);
-  EXPECT_EQ(d.weak_end, 0.0);
-  EXPECT_EQ(d.observable, "peak");
-  // Strong at the low end of the prior (a soft spring): weak end 1.
+  EXPECT_EQ(d.weakest, 0.0);
+  EXPECT_FALSE(d.below);
+  ASSERT_TRUE(d.above);
+  EXPECT_NEAR(*d.above, std::sqrt(0.2), 0.003);
+  EXPECT_EQ(d.observable_above, "peak");
+  // Strong at the low end of the prior (a soft spring): detectable below 1 - sqrt(2 / c).
   const auto down = known([](double u) { VectorXd m(2); m << 10 * (1 - u) * (1 - u), 0; return m; }, MatrixXd::Zero(2, 2));
   const Detectability e = smallest_detectable(down, VectorXd::Zero(2), sd);
-  ASSERT_TRUE(e.u);
-  EXPECT_EQ(e.weak_end, 1.0);
-  EXPECT_NEAR(*e.u, 1 - std::sqrt(0.2), 0.003);
+  EXPECT_EQ(e.weakest, 1.0);
+  ASSERT_TRUE(e.below);
+  EXPECT_FALSE(e.above);
+  EXPECT_NEAR(*e.below, 1 - std::sqrt(0.2), 0.003);
+  // The baseline inside the prior (20 (u - 0.5)^2): detectable on both sides, sqrt(0.1) away.
+  const auto mid = known([](double u) { VectorXd m(2); m << 20 * (u - 0.5) * (u - 0.5), 0; return m; }, MatrixXd::Zero(2, 2));
+  const Detectability f = smallest_detectable(mid, VectorXd::Zero(2), sd);
+  EXPECT_NEAR(f.weakest, 0.5, 0.003);
+  ASSERT_TRUE(f.below && f.above);
+  EXPECT_NEAR(*f.below, 0.5 - std::sqrt(0.1), 0.003);
+  EXPECT_NEAR(*f.above, 0.5 + std::sqrt(0.1), 0.003);
   // Never 2 sd inside the prior.
   const auto weak = known([](double u) { VectorXd m(2); m << 1.5 * u, 0; return m; }, MatrixXd::Zero(2, 2));
-  EXPECT_FALSE(smallest_detectable(weak, VectorXd::Zero(2), sd).u);
+  const Detectability g = smallest_detectable(weak, VectorXd::Zero(2), sd);
+  EXPECT_FALSE(g.below || g.above);
 }
 
 }  // namespace
