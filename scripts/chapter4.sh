@@ -26,6 +26,7 @@
 # (default build); GB_CH4_FRIC0 / GB_CH4_FRIC10 replace the two .prm files (a small stand-in
 # for trying the script).
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+source "$GB_ROOT/scripts/stage.sh"
 factor=1
 jobs=1
 folder=""
@@ -75,43 +76,11 @@ end
   done
 fi
 
-# stage NAME BASE.prm [extra .prm text]: runs one stage unless FOLDER/NAME.done exists. With
-# GB_STAGE_QUIET=1 the output goes to the log only (stages running side by side).
-stage() {
-  local name=$1 base=$2 extra=${3:-}
-  [ -f "$folder/$name.done" ] && { echo "== $name: done earlier ($folder/$name.log)"; return 0; }
-  cat > "$folder/$name.prm" <<EOF
-include $base
-$material$extra
-subsection Output
-  set folder = $folder/$name
-end
-EOF
-  local args=("$folder/$name.prm")
-  if [ -f "$folder/$name/checkpoint.ckpt" ]; then
-    args+=(--restart)
-    echo "== $name: continuing from $folder/$name/checkpoint.ckpt (log: $folder/$name.log)"
-  else
-    rm -rf "${folder:?}/$name"
-    echo "== $name: starting (log: $folder/$name.log)"
-  fi
-  local rc
-  set +e
-  if [ "${GB_STAGE_QUIET:-0}" = 1 ]; then
-    "$ds" "${args[@]}" >> "$folder/$name.log" 2>&1
-    rc=$?
-  else
-    "$ds" "${args[@]}" 2>&1 | tee -a "$folder/$name.log"
-    rc=${PIPESTATUS[0]}
-  fi
-  set -e
-  if [ "$rc" -ne 0 ]; then
-    echo "chapter4.sh: stage $name stopped with exit status $rc; run the command again to continue" >&2
-    return "$rc"
-  fi
-  echo "== $name: finished ($(grep -m1 'analysis: peak' "$folder/$name.log" || echo "see $folder/$name.log"))"
-  touch "$folder/$name.done"
-}
+# stage NAME BASE.prm [extra .prm text]: one resumable run (scripts/stage.sh) with the
+# modulus scaling added.
+GB_STAGE_DS=$ds
+GB_STAGE_FOLDER=$folder
+stage() { gb_stage "$1" "$2" "$material${3:-}"; }
 
 # The preparation only: a shear displacement too short for the analysis ends the run right
 # after specimen.ckpt is written.

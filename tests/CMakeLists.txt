@@ -172,6 +172,18 @@ if(TARGET direct_shear)
                --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --modulus-factor 2 ch4_bad_out)
   gb_bad_input(chapter4_jobs "--jobs must be 1 or 2, got '3'"
                --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --jobs 3 ch4_bad_out)
+  # scripts/plate_study.sh checks its options before it installs, builds or writes anything,
+  # and resumes after an interruption (on a small stand-in base).
+  gb_bad_input(plate_study_unknown_plate "--plates: unknown plate type 'R2' \\(allowed: N, R1\\.5, R4\\.8, T1\\.5, T4\\.8, S, F\\)"
+               --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --plates N,R2 plate_bad_out)
+  gb_bad_input(plate_study_stress_list "--stresses: '100kPa' is not a normal stress in kPa"
+               --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --stresses 50,100kPa plate_bad_out)
+  gb_bad_input(plate_study_empty_stress "--stresses: '' is not a normal stress in kPa"
+               --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --stresses 50,,150 plate_bad_out)
+  add_test(NAME plate_study.resumes
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_plate_study_resume.sh ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/plate_study_resume)
+  set_tests_properties(plate_study.resumes PROPERTIES LABELS scenario TIMEOUT 900)
   gb_bad_input(ds_frame_too_stiff "Cap/frame stiffness = 1e.20 N/m .*the time step .* s must be below 2/omega"
                --no-folder ds_frame_too_stiff_out -- ${DS} ${GB_IN}/ds_frame_too_stiff.prm)
 

@@ -136,22 +136,10 @@ std::vector<SummaryRow> summary_rows(const analysis::CompressionSetup& s,
 int main(int argc, char** argv) {
   dealii::ParameterHandler prm;
   declare(prm);
-  std::string prm_file;
-  for (int a = 1; a < argc; ++a) {
-    const std::string arg = argv[a];
-    if (arg == "--print-parameters") {
-      dem::print_parameter_reference(prm, std::cout);
-      return 0;
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: characterize [file.prm] | --print-parameters\n";
-      return 0;
-    } else if (!arg.empty() && arg[0] == '-') {
-      std::cerr << "characterize: error: unknown option '" << arg << "'\n";
-      return 2;
-    } else {
-      prm_file = arg;
-    }
-  }
+  const scenarios::CommandLine cl = scenarios::parse_command_line(
+      argc, argv, "characterize", "characterize [file.prm] | --print-parameters", {}, prm);
+  if (cl.exit_now) return *cl.exit_now;
+  const std::string& prm_file = cl.prm_file;
   return scenarios::run_main("characterize", [&]() -> int {
     if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
     const std::string where = prm_file.empty() ? std::string("defaults") : prm_file;

@@ -1,11 +1,17 @@
 #pragma once
 // The one exception-to-exit-status mapping of the executables (dem::ExitStatus,
 // docs/user_guide.md): every main runs its body through run_main.
+#include <algorithm>
 #include <exception>
 #include <iostream>
+#include <optional>
+#include <set>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "dem/errors.h"
+#include "io/parameters.h"
 
 namespace scenarios {
 
@@ -28,6 +34,45 @@ int run_main(const char* program, Body&& body) {
     std::cerr << program << ": error: " << e.what() << std::endl;
     return dem::kExitFailure;
   }
+}
+
+// The command line shared by the scenarios: an optional .prm file and the flags a scenario
+// allows. --help prints `usage`, --print-parameters the parameter reference; both set
+// exit_now to success. An unknown option or a second file sets exit_now to kExitBadInput
+// after a one-line error.
+struct CommandLine {
+  std::string prm_file;
+  std::set<std::string> flags;
+  std::optional<int> exit_now;
+  bool has(const std::string& flag) const { return flags.count(flag) > 0; }
+};
+
+inline CommandLine parse_command_line(int argc, char** argv, const char* program, const std::string& usage,
+                                      const std::vector<std::string>& allowed_flags,
+                                      const dealii::ParameterHandler& prm) {
+  CommandLine cl;
+  for (int a = 1; a < argc && !cl.exit_now; ++a) {
+    const std::string arg = argv[a];
+    if (arg == "--print-parameters") {
+      dem::print_parameter_reference(prm, std::cout);
+      cl.exit_now = dem::kExitSuccess;
+    } else if (arg == "--help" || arg == "-h") {
+      std::cout << "usage: " << usage << "\n";
+      cl.exit_now = dem::kExitSuccess;
+    } else if (std::find(allowed_flags.begin(), allowed_flags.end(), arg) != allowed_flags.end()) {
+      cl.flags.insert(arg);
+    } else if (!arg.empty() && arg[0] == '-') {
+      std::cerr << program << ": error: unknown option '" << arg << "' (usage: " << usage << ")\n";
+      cl.exit_now = dem::kExitBadInput;
+    } else if (!cl.prm_file.empty()) {
+      std::cerr << program << ": error: a second parameter file '" << arg << "' after '" << cl.prm_file
+                << "' (usage: " << usage << ")\n";
+      cl.exit_now = dem::kExitBadInput;
+    } else {
+      cl.prm_file = arg;
+    }
+  }
+  return cl;
 }
 
 }  // namespace scenarios

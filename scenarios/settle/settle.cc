@@ -61,19 +61,10 @@ std::vector<double> parse_list(const std::string& s) {
 int main(int argc, char** argv) {
   dealii::ParameterHandler prm;
   declare(prm);
-  std::string prm_file;
-  for (int a = 1; a < argc; ++a) {
-    const std::string arg = argv[a];
-    if (arg == "--print-parameters") {
-      dem::print_parameter_reference(prm, std::cout);
-      return 0;
-    }
-    if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: settle [file.prm] | --print-parameters\n";
-      return 0;
-    }
-    prm_file = arg;
-  }
+  const scenarios::CommandLine cl =
+      scenarios::parse_command_line(argc, argv, "settle", "settle [file.prm] | --print-parameters", {}, prm);
+  if (cl.exit_now) return *cl.exit_now;
+  const std::string& prm_file = cl.prm_file;
   return scenarios::run_main("settle", [&]() -> int {
     if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
     dem::TimeParameters time;

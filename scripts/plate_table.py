@@ -1,0 +1,217 @@
+#!/usr/bin/env python3
+"""Summary of the boundary-plate study (scripts/plate_study.sh).
+
+Reads FOLDER/<plate>-<stress>-<D|L>-s<seed>/shear.csv of every finished run and writes a
+Markdown report: per cell (plate, stress) the peak shear stress with its scatter over seeds
+(mean, sample sd, n), the void ratio at the start of shearing, the dilation at the end, the lab
+row of Table 3.6 (dense) or 3.7 (loose) and where DEM lies against it (inside, above or below
+the lab range, and (DEM mean - lab mid) / combined scatter, where the combined scatter is
+sqrt(sd_DEM^2 + (half the lab range)^2)); per plate phi' from a Mohr-Coulomb line through
+the stresses of each seed (mean and sd over seeds); the plates ranked by peak in DEM and in
+the lab, with Spearman's rank correlation and its 5-95 % range from resampling the seeds.
+
+    plate_table.py FOLDER --density D|L --lab data/lab_tables.csv --out report.md [--plot png]
+"""
+import argparse
+import csv
+import math
+import os
+import re
+import sys
+
+import plot_common
+
+PROG = "plate_table.py"
+PLATES = ["N", "R1.5", "R4.8", "T1.5", "T4.8", "S", "F"]
+SMOOTHING_MM = 0.1  # moving-average width before the peak, as the curve features use
+RUN = re.compile(r"^(N|R1\.5|R4\.8|T1\.5|T4\.8|S|F)-([0-9.]+)-([DL])-s([0-9]+)$")
+BOOTSTRAP = 2000
+
+
+def fail(msg):
+    print(f"{PROG}: {msg}", file=sys.stderr)
+    sys.exit(2)
+
+
+def read_run(path):
+    """(peak kPa, void ratio at the start, final vertical mm, total dilation mm) of one run."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    need = ("shear_displacement_mm", "shear_stress_kPa", "vertical_displacement_mm", "void_ratio")
+    if not rows or any(k not in rows[0] for k in need):
+        fail(f"{path}: not a shear.csv with the columns {', '.join(need)}")
+    try:
+        x = [float(r["shear_displacement_mm"]) for r in rows]
+        tau = [float(r["shear_stress_kPa"]) for r in rows]
+        v = [float(r["vertical_displacement_mm"]) for r in rows]
+        e0 = float(rows[0]["void_ratio"])
+    except ValueError as err:
+        fail(f"{path}: {err}")
+    smooth = []
+    for xi in x:  # centred moving average of width SMOOTHING_MM, truncated at the ends
+        w = [t for xj, t in zip(x, tau) if abs(xj - xi) <= 0.5 * SMOOTHING_MM]
+        smooth.append(sum(w) / len(w))
+    return max(smooth), e0, v[-1], v[-1] - min(v)
+
+
+def mean_sd(values):
+    n = len(values)
+    m = sum(values) / n
+    sd = math.sqrt(sum((a - m) ** 2 for a in values) / (n - 1)) if n > 1 else float("nan")
+    return m, sd, n
+
+
+def fit_phi(sig, tau):
+    """Friction angle (deg) of the least-squares line tau = c + sigma tan(phi)."""
+    n = len(sig)
+    ms, mt = sum(sig) / n, sum(tau) / n
+    sxx = sum((s - ms) ** 2 for s in sig)
+    sxy = sum((s - ms) * (t - mt) for s, t in zip(sig, tau))
+    return math.degrees(math.atan(sxy / sxx))
+
+
+def ranks(values):
+    order = sorted(range(len(values)), key=lambda k: values[k])
+    r = [0.0] * len(values)
+    k = 0
+    while k < len(order):  # average ranks of ties
+        j = k
+        while j + 1 < len(order) and values[order[j + 1]] == values[order[k]]:
+            j += 1
+        for m in range(k, j + 1):
+            r[order[m]] = 0.5 * (k + j) + 1
+        k = j + 1
+    return r
+
+
+def spearman(a, b):
+    ra, rb = ranks(a), ranks(b)
+    ma, mb = sum(ra) / len(ra), sum(rb) / len(rb)
+    num = sum((x - ma) * (y - mb) for x, y in zip(ra, rb))
+    den = math.sqrt(sum((x - ma) ** 2 for x in ra) * sum((y - mb) ** 2 for y in rb))
+    return num / den if den > 0 else float("nan")
+
+
+def read_lab(path, density):
+    table = "3.6" if density == "D" else "3.7"
+    lab = {}
+    with open(path, newline="") as f:
+        for r in csv.DictReader(f):
+            if r["table"] == table and r["material"] == "ball_bearings":
+                lab[(r["boundary"], float(r["normal_stress_kPa"]))] = r
+    return lab
+
+
+def main():
+    ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    ap.add_argument("folder")
+    ap.add_argument("--density", choices=["D", "L"], required=True)
+    ap.add_argument("--lab", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--plot")
+    args = ap.parse_args()
+    if not os.path.isdir(args.folder):
+        fail(f"{args.folder}: no such folder")
+    runs = {}  # (plate, stress) -> {seed: (peak, e0, final, dilation)}
+    for name in sorted(os.listdir(args.folder)):
+        m = RUN.match(name)
+        if not m or m.group(3) != args.density or not os.path.exists(os.path.join(args.folder, name + ".done")):
+            continue
+        plate, stress, seed = m.group(1), float(m.group(2)), int(m.group(4))
+        runs.setdefault((plate, stress), {})[seed] = read_run(os.path.join(args.folder, name, "shear.csv"))
+    if not runs:
+        fail(f"{args.folder}: no finished run of density {args.density}")
+    lab = read_lab(args.lab, args.density)
+    plates = [p for p in PLATES if any(k[0] == p for k in runs)]
+    stresses = sorted({k[1] for k in runs})
+    out = [f"# Boundary-plate study ({'dense, Table 3.6' if args.density == 'D' else 'loose, Table 3.7'})", "",
+           f"Runs in `{args.folder}`. Peak: the largest shear stress after a {SMOOTHING_MM} mm moving average. "
+           "sd: sample standard deviation over the seeds (n runs). Lab: the range of the replicates; "
+           "z = (DEM mean - lab mid) / sqrt(sd_DEM^2 + (lab half-range)^2).", "",
+           "| plate | sigma_n (kPa) | n | e0 | peak (kPa) | lab peak (kPa) | DEM against lab | z | final vertical (mm) | dilation (mm) |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for p in plates:
+        for s in stresses:
+            cell = runs.get((p, s))
+            if not cell:
+                continue
+            vals = list(cell.values())
+            pk, pk_sd, n = mean_sd([v[0] for v in vals])
+            e0, e0_sd, _ = mean_sd([v[1] for v in vals])
+            fv, fv_sd, _ = mean_sd([v[2] for v in vals])
+            dil, dil_sd, _ = mean_sd([v[3] for v in vals])
+            row = lab.get((p, s))
+            if row:
+                lo, hi = float(row["peak_shear_stress_min_kPa"]), float(row["peak_shear_stress_max_kPa"])
+                half = 0.5 * (hi - lo)
+                comb = math.sqrt((pk_sd if n > 1 else 0.0) ** 2 + half ** 2)
+                z = (pk - 0.5 * (lo + hi)) / comb if comb > 0 else float("nan")
+                where = "inside" if lo <= pk <= hi else ("above" if pk > hi else "below")
+                lab_txt, z_txt = f"{lo:.1f}-{hi:.1f}", f"{z:+.2f}"
+            else:
+                lab_txt, where, z_txt = "no row", "-", "-"
+            out.append(f"| {p} | {s:g} | {n} | {e0:.3f} +- {e0_sd:.3f} | {pk:.2f} +- {pk_sd:.2f} | {lab_txt} | "
+                       f"{where} | {z_txt} | {fv:.3f} +- {fv_sd:.3f} | {dil:.3f} +- {dil_sd:.3f} |")
+    # phi' per plate from the seeds that ran every stress.
+    if len(stresses) >= 2:
+        out += ["", "| plate | phi' DEM (deg) | seeds | phi' lab (deg, average of Table 3.6/3.7) |", "|---|---|---|---|"]
+        for p in plates:
+            seeds = set.intersection(*[set(runs.get((p, s), {})) for s in stresses])
+            phis = [fit_phi(stresses, [runs[(p, s)][k][0] for s in stresses]) for k in sorted(seeds)]
+            labphi = [r["phi_average_deg"] for (b, _), r in lab.items() if b == p and r["phi_average_deg"]]
+            if phis:
+                m, sd, n = mean_sd(phis)
+                out.append(f"| {p} | {m:.1f} +- {sd:.1f} | {n} | {labphi[0] if labphi else '-'} |")
+    # Ranking at each stress against the lab's (plates with a lab row and a DEM cell).
+    out += ["", "| sigma_n (kPa) | plates | DEM ranking (low to high peak) | lab ranking | Spearman rho | 5-95 % (seed resampling) |",
+            "|---|---|---|---|---|---|"]
+    import random
+    rng = random.Random(2026)
+    for s in stresses:
+        ps = [p for p in plates if (p, s) in runs and (p, s) in lab]
+        if len(ps) < 3:
+            continue
+        labmid = [0.5 * (float(lab[(p, s)]["peak_shear_stress_min_kPa"]) + float(lab[(p, s)]["peak_shear_stress_max_kPa"])) for p in ps]
+        dem = [mean_sd([v[0] for v in runs[(p, s)].values()])[0] for p in ps]
+        rho = spearman(dem, labmid)
+        boot = []
+        for _ in range(BOOTSTRAP):
+            d = []
+            for p in ps:
+                v = [x[0] for x in runs[(p, s)].values()]
+                d.append(sum(rng.choice(v) for _ in v) / len(v))
+            boot.append(spearman(d, labmid))
+        boot = sorted(b for b in boot if not math.isnan(b))
+        lo = boot[int(0.05 * len(boot))] if boot else float("nan")
+        hi = boot[int(0.95 * len(boot)) - 1] if boot else float("nan")
+        order = lambda vals: ", ".join(p for _, p in sorted(zip(vals, ps)))
+        out.append(f"| {s:g} | {len(ps)} | {order(dem)} | {order(labmid)} | {rho:+.2f} | {lo:+.2f} to {hi:+.2f} |")
+    with open(args.out, "w") as f:
+        f.write("\n".join(out) + "\n")
+    print(f"wrote {args.out}")
+    if args.plot:
+        plt = plot_common.pyplot(PROG)
+        if plt is None:
+            return 1
+        fig, axes = plt.subplots(1, len(stresses), figsize=(4.2 * len(stresses), 3.8), squeeze=False)
+        for ax, s in zip(axes[0], stresses):
+            for k, p in enumerate(plates):
+                if (p, s) in lab:
+                    lo = float(lab[(p, s)]["peak_shear_stress_min_kPa"])
+                    hi = float(lab[(p, s)]["peak_shear_stress_max_kPa"])
+                    ax.fill_between([k - 0.3, k + 0.3], lo, hi, color="0.8", label="lab range" if k == 0 else None)
+                if (p, s) in runs:
+                    m, sd, n = mean_sd([v[0] for v in runs[(p, s)].values()])
+                    ax.errorbar(k, m, yerr=sd if n > 1 else None, fmt="o", color="C0", capsize=3,
+                                label="DEM (mean +- sd over seeds)" if k == 0 else None)
+            ax.set_xticks(range(len(plates)), plates)
+            ax.set_title(f"{s:g} kPa")
+            ax.set_ylabel("peak shear stress (kPa)")
+        axes[0][0].legend(fontsize=8)
+        fig.tight_layout()
+        return plot_common.save(fig, args.plot, PROG, 120)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# scripts/plate_study.sh resumes after an interruption: on a small stand-in base
+# (tests/inputs/plate_study_standin.prm, which stops its run once with a checkpoint, as
+# SIGTERM would), the first call stops with exit status 4 and leaves the checkpoint; the same
+# command again continues the run with --restart, finishes it and writes the report.
+# Usage: check_plate_study_resume.sh SOURCE_DIR DIRECT_SHEAR WORK_DIR
+set -uo pipefail
+src=$1 ds=$2 work=$3
+rm -rf "$work"
+run() {
+  GB_DIRECT_SHEAR=$ds GB_PLATE_BASE=$src/tests/inputs/plate_study_standin.prm \
+    bash "$src/scripts/plate_study.sh" --plates N --stresses 50 --seeds 1 "$work"
+}
+run > /dev/null 2>&1
+rc=$?
+[ "$rc" -eq 4 ] || { echo "first call: exit status $rc, expected 4 (stopped with a checkpoint)"; exit 1; }
+[ -f "$work/N-50-D-s1/checkpoint.ckpt" ] || { echo "first call left no checkpoint"; exit 1; }
+[ ! -f "$work/N-50-D-s1.done" ] || { echo "first call marked the run done"; exit 1; }
+out=$(run 2>&1) || { echo "$out"; echo "second call failed"; exit 1; }
+echo "$out" | grep -q "N-50-D-s1: continuing from" || { echo "$out"; echo "second call did not restart"; exit 1; }
+[ -f "$work/N-50-D-s1.done" ] || { echo "the run is not marked done"; exit 1; }
+grep -q '^| N | 50 | 1 |' "$work/plate_study.md" || { cat "$work/plate_study.md"; echo "no N-50 row in the report"; exit 1; }
+# A third call finds everything done and only rewrites the report.
+out=$(run 2>&1) || { echo "$out"; exit 1; }
+echo "$out" | grep -q "N-50-D-s1: done earlier" || { echo "$out"; echo "third call did not skip the run"; exit 1; }
+echo "check_plate_study_resume: stopped, continued, skipped; report $work/plate_study.md"
