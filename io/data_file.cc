@@ -257,7 +257,7 @@ DataFileContents read_data(LineReader& reader, const std::string& path, int mate
         atoms_section_line = line;
         section = Section::kAtoms;
         // The count is only a hint: a huge one must not allocate before any line is read.
-        const auto expected = static_cast<std::size_t>(std::min<std::int64_t>(n_atoms, 1 << 17));
+        const auto expected = static_cast<std::size_t>(std::min<std::int64_t>(n_atoms, 1 << 12));
         out.particles.reserve(expected);
         line_of_id.reserve(expected);
       } else if (text == "Velocities") {

@@ -12,9 +12,16 @@ GB_PACKAGES=(g++ make cmake ccache pkg-config zlib1g-dev
   libdeal.ii-dev petsc-dev libopenmpi-dev openmpi-bin
   libvtk9-dev libeigen3-dev libgtest-dev libgmsh-dev python3 python3-matplotlib)
 
+# The fuzz stage of scripts/test.sh: clang with libFuzzer and the sanitizer runtimes.
+GB_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
+
+# gb_install_missing [package...]: installs those of the packages (default GB_PACKAGES) that
+# are missing.
 gb_install_missing() {
   local missing=()
-  for p in "${GB_PACKAGES[@]}"; do
+  local wanted=("$@")
+  [ ${#wanted[@]} -eq 0 ] && wanted=("${GB_PACKAGES[@]}")
+  for p in "${wanted[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if [ ${#missing[@]} -gt 0 ]; then

@@ -1,6 +1,7 @@
 // libFuzzer target: the .prm reader (io/parameters.cc: include expansion, deal.II's
 // ParameterHandler, the error collapsing) and the list parser, on the entries the
-// executables declare most often (time, output, a material, number lists).
+// executables declare most often (time, a material, a number list; few entries, since
+// declaring them is most of the cost of an execution).
 #include <deal.II/base/parameter_handler.h>
 #include <deal.II/base/patterns.h>
 
@@ -12,7 +13,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string path = gb_fuzz::write_input("prm", ".prm", data, size);
   dealii::ParameterHandler prm;
   dem::TimeParameters::declare_parameters(prm);
-  dem::OutputParameters::declare_parameters(prm);
   dem::MaterialParameters::declare_parameters(prm, "particle",
                                               dem::Material{"particle", 54.6e9, 0.3, 7780, 0.6, 0.0963, 0.0});
   prm.enter_subsection("Shear");
@@ -22,8 +22,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     dem::read_parameter_file(prm, path);
     dem::TimeParameters time;
     time.parse_parameters(prm);
-    dem::OutputParameters out;
-    out.parse_parameters(prm);
     dem::MaterialParameters::parse_parameters(prm, "particle");
     prm.enter_subsection("Shear");
     const std::string list = prm.get("profiles at");

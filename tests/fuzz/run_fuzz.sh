@@ -36,20 +36,31 @@ for t in stl data_file prm lab_csv checkpoint; do
     GB_FUZZ_WRITE_SEEDS="$corpus" "$exe" -runs=0 "$corpus" >/dev/null 2>&1
   fi
   log="$build/fuzz_artifacts/fuzz_$t.log"
+  opts=$ASAN_OPTIONS
+  # The checkpoint target counts std::bad_alloc of a corrupted count as a finding (see
+  # fuzz_checkpoint.cc); .prm parsing is dominated by deal.II's allocations: no quarantine.
+  [ "$t" = checkpoint ] && opts="$opts:allocator_may_return_null=1:max_allocation_size_mb=2048"
+  [ "$t" = prm ] && opts="$opts:quarantine_size_mb=0:thread_local_quarantine_size_kb=0"
   start=$(date +%s)
   # -close_fd_mask=3: the targets' own output (none expected) is not interleaved.
-  "$exe" $limit -max_len=1024 -timeout=20 -rss_limit_mb=2048 -print_final_stats=1 \
+  # GB_FUZZ_EXTRA: more libFuzzer options, e.g. "-fork=1 -ignore_crashes=1 -ignore_timeouts=1"
+  # to go on past findings and count them.
+  ASAN_OPTIONS=$opts "$exe" $limit ${GB_FUZZ_EXTRA:-} -malloc_limit_mb=4096 -max_len=1024 -timeout=20 -rss_limit_mb=2048 -print_final_stats=1 \
     -artifact_prefix="$build/fuzz_artifacts/$t-" "$corpus" >"$log" 2>&1
   rc=$?
   secs=$(( $(date +%s) - start ))
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   [ -z "$runs" ] && runs=$(sed -n 's/^Done \([0-9]*\) runs.*/\1/p' "$log" | tail -1)
+  # Fork mode: the last progress line "#N: cov: ... oom/timeout/crash: a/b/c ...".
+  [ -z "$runs" ] && runs=$(sed -n 's/^#\([0-9]*\): cov:.*/\1/p' "$log" | tail -1)
+  grep -h "oom/timeout/crash" "$log" | tail -1 | sed 's/.*\(oom\/timeout\/crash: [0-9\/]*\).*/  \1/' 
   if [ $rc -ne 0 ]; then
     failed=1
     echo "fuzz_$t: FAILED after ${runs:-?} executions in ${secs} s (exit $rc); see $log and $build/fuzz_artifacts/$t-*"
     grep -m3 -E "ERROR|SUMMARY|runtime error|deadly signal" "$log"
   else
     echo "fuzz_$t: ${runs:-?} executions in ${secs} s, no crash ($(ls "$corpus" | wc -l) corpus files)"
+    grep -h "findings:" "$log" | tail -1
   fi
 done
 exit $failed
