@@ -70,6 +70,7 @@ double noise_floor(const std::string& f, const MeasurementNoise& n, const Featur
     return std::max(n.horizontal_mm, fs.smoothing_mm);
   if (f == "max_contraction" || f == "total_dilation") return n.vertical_mm;
   if (f == "max_dilation_rate") return std::sqrt(2.0) * n.vertical_mm / fs.dilation_window_mm;
+  if (is_tilt_feature(f)) return n.tilt_rad;
   return 0.0;
 }
 
@@ -119,6 +120,8 @@ std::string feature_unit(const std::string& f) {
   if (f == "initial_stiffness" || f == "softening_slope") return "kPa/mm";
   if (f == "peak" || f == "softening_drop" || f == "residual") return "kPa";
   if (f == "max_dilation_rate") return "-";
+  if (is_tilt_feature(f)) return "rad";
+  if (is_pc_feature(f)) return "baseline sd";
   if (f == "phi_peak") return "deg";
   return "mm";
 }
@@ -126,6 +129,51 @@ std::string feature_unit(const std::string& f) {
 bool is_vertical_feature(const std::string& f) {
   return f == "max_contraction" || f == "displacement_at_max_contraction" || f == "max_dilation_rate" ||
          f == "total_dilation";
+}
+
+const std::vector<std::string>& tilt_feature_names() {
+  static const std::vector<std::string> names{"tilt_at_peak", "final_tilt"};
+  return names;
+}
+
+bool is_tilt_feature(const std::string& f) { return f == "tilt_at_peak" || f == "final_tilt"; }
+
+bool is_pc_feature(const std::string& f) {
+  return f.size() > 2 && f.compare(0, 2, "pc") == 0 && f.find_first_not_of("0123456789", 2) == std::string::npos;
+}
+
+std::string pc_feature_name(std::size_t k) { return "pc" + std::to_string(k + 1); }
+
+std::vector<double> tilt_feature_values(const ShearCurve& c, const std::vector<double>& tilt, const FeatureSettings& s) {
+  const auto& x = c.displacement_mm;
+  if (tilt.size() != x.size() || x.size() < 3)
+    throw InputError("a tilt record of " + std::to_string(tilt.size()) + " samples for a curve of " +
+                     std::to_string(x.size()));
+  const auto tau = moving_average(x, c.shear_stress_kPa, s.smoothing_mm);
+  const auto th = moving_average(x, tilt, s.smoothing_mm);
+  const std::size_t ip = static_cast<std::size_t>(std::max_element(tau.begin(), tau.end()) - tau.begin());
+  std::vector<double> tail;
+  for (std::size_t i = 0; i < x.size(); ++i)
+    if (x[i] >= x.back() - s.residual_window_mm) tail.push_back(tilt[i]);
+  return {th[ip], mean_of(tail)};
+}
+
+std::vector<double> resampled_curve(const ShearCurve& c, double span, std::size_t points, double smoothing) {
+  const auto& x = c.displacement_mm;
+  if (x.size() < 2 || x.back() < span - 1e-9)
+    throw InputError("a curve ending at " + fmt(x.empty() ? 0.0 : x.back()) + " mm is shorter than the " + fmt(span) +
+                     " mm of the principal-component grid (the baseline ensemble's common span)");
+  if (c.vertical_mm.size() != x.size())
+    throw InputError("principal components of whole curves need the vertical displacement column");
+  const auto tau = moving_average(x, c.shear_stress_kPa, smoothing);
+  const auto v = moving_average(x, c.vertical_mm, smoothing);
+  std::vector<double> out(2 * points);
+  for (std::size_t g = 0; g < points; ++g) {
+    const double q = span * static_cast<double>(g + 1) / static_cast<double>(points);
+    out[g] = interpolate(x, tau, q);
+    out[points + g] = interpolate(x, v, q);
+  }
+  return out;
 }
 
 std::vector<double> moving_average(const std::vector<double>& x, const std::vector<double>& y, double w) {
@@ -205,17 +253,39 @@ std::vector<LabGroup> read_lab_groups(const std::vector<std::string>& files, con
         throw InputError(f + ": normal_stress_kPa averages " + fmt(m) + " kPa, but " + fmt(s) +
                          " kPa is declared for it (more than 5 % apart; replicates must share one normal stress)");
     }
+    std::vector<double> tilt;
+    for (const auto& h : head) {
+      const bool tilt_like = h.rfind("cap_tilt", 0) == 0 || h.rfind("tilt", 0) == 0;
+      // cap_tilt_x_rad and cap_tilt_y_rad are the simulation's own columns (a shear.csv read as
+      // lab data): not read, not refused.
+      if (tilt_like && h != kTiltColumn && h != "cap_tilt_x_rad" && h != "cap_tilt_y_rad")
+        throw InputError(f + ": column '" + h + "': a cap tilt is read from the column '" + kTiltColumn +
+                         "' only, in radians, positive when the cap's edge toward which the lower box moves goes down "
+                         "(docs/diagnosis.md); convert it and rename the column");
+    }
+    if (has(kTiltColumn)) {
+      tilt = read_shear_curve_csv(f, "shear_displacement_mm", kTiltColumn, "").shear_stress_kPa;
+      for (std::size_t i = 0; i < tilt.size(); ++i)
+        if (std::abs(tilt[i]) > kMaxTiltRad)
+          throw InputError(f + ": " + kTiltColumn + " = " + fmt(tilt[i], 6) + " at data row " + std::to_string(i + 1) +
+                           " is not a tilt in radians (|tilt| <= " + fmt(kMaxTiltRad) +
+                           " rad expected); if it was recorded in mrad divide by 1000, in degrees multiply by pi/180");
+    }
     auto g = std::find_if(groups.begin(), groups.end(),
                           [&](const LabGroup& x) { return std::abs(x.normal_stress_kPa - s) <= 1e-9 * s; });
     if (g == groups.end()) {
-      groups.push_back({s, {}, {}});
+      groups.push_back({s, {}, {}, {}});
       g = groups.end() - 1;
     }
     if (!g->curves.empty() && g->curves.front().vertical_mm.empty() != c.vertical_mm.empty())
       throw InputError(f + ": has " + (c.vertical_mm.empty() ? "no" : "a") +
                        " vertical_displacement_mm column, unlike its replicate " + g->files.front());
+    if (!g->curves.empty() && g->tilt_rad.front().empty() != tilt.empty())
+      throw InputError(f + ": has " + (tilt.empty() ? "no" : "a") + " " + kTiltColumn + " column, unlike its replicate " +
+                       g->files.front());
     g->files.push_back(f);
     g->curves.push_back(std::move(c));
+    g->tilt_rad.push_back(std::move(tilt));
   }
   return groups;
 }
@@ -230,24 +300,31 @@ std::vector<Target> targets_from_curves(const std::vector<LabGroup>& groups, con
   const auto& names = curve_feature_names();
   for (const LabGroup& g : groups) {
     std::vector<std::vector<double>> values;
+    const bool tilt = !g.tilt_rad.empty() && !g.tilt_rad.front().empty();
+    std::vector<std::string> all = names;
+    if (tilt) all.insert(all.end(), tilt_feature_names().begin(), tilt_feature_names().end());
     for (std::size_t k = 0; k < g.curves.size(); ++k) {
       try {
         values.push_back(curve_feature_values(g.curves[k], fs));
+        if (tilt) {
+          const auto t = tilt_feature_values(g.curves[k], g.tilt_rad[k], fs);
+          values.back().insert(values.back().end(), t.begin(), t.end());
+        }
       } catch (const InputError& e) {
         throw InputError(g.files[k] + ": " + e.what());
       }
     }
-    for (std::size_t f = 0; f < names.size(); ++f) {
+    for (std::size_t f = 0; f < all.size(); ++f) {
       std::vector<double> v;
       for (const auto& r : values)
         if (std::isfinite(r[f])) v.push_back(r[f]);
       if (v.size() != values.size()) continue;  // the lab lacks this feature
       Target t;
       t.normal_stress_kPa = g.normal_stress_kPa;
-      t.feature = names[f];
+      t.feature = all[f];
       t.mean = mean_of(v);
       t.n = v.size();
-      const double floor = noise_floor(names[f], noise, fs);
+      const double floor = noise_floor(all[f], noise, fs);
       if (v.size() >= noise.min_replicates) {
         const double sd = sample_sd(v);
         t.sd = std::max(sd, floor);
@@ -266,11 +343,13 @@ FeatureMap feature_map(const std::vector<std::pair<double, std::vector<double>>>
   FeatureMap m;
   const auto& names = curve_feature_names();
   std::vector<double> sig, peak;
+  std::vector<std::string> all = names;  // curve features, then tilt features where given
+  all.insert(all.end(), tilt_feature_names().begin(), tilt_feature_names().end());
   for (const auto& [s, v] : per_stress) {
-    for (std::size_t f = 0; f < names.size() && f < v.size(); ++f) {
+    for (std::size_t f = 0; f < all.size() && f < v.size(); ++f) {
       Target t;
       t.normal_stress_kPa = s;
-      t.feature = names[f];
+      t.feature = all[f];
       m[t.key()] = v[f];
     }
     if (v.size() > 1 && std::isfinite(v[1])) sig.push_back(s), peak.push_back(v[1]);

@@ -47,6 +47,39 @@ std::string feature_unit(const std::string& feature);
 // Whether a feature is read from the vertical displacement (needs that column).
 bool is_vertical_feature(const std::string& feature);
 
+// Cap tilt, an optional laboratory observable (docs/diagnosis.md, "Cap tilt"). The lab column is
+// kTiltColumn, in radians, the rotation of the cap in the shear plane (about the horizontal axis
+// normal to the shear direction), positive when the cap's edge on the side toward which the
+// lower box moves (relative to the upper box) goes down and the opposite edge rises; from two
+// gauges a distance L apart along the shear direction, (v_trailing - v_leading) / L with v
+// upward. It is the simulation's cap_tilt_y_rad (lab/direct_shear.cc: the lower ring moves
+// along +x, and a positive rotation about +y lowers the cap's +x edge).
+inline constexpr const char* kTiltColumn = "cap_tilt_rad";
+// Largest |tilt| accepted as radians: 0.2 rad (11.5 degrees) would tip a cap off any direct
+// shear specimen; larger values are mrad or degrees.
+constexpr double kMaxTiltRad = 0.2;
+// Tilt features (rad):
+//   tilt_at_peak  the (smoothed) tilt at the displacement of the stress peak
+//   final_tilt    mean tilt over the last residual window
+const std::vector<std::string>& tilt_feature_names();
+bool is_tilt_feature(const std::string& feature);
+// Tilt features of a curve with its tilt record (same samples), in the order of
+// tilt_feature_names(). Throws InputError when the lengths differ.
+std::vector<double> tilt_feature_values(const ShearCurve& curve, const std::vector<double>& tilt_rad,
+                                        const FeatureSettings& s);
+
+// Principal-component observables "pc1", "pc2", ...: whitened scores of the resampled curve
+// (analysis/stochastic.h, fit_curve_basis). Their unit is 1 (a baseline-seed sd).
+bool is_pc_feature(const std::string& feature);
+std::string pc_feature_name(std::size_t k);  // "pc1" for k = 0
+// Default number of components per normal stress, and the grid of the resampled curves.
+constexpr std::size_t kDefaultPrincipalComponents = 3;
+constexpr std::size_t kCurveGridPoints = 40;
+// The smoothed stress and vertical displacement of a curve at x_g = span g / points,
+// g = 1 .. points (stress values first, then vertical). Throws InputError when the curve ends
+// before span or has no vertical column.
+std::vector<double> resampled_curve(const ShearCurve& curve, double span_mm, std::size_t points, double smoothing_mm);
+
 // Features of one curve, in the order of curve_feature_names(). Vertical features are NaN when
 // the curve has no vertical column. Throws InputError when the curve is shorter than the
 // stiffness and residual windows or has fewer than 3 samples.
@@ -65,6 +98,7 @@ struct MeasurementNoise {
   double stress_kPa = 0.5;   // load cell, one standard deviation
   double vertical_mm = 0.005;  // displacement transducer
   double horizontal_mm = 0.01;  // resolution of displacement positions (peak location, ...)
+  double tilt_rad = 1e-4;      // cap tilt (two 0.005 mm gauges about 70 mm apart: sqrt(2) 0.005 / 70)
   std::size_t min_replicates = 3;  // fewer: the scatter is the stated noise alone
 };
 
@@ -78,10 +112,14 @@ struct LabGroup {
   double normal_stress_kPa = 0.0;
   std::vector<std::string> files;
   std::vector<ShearCurve> curves;
+  std::vector<std::vector<double>> tilt_rad;  // per curve: its cap_tilt_rad column (empty: none)
 };
 
 // Reads lab curves: columns shear_displacement_mm, shear_stress_kPa, vertical_displacement_mm
-// (the last optional) and optionally normal_stress_kPa. declared_kPa holds one normal stress
+// (the last optional), optionally normal_stress_kPa and optionally cap_tilt_rad (kTiltColumn).
+// A tilt column in other units or under another name (cap_tilt_mrad, cap_tilt_deg, tilt, ...)
+// is refused naming the one accepted; so is a value above kMaxTiltRad in magnitude (not
+// radians), and a tilt column in some replicates of a group but not others. declared_kPa holds one normal stress
 // for all files or one per file. A file's normal_stress_kPa column, where present, must agree
 // with its declared stress within 5 %. Files are grouped by declared stress (replicates).
 // Throws InputError naming the file and line for missing columns, non-numeric values or a
@@ -120,8 +158,9 @@ struct DirectionalFinding {
 // The simulated values for a set of targets, keyed by Target::key().
 using FeatureMap = std::map<std::string, double>;
 
-// Builds a FeatureMap from per-stress curve features (and phi' from the peaks by a
-// Mohr-Coulomb fit through the origin when there are two or more stresses).
+// Builds a FeatureMap from per-stress curve features, followed by the tilt features where the
+// vectors are longer (and phi' from the peaks by a Mohr-Coulomb fit through the origin when
+// there are two or more stresses).
 FeatureMap feature_map(const std::vector<std::pair<double, std::vector<double>>>& per_stress);
 
 struct GapReport {

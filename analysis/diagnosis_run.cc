@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <random>
 #include <sstream>
@@ -202,7 +203,7 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
   return ok;
 }
 
-std::vector<std::optional<ShearCurve>> ProcessRunner::run(const std::vector<RunSpec>& runs) {
+std::vector<std::optional<SimCurve>> ProcessRunner::run(const std::vector<RunSpec>& runs) {
   // One job list: the shared specimens (the baseline prepared per seed and normal stress and
   // stopped at once) first, then the runs that prepare their own specimen (the longest, and
   // free to start at once), then the runs that shear a shared specimen once it exists.
@@ -231,11 +232,19 @@ std::vector<std::optional<ShearCurve>> ProcessRunner::run(const std::vector<RunS
       jobs.push_back({cache_key(text), text, "shear.csv", dep});
     }
   const auto ok = execute(jobs);
-  std::vector<std::optional<ShearCurve>> out(runs.size());
+  std::vector<std::optional<SimCurve>> out(runs.size());
   for (std::size_t k = 0; k < runs.size(); ++k) {
     if (!ok[job_of[k]]) continue;
     try {
-      out[k] = read_shear_curve_csv(cache_ + "/" + jobs[job_of[k]].hash + "/shear.csv");
+      const std::string f = cache_ + "/" + jobs[job_of[k]].hash + "/shear.csv";
+      SimCurve c = sim_curve(read_shear_curve_csv(f));
+      // The tilt in the shear plane: about y, the lower ring moving along +x (docs/diagnosis.md).
+      std::ifstream head(f);
+      std::string line;
+      std::getline(head, line);
+      if (line.find("cap_tilt_y_rad") != std::string::npos)
+        c.cap_tilt_rad = read_shear_curve_csv(f, "shear_displacement_mm", "cap_tilt_y_rad", "").shear_stress_kPa;
+      out[k] = std::move(c);
     } catch (const InputError& e) {
       log_ << "diagnose: " << e.what() << std::endl;
     }
@@ -266,7 +275,7 @@ RunSpec effect_run(const Effect* e, double m, double stress, std::uint64_t seed)
 }
 
 // Curves per stress of the runs [first, first + n), or nothing if one failed.
-std::optional<std::vector<std::pair<double, ShearCurve>>> gather(const std::vector<std::optional<ShearCurve>>& c,
+std::optional<std::vector<std::pair<double, ShearCurve>>> gather(const std::vector<std::optional<SimCurve>>& c,
                                                                   std::size_t first,
                                                                   const std::vector<double>& stresses) {
   std::vector<std::pair<double, ShearCurve>> out;
@@ -526,6 +535,9 @@ namespace {
 // Offset of the instrument-noise streams of the ensemble runs (apart from the blind cases').
 constexpr std::uint64_t kNoiseStream = 7000001;
 
+// Realised shrink counted as agreeing with the predicted one within this fraction (issue 13).
+constexpr double kShrinkTolerance = 0.15;
+
 // Binomial coefficient C(n, k) as a double (small arguments).
 double choose(std::size_t n, std::size_t k) {
   double c = 1;
@@ -533,28 +545,62 @@ double choose(std::size_t n, std::size_t k) {
   return c;
 }
 
-// A curve as an instrument records it: Gaussian load-cell and transducer noise added per sample.
-ShearCurve with_noise(ShearCurve c, const MeasurementNoise& noise, std::mt19937_64& rng) {
+// A curve as an instrument records it: Gaussian load-cell, transducer and tilt-gauge noise added
+// per sample.
+SimCurve with_noise(SimCurve c, const MeasurementNoise& noise, std::mt19937_64& rng) {
   std::normal_distribution<double> g(0.0, 1.0);
   for (auto& t : c.shear_stress_kPa) t += noise.stress_kPa * g(rng);
   for (auto& v : c.vertical_mm) v += noise.vertical_mm * g(rng);
+  for (auto& a : c.cap_tilt_rad) a += noise.tilt_rad * g(rng);
   return c;
 }
 
-// The observables of one seed across its stresses, in key order, from its curves with the
-// instrument noise added (so that extremum features carry the bias of a noisy record, as the
-// lab's do); rng_seed makes the noise of each run reproducible. nullopt if one is missing.
-std::optional<Eigen::VectorXd> feature_vector(const std::vector<std::optional<ShearCurve>>& curves, std::size_t first,
-                                              const std::vector<double>& stresses, const std::vector<std::string>& keys,
-                                              const FeatureSettings& feat, const MeasurementNoise& noise,
-                                              std::uint64_t rng_seed) {
-  auto c = gather(curves, first, stresses);
-  if (!c) return std::nullopt;
+using StressCurves = std::vector<std::pair<double, SimCurve>>;
+
+// The curves of the runs [first, first + stresses) with the instrument noise added (stream
+// rng_seed), or nothing if one failed.
+std::optional<StressCurves> noisy_curves(const std::vector<std::optional<SimCurve>>& curves, std::size_t first,
+                                         const std::vector<double>& stresses, const MeasurementNoise& noise,
+                                         std::uint64_t rng_seed) {
   std::mt19937_64 rng(rng_seed);
-  for (auto& sc : *c) sc.second = with_noise(sc.second, noise, rng);
+  StressCurves out;
+  for (std::size_t s = 0; s < stresses.size(); ++s) {
+    if (!curves[first + s]) return std::nullopt;
+    out.emplace_back(stresses[s], with_noise(*curves[first + s], noise, rng));
+  }
+  return out;
+}
+
+std::string key_of(double stress, const std::string& feature) {
+  Target t;
+  t.normal_stress_kPa = stress;
+  t.feature = feature;
+  return t.key();
+}
+
+// The observables `keys` of one seed's (noisy) curves: curve features, tilt features where the
+// curves carry a tilt, and the principal-component scores in the library's bases (if any).
+// nullopt if one is missing or a curve is unusable.
+std::optional<Eigen::VectorXd> observe(const StressCurves& c, const std::vector<std::string>& keys,
+                                       const FeatureSettings& feat, const std::vector<CurveBasis>& bases,
+                                       const std::vector<double>& span_mm) {
   FeatureMap m;
   try {
-    m = features_of(*c, feat);
+    std::vector<std::pair<double, std::vector<double>>> per;
+    for (const auto& [st, cv] : c) {
+      auto v = curve_feature_values(cv, feat);
+      if (!cv.cap_tilt_rad.empty()) {
+        const auto t = tilt_feature_values(cv, cv.cap_tilt_rad, feat);
+        v.insert(v.end(), t.begin(), t.end());
+      }
+      per.emplace_back(st, std::move(v));
+    }
+    m = feature_map(per);
+    for (std::size_t j = 0; j < bases.size() && j < c.size(); ++j) {
+      const auto r = resampled_curve(c[j].second, span_mm[j], kCurveGridPoints, feat.smoothing_mm);
+      const Eigen::VectorXd z = curve_scores(bases[j], Eigen::Map<const Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(r.size())));
+      for (Eigen::Index k = 0; k < z.size(); ++k) m[key_of(c[j].first, pc_feature_name(static_cast<std::size_t>(k)))] = z(k);
+    }
   } catch (const InputError&) {
     return std::nullopt;
   }
@@ -630,6 +676,10 @@ void check_ensemble_settings(const EnsembleSettings& e, const std::string& where
                      " noise seeds (the design points shear the noise model's first specimens)");
   if (e.replicates < 2)
     throw InputError(where + ": " + std::to_string(e.replicates) + " lab replicates; the ensemble method needs at least 2");
+  if (e.realise_seeds == 1 || e.realise_seeds > e.noise_seeds)
+    throw InputError(where + "/realise seeds = " + std::to_string(e.realise_seeds) +
+                     ": 0 (not realised) or 2 to the " + std::to_string(e.noise_seeds) +
+                     " noise seeds (the realised runs are paired with the noise model's specimens)");
   if (!(e.false_rate > 0 && e.false_rate < 1)) throw InputError(where + "/false attribution rate must lie in (0, 1)");
   const double sets = std::min(choose(e.heldout_seeds, e.replicates), static_cast<double>(e.max_null_sets));
   if (sets + 1 < 1.0 / e.false_rate)
@@ -639,10 +689,12 @@ void check_ensemble_settings(const EnsembleSettings& e, const std::string& where
                      std::to_string(static_cast<long>(std::ceil(1.0 / e.false_rate - 1.0 - 1e-9))));
 }
 
-std::vector<std::string> all_feature_keys(const std::vector<double>& stresses) {
+std::vector<std::string> all_feature_keys(const std::vector<double>& stresses, bool tilt) {
   std::vector<std::string> keys;
+  std::vector<std::string> names = curve_feature_names();
+  if (tilt) names.insert(names.end(), tilt_feature_names().begin(), tilt_feature_names().end());
   for (double s : stresses)
-    for (const auto& f : curve_feature_names()) {
+    for (const auto& f : names) {
       Target t;
       t.normal_stress_kPa = s;
       t.feature = f;
@@ -657,12 +709,11 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
                                        SimulationRunner& runner, std::ostream& log) {
   check_ensemble_settings(e, "Ensemble");
   EnsembleLibrary lib;
-  lib.keys = keys;
   lib.normal_stresses_kPa = stresses;
   lib.seeds = e.seeds;
-  const auto p = static_cast<Eigen::Index>(keys.size());
-  lib.floor.resize(p);
-  for (Eigen::Index k = 0; k < p; ++k) lib.floor(k) = noise_floor(feature_of_key(keys[static_cast<std::size_t>(k)]), noise, feat);
+  lib.features = feat;
+  lib.instrument = noise;
+  lib.first_seed = e.first_seed;
   std::vector<RunSpec> specs;
   const std::size_t base_seeds = e.noise_seeds + e.heldout_seeds;
   for (std::size_t s = 0; s < base_seeds; ++s)
@@ -677,31 +728,110 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
       << stresses.size() << " normal stress" << (stresses.size() > 1 ? "es" : "") << ")" << std::endl;
   const auto curves = runner.run(specs);
   lib.simulations = specs.size();
+  // The baseline seeds' curves as the instrument records them; the noise stream of a run is
+  // kNoiseStream + its index, so the realised shrink can repeat the noise of a seed.
+  std::vector<std::optional<StressCurves>> base(base_seeds);
+  for (std::size_t s = 0; s < base_seeds; ++s)
+    base[s] = noisy_curves(curves, s * stresses.size(), stresses, noise, kNoiseStream + s * stresses.size());
+  lib.keys = keys;
+  if (e.components > 0) {
+    // Principal components per stress from the noise seeds' resampled curves, on the span all of
+    // them reach; the columns' floors are the load-cell and transducer noise.
+    for (std::size_t j = 0; j < stresses.size(); ++j) {
+      double span = std::numeric_limits<double>::infinity();
+      for (std::size_t s = 0; s < e.noise_seeds; ++s)
+        if (base[s]) span = std::min(span, (*base[s])[j].second.displacement_mm.back());
+      std::vector<Eigen::VectorXd> rows;
+      for (std::size_t s = 0; s < e.noise_seeds; ++s) {
+        if (!base[s]) continue;
+        try {
+          const auto r = resampled_curve((*base[s])[j].second, span, kCurveGridPoints, feat.smoothing_mm);
+          rows.push_back(Eigen::Map<const Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(r.size())));
+        } catch (const InputError& err) {
+          log << "diagnose: principal components at " << fmt(stresses[j]) << " kPa: " << err.what() << std::endl;
+        }
+      }
+      Eigen::VectorXd floor(static_cast<Eigen::Index>(2 * kCurveGridPoints));
+      floor.head(kCurveGridPoints).setConstant(noise.stress_kPa);
+      floor.tail(kCurveGridPoints).setConstant(noise.vertical_mm);
+      lib.bases.push_back(fit_curve_basis(stack(rows, floor.size()), e.components, floor));
+      lib.span_mm.push_back(span);
+      for (std::size_t k = 0; k < e.components; ++k) lib.keys.push_back(key_of(stresses[j], pc_feature_name(k)));
+    }
+  }
+  const auto p = static_cast<Eigen::Index>(lib.keys.size());
+  lib.floor.resize(p);
+  for (Eigen::Index k = 0; k < p; ++k)
+    lib.floor(k) = noise_floor(feature_of_key(lib.keys[static_cast<std::size_t>(k)]), noise, feat);
   std::vector<Eigen::VectorXd> noise_rows, held_rows;
-  std::size_t at = 0;
-  for (std::size_t s = 0; s < base_seeds; ++s, at += stresses.size())
-    if (auto v = feature_vector(curves, at, stresses, keys, feat, noise, kNoiseStream + at)) (s < e.noise_seeds ? noise_rows : held_rows).push_back(*v);
+  for (std::size_t s = 0; s < base_seeds; ++s) {
+    if (!base[s]) continue;
+    if (auto v = observe(*base[s], lib.keys, feat, lib.bases, lib.span_mm)) {
+      if (s < e.noise_seeds) lib.noise_row_seed.push_back(s);
+      (s < e.noise_seeds ? noise_rows : held_rows).push_back(*v);
+    }
+  }
   lib.noise = fit_noise_model(stack(noise_rows, p), lib.floor, kMinNoiseEnsemble,
                               "the noise model (" + std::to_string(noise_rows.size()) + " of " +
                                   std::to_string(e.noise_seeds) + " baseline seeds ran)");
+  lib.noise_rows = stack(noise_rows, p);
   lib.heldout = stack(held_rows, p);
+  std::size_t at = base_seeds * stresses.size();
   for (const Effect& ef : effects) {
     std::vector<double> u;
     std::vector<Eigen::VectorXd> rows;
     for (std::size_t j = 0; j < e.magnitudes; ++j)
-      for (std::size_t s = 0; s < e.seeds; ++s, at += stresses.size())
-        if (auto v = feature_vector(curves, at, stresses, keys, feat, noise, kNoiseStream + at)) {
+      for (std::size_t s = 0; s < e.seeds; ++s, at += stresses.size()) {
+        const auto c = noisy_curves(curves, at, stresses, noise, kNoiseStream + at);
+        if (!c) continue;
+        if (auto v = observe(*c, lib.keys, feat, lib.bases, lib.span_mm)) {
           u.push_back(double(j) / double(e.magnitudes - 1));
           rows.push_back(*v);
         }
+      }
     lib.effects.push_back(&ef);
     lib.emulators.emplace_back(u, stack(rows, p), lib.floor, "the emulator of " + ef.name);
   }
   std::vector<Eigen::Index> all(static_cast<std::size_t>(p));
   for (Eigen::Index k = 0; k < p; ++k) all[static_cast<std::size_t>(k)] = k;
   const auto mods = models(lib, all);
-  for (const auto& m : mods) lib.detectability.push_back(smallest_detectable(m.emulator, lib.noise.mean, lib.noise.sd(), 2.0, keys));
+  for (const auto& m : mods)
+    lib.detectability.push_back(smallest_detectable(m.emulator, lib.noise.mean, lib.noise.sd(), 2.0, lib.keys));
   return lib;
+}
+
+std::vector<Target> pc_targets(const EnsembleLibrary& lib, const std::vector<LabGroup>& groups) {
+  std::vector<Target> out;
+  if (lib.bases.empty()) return out;
+  for (const LabGroup& g : groups) {
+    const auto it = std::find_if(lib.normal_stresses_kPa.begin(), lib.normal_stresses_kPa.end(),
+                                 [&](double x) { return std::abs(x - g.normal_stress_kPa) <= 1e-9 * x; });
+    if (it == lib.normal_stresses_kPa.end())
+      throw InputError("lab curves at " + fmt(g.normal_stress_kPa) + " kPa: the ensemble is not built at that stress");
+    const std::size_t j = static_cast<std::size_t>(it - lib.normal_stresses_kPa.begin());
+    const CurveBasis& b = lib.bases[j];
+    Eigen::MatrixXd Z(static_cast<Eigen::Index>(g.curves.size()), b.variances.size());
+    for (std::size_t r = 0; r < g.curves.size(); ++r) {
+      try {
+        const auto x = resampled_curve(g.curves[r], lib.span_mm[j], kCurveGridPoints, lib.features.smoothing_mm);
+        Z.row(static_cast<Eigen::Index>(r)) =
+            curve_scores(b, Eigen::Map<const Eigen::VectorXd>(x.data(), static_cast<Eigen::Index>(x.size()))).transpose();
+      } catch (const InputError& e) {
+        throw InputError(g.files[r] + ": " + e.what());
+      }
+    }
+    for (Eigen::Index k = 0; k < Z.cols(); ++k) {
+      Target t;
+      t.normal_stress_kPa = g.normal_stress_kPa;
+      t.feature = pc_feature_name(static_cast<std::size_t>(k));
+      t.n = g.curves.size();
+      t.mean = Z.col(k).mean();
+      t.sd = t.n > 1 ? std::sqrt((Z.col(k).array() - t.mean).square().sum() / static_cast<double>(t.n - 1)) : 1.0;
+      t.scatter_source = "replicates";
+      out.push_back(t);
+    }
+  }
+  return out;
 }
 
 EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vector<Target>& targets,
@@ -729,6 +859,53 @@ EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vecto
   out.decision = decide(models(lib, idx), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
                         {out.y, sigma / static_cast<double>(n)}, ds);
   return out;
+}
+
+std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const EnsembleDiagnosis& d,
+                                               const std::vector<Target>& targets, const EnsembleSettings& e,
+                                               SimulationRunner& runner, std::ostream& log) {
+  const Answer a = d.decision.answer;
+  if (e.realise_seeds == 0 || (a != Answer::one_effect && a != Answer::set) || d.decision.set.empty()) return std::nullopt;
+  const std::string& best = d.decision.set.front();
+  const auto fit = std::find_if(d.decision.fits.begin(), d.decision.fits.end(), [&](const EffectFit& f) { return f.effect == best; });
+  const auto which = std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == best; });
+  if (fit == d.decision.fits.end() || which == lib.effects.end()) return std::nullopt;
+  const std::size_t k = static_cast<std::size_t>(which - lib.effects.begin());
+  const Effect* ef = *which;
+  const double m = ef->from_unit(fit->u_map);
+  // The first realise_seeds noise seeds that ran: their baseline rows are the pairs.
+  const std::size_t S = std::min(e.realise_seeds, lib.noise_row_seed.size());
+  const auto& st = lib.normal_stresses_kPa;
+  std::vector<RunSpec> specs;
+  for (std::size_t r = 0; r < S; ++r)
+    for (double x : st) specs.push_back(effect_run(ef, m, x, lib.first_seed + lib.noise_row_seed[r]));
+  log << "diagnose: realised shrink: " << best << " at " << ef->format(m) << " on " << S << " seeds x " << st.size()
+      << " normal stress" << (st.size() > 1 ? "es" : "") << std::endl;
+  const auto curves = runner.run(specs);
+  std::vector<std::string> keys;
+  for (const auto& t : targets) keys.push_back(t.key());
+  const auto idx = key_indices(lib, keys);
+  std::vector<Eigen::VectorXd> base_rows, eff_rows;
+  for (std::size_t r = 0; r < S; ++r) {
+    // The instrument noise of the paired baseline run (common random numbers).
+    const std::size_t s = lib.noise_row_seed[r];
+    const auto c = noisy_curves(curves, r * st.size(), st, lib.instrument, kNoiseStream + s * st.size());
+    if (!c) continue;
+    const auto v = observe(*c, lib.keys, lib.features, lib.bases, lib.span_mm);
+    if (!v) continue;
+    eff_rows.push_back((*v)(idx));
+    base_rows.push_back(lib.noise_rows.row(static_cast<Eigen::Index>(r)).transpose()(idx));
+  }
+  if (eff_rows.size() < 2) {
+    log << "diagnose: realised shrink: fewer than 2 of the " << S << " seeds ran; not realised" << std::endl;
+    return std::nullopt;
+  }
+  const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
+  const EmulatorPrediction full = lib.emulators[k].predict(fit->u_map);
+  const EmulatorPrediction pred{full.mean(idx), full.covariance(idx, idx)};
+  const auto p = static_cast<Eigen::Index>(idx.size());
+  return shrink_estimate(d.y, sigma.diagonal().cwiseSqrt(), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
+                         pred, stack(base_rows, p), stack(eff_rows, p));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -862,7 +1039,7 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
   std::size_t at = 0;
   std::ofstream csvf(folder + "/blind_cases.csv");
   csvf << "case,hidden,magnitude,stresses_kPa,replicates,detectable,largest_shift_replicate_sd,answer,named,best,"
-          "interval_low,interval_high,right\n";
+          "interval_low,interval_high,right,predicted_shrink_sd,predicted_shrink_se,realised_shrink_sd,realised_shrink_se\n";
   for (std::size_t i = 0; i < cases.size(); ++i) {
     EnsembleBlindCase& c = cases[i];
     char name[32];
@@ -879,18 +1056,24 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
         if (!cv) continue;
         const std::string f = dir + "/lab_" + std::to_string(r + 1) + "_" + fmt(st, 4) + "kPa.csv";
         std::ofstream o(f);
-        o << "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,normal_stress_kPa\n";
-        for (std::size_t k = 0; k < cv->displacement_mm.size(); ++k)
+        const bool tilt = e.tilt && cv->cap_tilt_rad.size() == cv->displacement_mm.size();
+        o << "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,normal_stress_kPa"
+          << (tilt ? std::string(",") + kTiltColumn : std::string()) << "\n";
+        for (std::size_t k = 0; k < cv->displacement_mm.size(); ++k) {
           o << value_text(cv->displacement_mm[k]) << "," << value_text(cv->shear_stress_kPa[k] + c.truth.noise.stress_kPa * g(rng))
-            << "," << value_text(cv->vertical_mm[k] + c.truth.noise.vertical_mm * g(rng)) << "," << value_text(st) << "\n";
+            << "," << value_text(cv->vertical_mm[k] + c.truth.noise.vertical_mm * g(rng)) << "," << value_text(st);
+          if (tilt) o << "," << value_text(cv->cap_tilt_rad[k] + c.truth.noise.tilt_rad * g(rng));
+          o << "\n";
+        }
         files.push_back(f);
         declared.push_back(st);
       }
     // Detectability of the truth: the emulated, seed-averaged shift (pairs: the sum of the two
     // shifts) in replicate sd, over the observables the case provides.
     std::vector<std::string> keys;
-    for (double st : c.truth.stresses_kPa)
-      for (const auto& k : all_feature_keys({st})) keys.push_back(k);
+    for (const auto& k : lib.keys)
+      for (double st : c.truth.stresses_kPa)
+        if (k.size() > 7 && k.find(" @ " + fmt(st, 4) + " kPa") != std::string::npos) keys.push_back(k);
     const auto idx = key_indices(lib, keys);
     Eigen::VectorXd shift = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(idx.size()));
     for (std::size_t k = 0; k < c.truth.effects.size(); ++k) {
@@ -904,8 +1087,11 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
     c.detectable = c.shift_sd > 2.0;
     try {
       const auto groups = read_lab_groups(files, declared);
-      const auto targets = targets_from_curves(groups, feat, c.truth.noise);
+      auto targets = targets_from_curves(groups, feat, c.truth.noise);
+      const auto pcs = pc_targets(lib, groups);
+      targets.insert(targets.end(), pcs.begin(), pcs.end());
       const EnsembleDiagnosis d = diagnose_ensemble(lib, targets, e);
+      c.shrink = realise_ensemble(lib, d, targets, e, runner, log);
       c.answer = d.decision.answer;
       c.set = d.decision.set;
       c.best = d.decision.fits.empty() ? "" : d.decision.fits.front().effect;
@@ -946,6 +1132,10 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
         sc.covered += c.covered;
       }
     }
+    if (attributed && c.shrink && c.shrink->predicted > 2.0 * c.shrink->predicted_se) {
+      ++sc.shrink_checked;
+      sc.shrink_within += std::abs(c.shrink->realised - c.shrink->predicted) <= kShrinkTolerance * std::abs(c.shrink->predicted);
+    }
     std::string hidden, mags, st, setn;
     for (std::size_t k = 0; k < c.truth.effects.size(); ++k)
       hidden += (k ? "+" : "") + c.truth.effects[k], mags += (k ? "+" : "") + value_text(c.truth.magnitudes[k]);
@@ -954,7 +1144,13 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
     csvf << i + 1 << "," << (hidden.empty() ? "none" : hidden) << "," << mags << "," << st << ","
          << c.truth.replicate_seeds.size() << "," << c.detectable << "," << value_text(c.shift_sd) << ","
          << answer_name(c.answer) << "," << setn << "," << c.best << "," << value_text(c.u_low) << ","
-         << value_text(c.u_high) << "," << c.right << "\n";
+         << value_text(c.u_high) << "," << c.right;
+    if (c.shrink)
+      csvf << "," << value_text(c.shrink->predicted) << "," << value_text(c.shrink->predicted_se) << ","
+           << value_text(c.shrink->realised) << "," << value_text(c.shrink->realised_se);
+    else
+      csvf << ",,,,";
+    csvf << "\n";
     log << "blind: case " << i + 1 << "/" << cases.size() << ": hidden " << (hidden.empty() ? "none" : hidden) << " ("
         << (c.detectable ? "detectable" : "below detectability") << ", " << fmt(c.shift_sd) << " sd), answer "
         << answer_name(c.answer) << (setn.empty() ? "" : " [" + setn + "]") << std::endl;
@@ -965,7 +1161,7 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
 std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases, const EnsembleBlindScores& s) {
   std::ostringstream o;
   o << "| case | hidden | magnitude | stresses (kPa) | largest shift (replicate sd) | detectable | answer | named | "
-       "90 % interval (prior scale) | right |\n|---|---|---|---|---|---|---|---|---|---|\n";
+       "90 % interval (prior scale) | right | shrink predicted | shrink realised |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const auto& c = cases[i];
     std::string hidden, mags, st, setn;
@@ -977,7 +1173,9 @@ std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases,
       << " | " << fmt(c.shift_sd) << " | " << (c.truth.effects.empty() ? "-" : (c.detectable ? "yes" : "no")) << " | "
       << answer_name(c.answer) << " | " << (setn.empty() ? "-" : setn) << " | "
       << (c.truth.effects.size() == 1 ? fmt(c.u_low, 2) + " - " + fmt(c.u_high, 2) + " (true " + fmt(c.u_true, 2) + ")" : "-")
-      << " | " << (c.right ? "yes" : "no") << " |\n";
+      << " | " << (c.right ? "yes" : "no") << " | "
+      << (c.shrink ? fmt(c.shrink->predicted) + " +- " + fmt(c.shrink->predicted_se, 2) : std::string("-")) << " | "
+      << (c.shrink ? fmt(c.shrink->realised) + " +- " + fmt(c.shrink->realised_se, 2) : std::string("-")) << " |\n";
   }
   auto rate = [](std::size_t a, std::size_t b) { return std::to_string(a) + " / " + std::to_string(b); };
   o << "\ndetectable single-effect cases named (alone or in a collinear set): " << rate(s.detectable_right, s.detectable)
@@ -987,7 +1185,9 @@ std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases,
     << "pairs with both members in the top 2 by evidence: " << rate(s.pairs_right, s.pairs) << " (target >= 70 %)\n"
     << "false attributions on no-effect cases: " << rate(s.false_attributions, s.none) << " (target <= 5 %)\n"
     << "true magnitude inside the 90 % interval, cases naming the truth: " << rate(s.covered, s.intervals)
-    << " (target >= 80 %)\n";
+    << " (target >= 80 %)\n"
+    << "realised shrink within +-15 % of the predicted, attributions predicting more than 2 standard errors: "
+    << rate(s.shrink_within, s.shrink_checked) << " (target >= 80 %)\n";
   return o.str();
 }
 

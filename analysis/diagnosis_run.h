@@ -24,11 +24,18 @@ struct RunSpec {
   double normal_stress_kPa = 50.0;
 };
 
+// A simulated curve with the cap tilt in the shear plane, in the convention of the lab column
+// kTiltColumn (shear.csv's cap_tilt_y_rad; empty where the run did not record it).
+struct SimCurve : ShearCurve {
+  std::vector<double> cap_tilt_rad;
+};
+inline SimCurve sim_curve(ShearCurve c, std::vector<double> tilt = {}) { return SimCurve{std::move(c), std::move(tilt)}; }
+
 class SimulationRunner {
  public:
   virtual ~SimulationRunner() = default;
-  // The shear curves of the runs, in order; nullopt for a run that failed.
-  virtual std::vector<std::optional<ShearCurve>> run(const std::vector<RunSpec>& runs) = 0;
+  // The shear curves (with the cap tilt) of the runs, in order; nullopt for a run that failed.
+  virtual std::vector<std::optional<SimCurve>> run(const std::vector<RunSpec>& runs) = 0;
 };
 
 // Runs `executable run.prm` per simulation, up to `jobs` at a time, in cache_dir/<hash>/. A run
@@ -38,7 +45,7 @@ class ProcessRunner : public SimulationRunner {
  public:
   ProcessRunner(std::string executable, std::string baseline_prm, std::string cache_dir, int jobs,
                 std::ostream& progress);
-  std::vector<std::optional<ShearCurve>> run(const std::vector<RunSpec>& runs) override;
+  std::vector<std::optional<SimCurve>> run(const std::vector<RunSpec>& runs) override;
   // The .prm text of a run (without its output folder), as hashed.
   std::string parameter_text(const RunSpec& r, const std::string& specimen) const;
   // The cache key of a run's parameter text: a hash of it and of the baseline's text.
@@ -152,6 +159,9 @@ struct EnsembleSettings {
   double false_rate = 0.05;         // false-attribution rate the threshold is set for
   std::size_t max_null_sets = 2000;  // held-out replicate sets used for the threshold
   std::size_t replicates = 3;       // n of the lab data the threshold is set for
+  std::size_t components = kDefaultPrincipalComponents;  // principal components per stress (0: none)
+  std::size_t realise_seeds = 8;    // seeds of the realised shrink (0: not realised); at most noise_seeds
+  bool tilt = false;                // blind cases: the synthetic lab records the cap tilt
 };
 
 // Throws InputError (naming `where`, e.g. "run.prm: Ensemble") for settings the method refuses:
@@ -163,9 +173,18 @@ void check_ensemble_settings(const EnsembleSettings& e, const std::string& where
 // What the ensemble runs give, independent of the lab data: per observable (keys), the
 // baseline noise model, the held-out baseline seeds, and an emulator per effect.
 struct EnsembleLibrary {
-  std::vector<std::string> keys;  // observables, e.g. "peak @ 50 kPa"
+  std::vector<std::string> keys;  // observables, e.g. "peak @ 50 kPa", then "pc1 @ 50 kPa", ...
   std::vector<double> normal_stresses_kPa;
+  FeatureSettings features;
+  MeasurementNoise instrument;
+  std::uint64_t first_seed = 1;
+  // Principal components of the resampled stress and vertical curves, per stress (empty: none),
+  // fitted to the noise seeds; the grid spans span_mm (the shortest of those curves).
+  std::vector<CurveBasis> bases;
+  std::vector<double> span_mm;
   NoiseModel noise;
+  Eigen::MatrixXd noise_rows;              // rows: the noise seeds that ran
+  std::vector<std::size_t> noise_row_seed;  // seed offset s (seed first_seed + s) of each row
   Eigen::MatrixXd heldout;  // rows: held-out baseline seeds
   Eigen::VectorXd floor;    // instrument floor per observable
   std::vector<const Effect*> effects;
@@ -197,8 +216,23 @@ struct EnsembleDiagnosis {
 EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vector<Target>& targets,
                                     const EnsembleSettings& e);
 
-// The observables of all curve features at every stress (keys for a blind set).
-std::vector<std::string> all_feature_keys(const std::vector<double>& stresses);
+// The observables of all curve features (and the tilt features if tilt) at every stress (keys
+// for a blind set).
+std::vector<std::string> all_feature_keys(const std::vector<double>& stresses, bool tilt = false);
+
+// Principal-component targets of lab replicate groups in the library's bases ("pc1 @ 50 kPa",
+// ...: replicate mean and sd of the whitened scores). Empty when the library has no bases.
+// Throws InputError naming the file for a curve shorter than the grid or without a vertical
+// column, or a stress the library was not built at.
+std::vector<Target> pc_targets(const EnsembleLibrary& lib, const std::vector<LabGroup>& groups);
+
+// Realised shrink (issue 13, item 7): the best effect of an attribution (one effect or a set)
+// at its posterior mode, re-run on the first e.realise_seeds noise seeds at the library's
+// stresses, compared pairwise with those seeds' baseline runs (shrink_estimate). nullopt when
+// the answer attributes nothing, realise_seeds is 0 or fewer than 2 paired seeds ran.
+std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const EnsembleDiagnosis& d,
+                                               const std::vector<Target>& targets, const EnsembleSettings& e,
+                                               SimulationRunner& runner, std::ostream& log);
 
 // One case of a fixed blind case list: an effect (or two, "a+b"), magnitudes, replicate seeds,
 // stresses and noise.
@@ -237,6 +271,7 @@ struct EnsembleBlindCase {
   std::vector<std::string> top2;  // the two best by evidence
   double u_true = 0, u_low = 0, u_high = 0;  // of the best, unit scale (single effect cases)
   bool right = false, covered = false;
+  std::optional<ShrinkEstimate> shrink;  // realised shrink of an attribution (realise_seeds > 0)
   std::string text;
 };
 
@@ -246,6 +281,9 @@ struct EnsembleBlindScores {
   std::size_t pairs = 0, pairs_right = 0;                // both members in the top 2 by evidence
   std::size_t none = 0, false_attributions = 0;
   std::size_t intervals = 0, covered = 0;                // magnitude inside the 90 % interval
+  // Realised shrink within +-15 % of the predicted, over attributions whose predicted shrink
+  // exceeds twice its standard error (issue 13).
+  std::size_t shrink_checked = 0, shrink_within = 0;
 };
 
 // Runs every case's replicates (its effect at its magnitude on its own seeds, at its stresses),

@@ -376,4 +376,105 @@ Detectability smallest_detectable(const EmulatorFn& emulator, const Eigen::Vecto
   return d;
 }
 
+// ---------------------------------------------------------------------------------------------
+
+CurveBasis fit_curve_basis(const Eigen::MatrixXd& X, std::size_t k, const Eigen::VectorXd& floor) {
+  const Eigen::Index n = X.rows(), p = X.cols();
+  if (k == 0 || static_cast<Eigen::Index>(k) > std::min<Eigen::Index>(n - 1, p))
+    throw InputError(std::to_string(k) + " principal component(s) of " + std::to_string(n) + " curves of " +
+                     std::to_string(p) + " values: at most min(curves - 1, values) = " +
+                     std::to_string(std::max<Eigen::Index>(0, std::min<Eigen::Index>(n - 1, p))));
+  CurveBasis b;
+  b.mean = X.colwise().mean().transpose();
+  const Eigen::MatrixXd C = X.rowwise() - b.mean.transpose();
+  b.scale = (C.array().square().colwise().sum() / static_cast<double>(n - 1)).sqrt().transpose();
+  for (Eigen::Index j = 0; j < p; ++j) b.scale(j) = std::max(b.scale(j), floor.size() ? floor(j) : 0.0);
+  for (Eigen::Index j = 0; j < p; ++j)
+    if (!(b.scale(j) > 0)) b.scale(j) = 1.0;  // a column that never moves and has no floor: scores ignore it
+  const Eigen::MatrixXd Z = C * b.scale.cwiseInverse().asDiagonal();
+  // Sample covariance of the standardised curves, S = Z^T Z / (n - 1); its eigenvectors are the
+  // principal components (Jolliffe, Principal Component Analysis, 2002, sec. 1.1).
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(Z.transpose() * Z / static_cast<double>(n - 1));
+  const Eigen::Index K = static_cast<Eigen::Index>(k);
+  b.components.resize(p, K);
+  b.variances.resize(K);
+  for (Eigen::Index j = 0; j < K; ++j) {  // eigenvalues come in increasing order
+    b.components.col(j) = eig.eigenvectors().col(p - 1 - j);
+    b.variances(j) = eig.eigenvalues()(p - 1 - j);
+    if (!(b.variances(j) > 1e-12 * std::max(1.0, eig.eigenvalues()(p - 1))))
+      throw InputError("principal component " + std::to_string(j + 1) + " of the seed ensemble has no variance; ask for fewer");
+    // A sign convention: the largest-magnitude entry of each component is positive.
+    Eigen::Index at;
+    b.components.col(j).cwiseAbs().maxCoeff(&at);
+    if (b.components(at, j) < 0) b.components.col(j) *= -1.0;
+  }
+  const double total = eig.eigenvalues().sum();
+  b.explained = total > 0 ? b.variances.sum() / total : 0.0;
+  return b;
+}
+
+Eigen::VectorXd curve_scores(const CurveBasis& b, const Eigen::VectorXd& x) {
+  if (x.size() != b.mean.size())
+    throw InputError("a curve of " + std::to_string(x.size()) + " values against a basis of " + std::to_string(b.mean.size()));
+  const Eigen::VectorXd z = (x - b.mean).cwiseQuotient(b.scale);
+  // Whitened score: e_k^T z / sqrt(lambda_k), unit variance over the ensemble.
+  return (b.components.transpose() * z).cwiseQuotient(b.variances.cwiseSqrt());
+}
+
+// ---------------------------------------------------------------------------------------------
+
+double overall_gap(const Eigen::VectorXd& y, const Eigen::VectorXd& m, const Eigen::VectorXd& sd) {
+  // Root mean square of the gaps in replicate sd.
+  return std::sqrt((y - m).cwiseQuotient(sd).squaredNorm() / static_cast<double>(y.size()));
+}
+
+namespace {
+
+// Gradient of overall_gap with respect to m: -(y_i - m_i) / (sd_i^2 p G).
+Eigen::VectorXd gap_gradient(const Eigen::VectorXd& y, const Eigen::VectorXd& m, const Eigen::VectorXd& sd) {
+  const double G = overall_gap(y, m, sd);
+  if (!(G > 0)) return Eigen::VectorXd::Zero(y.size());
+  return -(y - m).cwiseQuotient(sd.cwiseAbs2()) / (static_cast<double>(y.size()) * G);
+}
+
+}  // namespace
+
+ShrinkEstimate shrink_estimate(const Eigen::VectorXd& y, const Eigen::VectorXd& sd, const Eigen::VectorXd& mu0,
+                               const Eigen::MatrixXd& c0, const EmulatorPrediction& pred, const Eigen::MatrixXd& base,
+                               const Eigen::MatrixXd& eff) {
+  const Eigen::Index S = base.rows();
+  if (S < 2 || eff.rows() != S || base.cols() != y.size() || eff.cols() != y.size())
+    throw InputError("a realised shrink needs at least 2 seeds run with and without the effect, got " +
+                     std::to_string(std::min(base.rows(), eff.rows())));
+  ShrinkEstimate r;
+  r.seeds = static_cast<std::size_t>(S);
+  r.before = overall_gap(y, mu0, sd);
+  r.predicted_after = overall_gap(y, pred.mean, sd);
+  r.predicted = r.before - r.predicted_after;
+  // Delta method: Var(G(mu0) - G(mu)) ~ g0^T C0 g0 + g1^T C1 g1 (independent estimates).
+  const Eigen::VectorXd g0 = gap_gradient(y, mu0, sd), g1 = gap_gradient(y, pred.mean, sd);
+  r.predicted_se = std::sqrt(std::max(0.0, g0.dot(c0 * g0) + g1.dot(pred.covariance * g1)));
+  const Eigen::MatrixXd D = eff - base;  // paired shifts of the S seeds
+  auto shrink_of = [&](const Eigen::VectorXd& shift) { return r.before - overall_gap(y, mu0 + shift, sd); };
+  const Eigen::VectorXd dbar = D.colwise().mean().transpose();
+  r.realised_after = overall_gap(y, mu0 + dbar, sd);
+  r.realised = r.before - r.realised_after;
+  // Jackknife: theta_(j) from the S - 1 seeds without seed j.
+  std::vector<double> theta(static_cast<std::size_t>(S));
+  double tbar = 0;
+  for (Eigen::Index j = 0; j < S; ++j) {
+    const Eigen::VectorXd dj = (dbar * static_cast<double>(S) - D.row(j).transpose()) / static_cast<double>(S - 1);
+    theta[static_cast<std::size_t>(j)] = shrink_of(dj);
+    tbar += theta[static_cast<std::size_t>(j)] / static_cast<double>(S);
+  }
+  double ss = 0;
+  for (double t : theta) ss += (t - tbar) * (t - tbar);
+  r.realised_se = std::sqrt(static_cast<double>(S - 1) / static_cast<double>(S) * ss);
+  // Jackknife bias correction, S theta - (S - 1) theta_(.) (Efron & Tibshirani 1993, eq. 10.8):
+  // the gap is convex in the mean, so the plain estimate of the shrink is biased low by O(1/S).
+  r.realised = static_cast<double>(S) * r.realised - static_cast<double>(S - 1) * tbar;
+  r.realised_after = r.before - r.realised;
+  return r;
+}
+
 }  // namespace analysis

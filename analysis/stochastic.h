@@ -217,4 +217,59 @@ Detectability smallest_detectable(const EmulatorFn& emulator, const Eigen::Vecto
                                   const Eigen::VectorXd& replicate_sd, double k = 2.0,
                                   const std::vector<std::string>& names = {}, std::size_t points = 401);
 
+// ---------------------------------------------------------------------------------------------
+// Whole-curve observables: principal components of resampled curves, whitened by the ensemble
+// ---------------------------------------------------------------------------------------------
+
+// Principal components of a seed ensemble of resampled curves (rows: seeds; columns: the curve
+// values on a common grid). Each column is standardised by its ensemble sd (floored at
+// `floor`, the instrument noise, so that a column that never moves does not blow up); the
+// components are the leading eigenvectors of the covariance of the standardised columns and
+// the scores are whitened: score_k = e_k^T z / sqrt(lambda_k), unit variance over the ensemble.
+struct CurveBasis {
+  Eigen::VectorXd mean, scale;  // per column: ensemble mean and standardising sd
+  Eigen::MatrixXd components;   // columns: unit eigenvectors e_k, largest lambda first
+  Eigen::VectorXd variances;    // lambda_k of the standardised ensemble
+  double explained = 0.0;       // sum of the kept lambda over the total
+};
+
+// Throws InputError when k exceeds the ensemble size - 1 or the number of columns, or when a
+// kept component has no variance.
+CurveBasis fit_curve_basis(const Eigen::MatrixXd& X, std::size_t k, const Eigen::VectorXd& floor);
+
+// Whitened scores of one curve x in a basis.
+Eigen::VectorXd curve_scores(const CurveBasis& b, const Eigen::VectorXd& x);
+
+// ---------------------------------------------------------------------------------------------
+// How far the gap shrinks: predicted by the emulator, realised on S seeds
+// ---------------------------------------------------------------------------------------------
+
+// Overall gap of a mean m from the lab data y: sqrt(mean_i ((y_i - m_i) / sd_i)^2), the root
+// mean square in replicate sd (the same measure as the grid method's overall discrepancy).
+double overall_gap(const Eigen::VectorXd& y, const Eigen::VectorXd& m, const Eigen::VectorXd& sd);
+
+struct ShrinkEstimate {
+  double before = 0.0;            // overall gap of the baseline ensemble mean
+  double predicted_after = 0.0;   // of the emulated mean at the calibrated magnitude
+  double predicted = 0.0;         // before - predicted_after
+  double predicted_se = 0.0;      // delta method over the baseline mean's and the emulator's covariance
+  double realised = 0.0;          // shrink of the realised mean (common-random-number and bias corrected)
+  double realised_after = 0.0;    // before - realised
+  double realised_se = 0.0;       // jackknife over the S paired seeds
+  std::size_t seeds = 0;          // S
+};
+
+// Predicted and realised shrink. baseline_mean and baseline_cov: the noise ensemble's mean and
+// the covariance of that mean; predicted: the emulator at the calibrated magnitude. The rows of
+// base_rows and effect_rows are the same S seeds without and with the effect (common random
+// numbers): the realised mean is baseline_mean + mean(effect_rows - base_rows), the seeds'
+// paired shift added to the full ensemble's mean (a control variate; Law, Simulation Modeling
+// and Analysis, sec. 11.2). The realised shrink is the jackknife's bias-corrected estimate
+// S theta - (S - 1) theta_(.) (Efron & Tibshirani 1993, eq. 10.8; the gap is convex in the mean),
+// its standard error the jackknife's, sqrt((S - 1) / S sum_j (theta_(j) - theta_(.))^2) (eq. 11.5).
+// Throws InputError with fewer than 2 paired seeds.
+ShrinkEstimate shrink_estimate(const Eigen::VectorXd& y, const Eigen::VectorXd& sd, const Eigen::VectorXd& baseline_mean,
+                               const Eigen::MatrixXd& baseline_cov, const EmulatorPrediction& predicted,
+                               const Eigen::MatrixXd& base_rows, const Eigen::MatrixXd& effect_rows);
+
 }  // namespace analysis

@@ -444,6 +444,11 @@ if(TARGET diagnose)
                --no-folder diag_bad_out -- ${DG} ${DGI}/small_ensemble.prm --blind)
   gb_bad_input(diag_ensemble_one_replicate "one_replicate\\.prm: Lab/curves: 1 replicate\\(s\\) at one normal stress. the ensemble method needs at least 2"
                --no-folder diag_bad_out -- ${DG} ${DGI}/one_replicate.prm)
+  # A lab cap-tilt column in mrad (values above 0.2 rad) or under another name (degrees).
+  gb_bad_input(diag_tilt_mrad "tilt_mrad\\.csv: cap_tilt_rad = 0\\.4 at data row 2 is not a tilt in radians \\(\\|tilt\\| <= 0\\.2 rad expected\\). if it was recorded in mrad divide by 1000, in degrees multiply by pi/180"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_mrad.prm)
+  gb_bad_input(diag_tilt_degrees "tilt_degrees\\.csv: column 'cap_tilt_deg': a cap tilt is read from the column 'cap_tilt_rad' only, in radians, positive when the cap's edge toward which the lower box moves goes down"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_degrees.prm)
   add_test(NAME bad_input.diag_exit_status_2
            COMMAND sh -c "'${DG}' '${DGI}/bad_case_effect.prm' --blind 2>/dev/null; test $? -eq 2"
            WORKING_DIRECTORY ${GB_TEST_WORK})

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 #include "analysis/diagnosis.h"
@@ -45,6 +46,11 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("magnitudes", "5", P::Integer(1, 1000), "Design magnitudes per effect, evenly spaced on its prior scale (at least 5).");
   prm.declare_entry("first seed", "1", P::Integer(0), "Particles/seed of the first noise seed.");
   prm.declare_entry("false attribution rate", "0.05", P::Double(0, 1), "Rate at which no-effect data are attributed to an effect (sets the threshold).");
+  prm.declare_entry("principal components", std::to_string(kDefaultPrincipalComponents), P::Integer(0, 100),
+                    "Whitened principal-component scores of the resampled stress and vertical curves per normal stress, beside the features (0: none).");
+  prm.declare_entry("realise seeds", "8", P::Integer(0, 100000),
+                    "Seeds on which an attributed effect is re-run at its calibrated magnitude for the realised shrink (0: not realised; at most the noise seeds).");
+  prm.declare_entry("cap tilt", "false", P::Bool(), "Blind cases: the synthetic lab records the cap tilt (cap_tilt_rad) and the tilt features are observables.");
   prm.leave_subsection();
   prm.enter_subsection("Lab");
   prm.declare_entry("curves", "", P::Anything(), "Comma-separated lab curve CSV files, one per replicate (relative to this file).");
@@ -65,6 +71,7 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("stress", "0.5", P::Double(0, 1e6), "Load-cell noise, one standard deviation (kPa).");
   prm.declare_entry("vertical", "0.005", P::Double(0, 1e3), "Vertical displacement transducer noise (mm).");
   prm.declare_entry("horizontal", "0.01", P::Double(0, 1e3), "Resolution of horizontal positions (mm).");
+  prm.declare_entry("tilt", "1e-4", P::Double(0, 0.2), "Cap tilt gauge noise, one standard deviation (rad).");
   prm.declare_entry("min replicates", "3", P::Integer(2, 1000), "Fewer replicates: the scatter is the stated noise.");
   prm.leave_subsection();
   prm.enter_subsection("Blind");
@@ -258,7 +265,8 @@ std::string unit_magnitude(const Effect& e, double u) { return e.format(e.from_u
 
 // Markdown report of an ensemble diagnosis.
 void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, const EnsembleDiagnosis& d,
-                     const std::vector<Target>& targets, const std::string& baseline) {
+                     const std::vector<Target>& targets, const std::string& baseline,
+                     const std::optional<ShrinkEstimate>& shrink) {
   const Decision& dc = d.decision;
   std::ofstream r(folder + "/report.md");
   r << "# Sim-to-real gap diagnosis (ensemble method)\n\nBaseline: `" << baseline << "`; " << lib.simulations
@@ -289,6 +297,21 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     r << "| " << targets[t].key() << " (" << feature_unit(targets[t].feature) << ") | " << f3(targets[t].mean, 4) << " | "
       << f3(lib.noise.mean(k), 4) << " | " << f3(sd) << " | " << f3((targets[t].mean - lib.noise.mean(k)) / sd) << " |\n";
   }
+  r << "\nObservables: the curve features; the cap-tilt features (rad, positive when the cap's edge toward which the "
+       "lower box moves goes down) where the lab gives " << kTiltColumn << "; pc1, pc2, ...: whitened principal-component "
+       "scores of the stress and vertical curves resampled on " << kCurveGridPoints << " points";
+  for (std::size_t j = 0; j < lib.span_mm.size(); ++j)
+    r << (j ? "," : " up to") << " " << f3(lib.span_mm[j]) << " mm at " << f3(lib.normal_stresses_kPa[j], 4) << " kPa ("
+      << f3(100 * lib.bases[j].explained, 3) << " % of the seed ensemble's variance)";
+  r << (lib.bases.empty() ? " (none used)" : "") << ".\n\n## How far the gap shrinks\n\n";
+  if (shrink)
+    r << "Overall gap (root mean square over the observables, replicate sd): " << f3(shrink->before)
+      << " before; predicted shrink " << f3(shrink->predicted) << " +- " << f3(shrink->predicted_se)
+      << " (emulator); realised shrink " << f3(shrink->realised) << " +- " << f3(shrink->realised_se) << " (" << shrink->seeds
+      << " seeds re-run with " << dc.set.front() << " at its mode, paired with the same baseline seeds; jackknife standard "
+      "error).\n";
+  else
+    r << "Not realised (no attribution, or Ensemble/realise seeds = 0).\n";
   r << "\n## Detectability at this specimen size\n\n" << detectability_markdown(lib);
 }
 
@@ -300,7 +323,7 @@ int run_ensemble_blind(const std::vector<BlindListCase>& truth, const DiagnosisS
   dem::prepare_output_folder(out, overwrite);
   ProcessRunner runner(exe, baseline, cache, jobs, std::cout);
   const EnsembleLibrary lib =
-      build_ensemble_library(all_feature_keys(stresses), stresses, setup.effects, setup.features, noise, es, runner, std::cout);
+      build_ensemble_library(all_feature_keys(stresses, es.tilt), stresses, setup.effects, setup.features, noise, es, runner, std::cout);
   std::vector<EnsembleBlindCase> cases;
   {
     std::ofstream h(out + "/hidden.csv");
@@ -391,6 +414,9 @@ int main(int argc, char** argv) {
     es.magnitudes = prm.get_integer("magnitudes");
     es.first_seed = prm.get_integer("first seed");
     es.false_rate = prm.get_double("false attribution rate");
+    es.components = prm.get_integer("principal components");
+    es.realise_seeds = prm.get_integer("realise seeds");
+    es.tilt = prm.get_bool("cap tilt");
     prm.leave_subsection();
     if (baseline.empty()) throw InputError(where + ": Diagnosis/baseline is empty; give the baseline direct_shear .prm");
     if (!fs::exists(baseline)) throw InputError(where + ": Diagnosis/baseline = '" + baseline + "': no such file");
@@ -407,6 +433,7 @@ int main(int argc, char** argv) {
     noise.stress_kPa = prm.get_double("stress");
     noise.vertical_mm = prm.get_double("vertical");
     noise.horizontal_mm = prm.get_double("horizontal");
+    noise.tilt_rad = prm.get_double("tilt");
     noise.min_replicates = prm.get_integer("min replicates");
     prm.leave_subsection();
     prm.enter_subsection("Output");
@@ -551,10 +578,16 @@ int main(int argc, char** argv) {
       ProcessRunner runner(exe, baseline, cache, jobs, std::cout);
       std::vector<std::string> keys;
       for (const auto& t : setup.targets) keys.push_back(t.key());
+      // Whole-curve components need the vertical column.
+      for (const auto& g : groups)
+        if (g.curves.front().vertical_mm.empty()) es.components = 0;
       const EnsembleLibrary lib =
           build_ensemble_library(keys, setup.normal_stresses_kPa, setup.effects, setup.features, noise, es, runner, std::cout);
+      const auto pcs = pc_targets(lib, groups);
+      setup.targets.insert(setup.targets.end(), pcs.begin(), pcs.end());
       const EnsembleDiagnosis d = diagnose_ensemble(lib, setup.targets, es);
-      ensemble_report(out, lib, d, setup.targets, baseline);
+      const auto shrink = realise_ensemble(lib, d, setup.targets, es, runner, std::cout);
+      ensemble_report(out, lib, d, setup.targets, baseline, shrink);
       std::cout << "\n" << d.decision.text << "\ndiagnose: report " << out << "/report.md (" << runner.runs_started()
                 << " simulations run, " << runner.runs_cached() << " cached)" << std::endl;
       return 0;

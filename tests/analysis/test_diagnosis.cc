@@ -190,21 +190,27 @@ TEST(DiagnosisCache, KeyIgnoresWhereCacheAndBaselineLie) {
 // and each seed shifts the specimen a little (a realisation).
 class AnalyticRunner : public SimulationRunner {
  public:
-  std::vector<std::optional<ShearCurve>> run(const std::vector<RunSpec>& runs) override {
-    std::vector<std::optional<ShearCurve>> out;
+  std::vector<std::optional<SimCurve>> run(const std::vector<RunSpec>& runs) override {
+    std::vector<std::optional<SimCurve>> out;
     for (const RunSpec& r : runs) {
       Shape s;
       std::mt19937_64 g(r.seed);
       std::normal_distribution<double> n(0.0, 1.0);
       s.P += 0.3 * n(g), s.k += 3 * n(g), s.c += 0.002 * n(g), s.r += 0.005 * n(g), s.R += 0.3 * n(g);
+      // Cap tilt growing linearly with the displacement to theta at the end (rad).
+      double theta = 0.002 + 0.0003 * n(g);
       for (const auto& [p, v] : r.settings) {
         const double m = std::stod(v);
         if (p == "Cap/tilt stiffness") s.r -= 0.1 * (1 - std::log10(m));  // 0.1 .. 10 -> r 0.2 .. 0.0
         if (p == "Material plate/friction") s.P += 10 * m, s.R += 10 * m;
         if (p == "Box/lateral") s.k /= (1 + 3 * m);
         if (p == "Preparation/friction") s.c += 0.1 * m, s.P -= 4 * m;
+        if (p == "Cap/eccentricity") theta += 0.002 * m;  // moves the tilt only
       }
-      out.push_back(shape_curve(s, 201));
+      ShearCurve c = shape_curve(s, 201);
+      std::vector<double> tilt;
+      for (double x : c.displacement_mm) tilt.push_back(theta * x / s.x_end);
+      out.push_back(sim_curve(std::move(c), std::move(tilt)));
     }
     return out;
   }
@@ -265,6 +271,7 @@ TEST(DiagnosisEnsemble, AnalyticModelCaseListIsScoredOnDetectability) {
   noise.stress_kPa = 0.1;
   noise.vertical_mm = 0.001;
   EnsembleSettings es;
+  es.components = 0;  // the ten features alone (whole-curve components: the next test)
   AnalyticRunner runner;
   std::ostringstream log;
   const EnsembleLibrary lib = build_ensemble_library(all_feature_keys({50}), {50}, effects, fs, noise, es, runner, log);
@@ -337,6 +344,139 @@ TEST(DiagnosisEnsemble, BadCaseListsAndSettingsNameFileLineAndCount) {
   } catch (const InputError& e) {
     EXPECT_STREQ(e.what(), "run.prm: Ensemble/noise seeds = 8: the noise model needs at least 20 baseline seeds per normal stress");
   }
+}
+
+// Cap tilt and whole-curve components as observables, and the realised shrink, on the analytic
+// model: "eccentric" moves only the cap tilt (0.002 rad per unit against a seed sd of
+// 0.0003 rad), so it is detectable when the lab records the tilt and not otherwise.
+TEST(DiagnosisEnsemble, CapTiltAndCurveComponentsAsObservablesWithTheRealisedShrink) {
+  const std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                                       make_effect("lateral", "Box/lateral", 0.1, 1.0, false),
+                                       make_effect("eccentric", "Cap/eccentricity", 0.0, 1.0, false)};
+  FeatureSettings fs;
+  fs.stiffness_window_mm = 0.1;
+  fs.residual_window_mm = 0.2;
+  fs.dilation_window_mm = 0.3;
+  fs.smoothing_mm = 0.02;
+  MeasurementNoise noise;
+  noise.stress_kPa = 0.1;
+  noise.vertical_mm = 0.001;
+  noise.tilt_rad = 1e-4;
+  const std::string d = temp_dir("ensemble_tilt");
+  const std::string list = write(d, "cases.csv",
+                                 "eccentric, 0.8, 401 402 403, 50, 0.1, 0.001\n"
+                                 "plate_friction, 0.4, 411 412 413, 50, 0.1, 0.001\n"
+                                 "none, -, 421 422 423, 50, 0.1, 0.001\n");
+  std::ostringstream log;
+  AnalyticRunner runner;
+  auto run = [&](bool tilt, const std::string& out) {
+    EnsembleSettings es;
+    es.tilt = tilt;
+    const EnsembleLibrary lib = build_ensemble_library(all_feature_keys({50}, tilt), {50}, effects, fs, noise, es, runner, log);
+    // 10 features (+ 2 tilt features) and 3 components at the one stress.
+    EXPECT_EQ(lib.keys.size(), (tilt ? 12u : 10u) + 3u);
+    EXPECT_EQ(lib.keys.back(), "pc3 @ 50 kPa");
+    EXPECT_GT(lib.bases.at(0).explained, 0.5);
+    std::vector<EnsembleBlindCase> cases;
+    for (const auto& c : read_blind_case_list(list, effects, {50})) cases.emplace_back(), cases.back().truth = c;
+    const EnsembleBlindScores s = run_blind_ensemble(cases, lib, effects, fs, es, runner, d + "/" + out, log);
+    return std::make_pair(cases, s);
+  };
+  const auto [with, sw] = run(true, "with_tilt");
+  const std::string tw = ensemble_blind_markdown(with, sw);
+  EXPECT_TRUE(with[0].detectable) << tw;
+  EXPECT_EQ(with[0].answer, Answer::one_effect) << tw;
+  EXPECT_EQ(with[0].set, std::vector<std::string>{"eccentric"}) << tw;
+  EXPECT_EQ(with[1].set, std::vector<std::string>{"plate_friction"}) << tw;
+  EXPECT_FALSE(with[2].answer == Answer::one_effect || with[2].answer == Answer::set) << tw;
+  // The synthetic lab files carry the tilt column.
+  std::ifstream lab(d + "/with_tilt/case_01/lab_1_50kPa.csv");
+  std::string head;
+  std::getline(lab, head);
+  EXPECT_NE(head.find(",cap_tilt_rad"), std::string::npos) << head;
+  // Realised shrink on 8 paired seeds for both attributions: within 3 combined standard errors
+  // of the predicted one, and a positive standard error.
+  for (int k = 0; k < 2; ++k) {
+    ASSERT_TRUE(with[k].shrink) << tw;
+    const ShrinkEstimate& r = *with[k].shrink;
+    EXPECT_EQ(r.seeds, 8u);
+    EXPECT_GT(r.realised_se, 0.0);
+    EXPECT_GT(r.predicted, 0.0);
+    EXPECT_LT(std::abs(r.realised - r.predicted), 3 * std::hypot(r.realised_se, r.predicted_se) + 0.15 * r.predicted)
+        << k << ": realised " << r.realised << " +- " << r.realised_se << ", predicted " << r.predicted << " +- "
+        << r.predicted_se;
+  }
+  EXPECT_FALSE(with[2].shrink);
+  // Without the tilt the eccentric case moves no observable by 2 replicate sd: not detectable,
+  // and not attributed.
+  const auto [without, so] = run(false, "without_tilt");
+  const std::string to = ensemble_blind_markdown(without, so);
+  EXPECT_FALSE(without[0].detectable) << to;
+  EXPECT_LT(without[0].shift_sd, 2.0) << to;
+  EXPECT_FALSE(without[0].answer == Answer::one_effect && without[0].set == std::vector<std::string>{"eccentric"}) << to;
+}
+
+TEST(DiagnosisLab, TiltColumnInOtherUnitsOrUnderAnotherNameIsRefused) {
+  const std::string d = temp_dir("tilt_lab");
+  auto curve = [&](const std::string& name, const std::string& col, double scale) {
+    std::ostringstream o;
+    o << "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm," << col << "\n";
+    for (int i = 0; i <= 20; ++i) o << 0.1 * i << "," << 10 + i << "," << 0.001 * i << "," << scale * 0.0001 * i << "\n";
+    return write(d, name, o.str());
+  };
+  auto error = [&](const std::vector<std::string>& files) {
+    try {
+      read_lab_groups(files, {50});
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  // 0.1 mrad per row up to 2 mrad: in radians, accepted, with its two tilt targets.
+  const std::string ok = curve("ok.csv", "cap_tilt_rad", 1.0);
+  const auto groups = read_lab_groups({ok, ok}, {50});
+  ASSERT_EQ(groups.at(0).tilt_rad.at(0).size(), 21u);
+  const auto t = targets_from_curves(groups, FeatureSettings{}, MeasurementNoise{});
+  const auto it = std::find_if(t.begin(), t.end(), [](const Target& x) { return x.feature == "final_tilt"; });
+  ASSERT_NE(it, t.end());
+  EXPECT_EQ(it->key(), "final_tilt @ 50 kPa");
+  EXPECT_NEAR(it->mean, 0.0015, 1e-12);  // mean over the last 1 mm of a ramp to 0.002 rad
+  EXPECT_EQ(feature_unit("final_tilt"), "rad");
+  // The same record in mrad (up to 2): refused as not radians, the row and the conversion named.
+  EXPECT_NE(error({curve("mrad.csv", "cap_tilt_rad", 1000.0)})
+                .find("mrad.csv: cap_tilt_rad = 0.3 at data row 4 is not a tilt in radians (|tilt| <= 0.2 rad expected); "
+                      "if it was recorded in mrad divide by 1000"),
+            std::string::npos)
+      << error({curve("mrad.csv", "cap_tilt_rad", 1000.0)});
+  EXPECT_NE(error({curve("deg.csv", "cap_tilt_deg", 57.3)}).find("deg.csv: column 'cap_tilt_deg': a cap tilt is read from the column 'cap_tilt_rad' only, in radians, positive when"),
+            std::string::npos);
+  EXPECT_NE(error({ok, write(d, "plain.csv", "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm\n0,0,0\n1,1,0\n2,2,0\n")})
+                .find("plain.csv: has no cap_tilt_rad column, unlike its replicate"),
+            std::string::npos);
+}
+
+// The process runner returns shear.csv's cap_tilt_y_rad (the tilt in the shear plane) as the
+// curve's cap_tilt_rad, not cap_tilt_x_rad. A stand-in executable writes the run's shear.csv.
+TEST(DiagnosisRunner, ReturnsTheTiltInTheShearPlaneFromShearCsv) {
+  const std::string d = temp_dir("runner_tilt");
+  const std::string exe = write(d, "fake_direct_shear.sh",
+                                "#!/bin/sh\n"
+                                "folder=$(grep 'set folder' \"$1\" | tail -n 1 | sed 's/.*= *//')\n"
+                                "mkdir -p \"$folder\"\n"
+                                ": > \"$folder/specimen.ckpt\"\n"
+                                "printf 'step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,"
+                                "cap_tilt_x_rad,cap_tilt_y_rad\\n1,0,0,0,0.5,0.001\\n2,1,10,0.01,0.5,0.002\\n"
+                                "3,2,12,0.02,0.5,0.003\\n' > \"$folder/shear.csv\"\n");
+  fs::permissions(exe, fs::perms::owner_all);
+  const std::string base = write(d, "base.prm", "subsection Box\n  set diameter = 0.02\nend\n");
+  std::ostringstream log;
+  ProcessRunner runner(exe, base, d + "/cache", 1, log);
+  RunSpec r;
+  const auto out = runner.run({r});
+  ASSERT_EQ(out.size(), 1u);
+  ASSERT_TRUE(out[0]) << log.str();
+  EXPECT_EQ(out[0]->shear_stress_kPa, (std::vector<double>{0, 10, 12}));
+  EXPECT_EQ(out[0]->cap_tilt_rad, (std::vector<double>{0.001, 0.002, 0.003}));
 }
 
 }  // namespace

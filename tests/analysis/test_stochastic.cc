@@ -436,4 +436,130 @@ TEST(StochasticDetectability, SmallestMagnitudeOfAQuadraticShift) {
   EXPECT_FALSE(g.below || g.above);
 }
 
+// Curves of a known low-rank structure: x = m + 3 a phi_1 + 2 b phi_2 + 0.05 e (a, b, e
+// standard normal; phi_1, phi_2 orthonormal), 60 values. The first two components must be phi_1
+// and phi_2 with variances 9 and 4 (+ the 0.0025 noise), and the scores whitened.
+TEST(StochasticCurveBasis, RecoversTheComponentsOfALowRankEnsembleAndWhitensTheScores) {
+  std::mt19937_64 g(31);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const int p = 60, n = 400;
+  VectorXd m(p), phi1(p), phi2(p);
+  for (int j = 0; j < p; ++j) {
+    const double x = (j + 0.5) / p;
+    m(j) = 20 * x;
+    phi1(j) = std::sin(M_PI * x);
+    phi2(j) = std::sin(2 * M_PI * x);
+  }
+  phi1.normalize();
+  phi2.normalize();
+  auto sample = [&](double shift1) {
+    const double a = 3 * z(g) + shift1, b = 2 * z(g);
+    VectorXd x = m + a * phi1 + b * phi2;
+    for (int j = 0; j < p; ++j) x(j) += 0.05 * z(g);
+    return x;
+  };
+  MatrixXd X(n, p);
+  for (int k = 0; k < n; ++k) X.row(k) = sample(0).transpose();
+  // Unit floor: no column is standardised (the structure is in the raw units).
+  const CurveBasis b = fit_curve_basis(X, 3, VectorXd::Constant(p, 1e3));
+  ASSERT_EQ(b.components.cols(), 3);
+  // Directions within 8 degrees (|cos| > 0.99): the sampling error mixes the two components by
+  // about sqrt(l1 l2 / n) / (l1 - l2) = 0.06 rad (Anderson 1963); measured 0.998.
+  EXPECT_GT(std::abs(b.components.col(0).dot(phi1)), 0.99);
+  EXPECT_GT(std::abs(b.components.col(1).dot(phi2)), 0.99);
+  // Variances in floor units (1e3)^2: 9e-6 and 4e-6 within 15 % (2 standard errors of a
+  // variance of 400 draws: 2 sqrt(2 / 400) = 14 %).
+  EXPECT_NEAR(b.variances(0), 9e-6, 0.15 * 9e-6);
+  EXPECT_NEAR(b.variances(1), 4e-6, 0.15 * 4e-6);
+  EXPECT_GT(b.explained, 0.95);
+  // Fresh seeds: whitened scores have mean 0 and sd 1 (within 0.15 and 12 % on 400 draws).
+  MatrixXd S(n, 3);
+  for (int k = 0; k < n; ++k) S.row(k) = curve_scores(b, sample(0)).transpose();
+  for (int c = 0; c < 2; ++c) {
+    const double mean = S.col(c).mean();
+    const double sd = std::sqrt((S.col(c).array() - mean).square().sum() / (n - 1));
+    EXPECT_NEAR(mean, 0.0, 0.15) << c;
+    EXPECT_NEAR(sd, 1.0, 0.12) << c;
+  }
+  // An effect that moves the curve by 1.5 along phi_1 moves score 1 by 1.5 / 3 = 0.5 and
+  // score 2 by 0 (mean of 400: within 0.15).
+  double s1 = 0, s2 = 0;
+  for (int k = 0; k < n; ++k) {
+    const VectorXd sc = curve_scores(b, sample(1.5));
+    s1 += sc(0) / n, s2 += sc(1) / n;
+  }
+  EXPECT_NEAR(std::abs(s1), 0.5, 0.15);
+  EXPECT_NEAR(s2, 0.0, 0.15);
+  // More components than the ensemble allows are refused.
+  EXPECT_THROW(fit_curve_basis(X.topRows(3), 3, VectorXd()), InputError);
+}
+
+TEST(StochasticShrink, HandComputedGapsAndJackknife) {
+  // Two observables, sd 1 and 2, lab y = (2, 4); baseline mean 0; emulator at the mode (1, 2).
+  VectorXd y(2), sd(2), mu0 = VectorXd::Zero(2);
+  y << 2, 4;
+  sd << 1, 2;
+  // Overall gap: sqrt((2^2 + 2^2) / 2) = 2 before, sqrt((1 + 1) / 2) = 1 predicted.
+  EXPECT_NEAR(overall_gap(y, mu0, sd), 2.0, 1e-12);
+  const EmulatorPrediction pred{(VectorXd(2) << 1, 2).finished(), 0.04 * MatrixXd::Identity(2, 2)};
+  // Three paired seeds whose shifts are (1, 2) + (-0.3, 0), (0, 0), (+0.3, 0).
+  MatrixXd base = MatrixXd::Zero(3, 2), eff(3, 2);
+  eff << 0.7, 2, 1, 2, 1.3, 2;
+  base.row(1) << 5, 5;  // common random numbers: a seed's own offset cancels in the pair
+  eff.row(1) << 6, 7;
+  const MatrixXd c0 = 0.01 * MatrixXd::Identity(2, 2);
+  const ShrinkEstimate r = shrink_estimate(y, sd, mu0, c0, pred, base, eff);
+  EXPECT_NEAR(r.before, 2.0, 1e-12);
+  EXPECT_NEAR(r.predicted_after, 1.0, 1e-12);
+  EXPECT_NEAR(r.predicted, 1.0, 1e-12);
+  // Delta method: g = -(y - m) / (sd^2 p G): g0 = (-0.5, -0.25), g1 = (-0.5, -0.25);
+  // Var = 0.01 (0.25 + 0.0625) + 0.04 (0.25 + 0.0625) = 0.015625, se 0.125.
+  EXPECT_NEAR(r.predicted_se, 0.125, 1e-12);
+  // Mean paired shift (1, 2): plain shrink 1; bias-corrected 3 * 1 - 2 * mean(theta_j) below.
+  // Jackknife: leaving out seed j gives shift x = 1.15, 1, 0.85 on observable 1; the gap after
+  // is sqrt(((2 - x)^2 + 1) / 2) -> theta_j = 2 - that; se = sqrt(2/3 sum (theta - mean)^2).
+  double th[3], tm = 0, ss = 0;
+  const double xs[3] = {1.15, 1.0, 0.85};
+  for (int j = 0; j < 3; ++j) tm += (th[j] = 2 - std::sqrt(((2 - xs[j]) * (2 - xs[j]) + 1) / 2)) / 3;
+  for (double t : th) ss += (t - tm) * (t - tm);
+  EXPECT_NEAR(r.realised_se, std::sqrt(2.0 / 3.0 * ss), 1e-12);
+  EXPECT_NEAR(r.realised, 3 * 1.0 - 2 * tm, 1e-12);
+  EXPECT_NEAR(r.realised_after, 2.0 - r.realised, 1e-12);
+  EXPECT_THROW(shrink_estimate(y, sd, mu0, c0, pred, base.topRows(1), eff.topRows(1)), InputError);
+}
+
+TEST(StochasticShrink, JackknifeErrorMatchesTheScatterOfTheRealisedShrink) {
+  // Linear model: an effect shifts 4 observables by d = (3, 1, -2, 0.5) sd; paired seeds share
+  // a specimen offset (sd 1) and add their own noise (sd 0.5) with the effect. Over 2000 trials
+  // of S = 8 seeds: the bias-corrected realised shrink is within 0.02 of the true one (the
+  // uncorrected one was 0.029 low), and the jackknife standard error matches the trials' sd
+  // within 15 %.
+  std::mt19937_64 g(32);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const int p = 4, S = 8, trials = 2000;
+  VectorXd d(p), sd = VectorXd::Ones(p), mu0 = VectorXd::Zero(p);
+  d << 3, 1, -2, 0.5;
+  const VectorXd y = 0.8 * d;  // the lab sits at 80 % of the effect
+  const EmulatorPrediction pred{d, MatrixXd::Zero(p, p)};
+  const double truth = overall_gap(y, mu0, sd) - overall_gap(y, d, sd);
+  std::vector<double> shrink, se;
+  for (int t = 0; t < trials; ++t) {
+    MatrixXd base(S, p), eff(S, p);
+    for (int k = 0; k < S; ++k)
+      for (int i = 0; i < p; ++i) {
+        const double specimen = z(g);
+        base(k, i) = specimen;
+        eff(k, i) = specimen + d(i) + 0.5 * z(g);
+      }
+    const ShrinkEstimate r = shrink_estimate(y, sd, mu0, MatrixXd::Zero(p, p), pred, base, eff);
+    shrink.push_back(r.realised);
+    se.push_back(r.realised_se);
+  }
+  double m = 0, v = 0, mse = 0;
+  for (int t = 0; t < trials; ++t) m += shrink[t] / trials, mse += se[t] / trials;
+  for (double x : shrink) v += (x - m) * (x - m) / (trials - 1);
+  EXPECT_NEAR(m, truth, 0.02);
+  EXPECT_NEAR(mse, std::sqrt(v), 0.15 * std::sqrt(v));
+}
+
 }  // namespace
