@@ -1,4 +1,5 @@
 #include "analysis/characterization.h"
+#include "dem/constants.h"
 
 #include "analysis/csv_fields.h"
 
@@ -14,7 +15,7 @@ namespace analysis {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using dem::kPi;
 
 std::string fmt(double v) {
   return csv::format_number(v);

@@ -1,4 +1,5 @@
 #include "dem/particles.h"
+#include "dem/constants.h"
 
 #include "dem/binary_io.h"
 
@@ -8,7 +9,6 @@
 namespace dem {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 template <typename T>
 void permute_array(SoaArray<T>& a, const std::vector<std::uint32_t>& new_to_old,

@@ -1,4 +1,5 @@
 #include "dem/time_step.h"
+#include "dem/constants.h"
 
 #include <algorithm>
 #include <cmath>
@@ -10,7 +11,6 @@
 namespace dem {
 
 double rayleigh_time_step(const ParticleData& p, const MaterialTable& materials) {
-  constexpr double kPi = 3.14159265358979323846;
   double dt = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < p.n_owned(); ++i) {
     const Material& m = materials.material(p.material[i]);

@@ -1,4 +1,5 @@
 #include "io/output.h"
+#include "dem/constants.h"
 
 #include <algorithm>
 #include <cmath>
@@ -17,7 +18,6 @@ namespace dem {
 namespace fs = std::filesystem;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 
 std::string numbered(const std::string& stem, std::size_t k, const char* ext) {
   char buf[64];

@@ -1,4 +1,5 @@
 #include "lab/compliant_boundary.h"
+#include "dem/constants.h"
 
 #include <algorithm>
 #include <chrono>
@@ -16,7 +17,7 @@ namespace coupling {
 using dem::Vec3;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+using dem::kPi;
 
 }  // namespace
 

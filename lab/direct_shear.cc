@@ -1,4 +1,5 @@
 #include "lab/direct_shear.h"
+#include "dem/constants.h"
 
 #include <algorithm>
 #include <array>
@@ -17,7 +18,6 @@
 namespace dem {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 constexpr std::uint8_t kLowerTag = 1, kCapTag = 2;  // fixed-particle tags of glued balls
 constexpr double kRandomCloseVoidRatio = 0.5625;  // 1/0.64 - 1
 constexpr double kMinBoxOverGrain = 5.0;          // smallest box diameter / d_max accepted

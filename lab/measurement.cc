@@ -1,4 +1,5 @@
 #include "lab/measurement.h"
+#include "dem/constants.h"
 
 #include "dem/errors.h"
 
@@ -17,7 +18,6 @@ namespace dem {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kMeasurementSphereRadius = 0.012;  // m, reference dissertation, Section 4.2
 
 double sphere_volume(double r) {

@@ -1,4 +1,5 @@
 #include "lab/pour.h"
+#include "dem/constants.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,7 +12,6 @@
 namespace dem {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
 }
 
 double cloud_height_for(const CloudSpec& s, double solid_fraction) {

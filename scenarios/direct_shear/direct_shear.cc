@@ -29,6 +29,7 @@
 #include "io/parameters.h"
 #include "io/resources.h"
 #include "io/vtk_writer.h"
+#include "scenarios/common/run_main.h"
 
 namespace {
 
@@ -306,253 +307,272 @@ double report_curve(const std::string& csv, const dem::DirectShearConfig& c, con
   return f.peak_kPa;
 }
 
+// Testing points of Checkpoint/stop at step, at steps, kill at step: "N" (step N) or
+// "pour+N", "consolidation+N", "shear+N" (N steps into the phase; phase -1: absolute step).
+using TestingPoint = std::pair<int, double>;
+std::vector<TestingPoint> parse_points(dealii::ParameterHandler& prm, const char* entry, const std::string& prm_file) {
+  std::vector<TestingPoint> v;
+  std::istringstream in(prm.get(entry));
+  for (std::string item; std::getline(in, item, ',');) {
+    const std::string all = item;
+    item.erase(0, item.find_first_not_of(" \t"));
+    item.erase(item.find_last_not_of(" \t") + 1);
+    if (item.empty()) continue;
+    int phase = -1;
+    const std::size_t plus = item.find('+');
+    if (plus != std::string::npos) {
+      const std::string ph = item.substr(0, plus);
+      phase = ph == "pour" ? 0 : ph == "consolidation" ? 1 : ph == "shear" ? 2 : -2;
+      item = item.substr(plus + 1);
+    }
+    char* end = nullptr;
+    const double n = std::strtod(item.c_str(), &end);
+    if (phase == -2 || end == item.c_str() || *end != '\0' || !(n >= 0.0) || n != std::floor(n))
+      throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": Checkpoint/" + entry +
+                            ": item '" + all + "' is not a step N or pour+N, consolidation+N, shear+N (N >= 0)");
+    v.emplace_back(phase, n);
+  }
+  return v;
+}
+
+// Everything a run reads from its parameter file besides the apparatus.
+struct RunInputs {
+  dem::DirectShearConfig cfg;
+  dem::OutputParameters out;
+  double ckpt_minutes = 0.0;
+  std::vector<TestingPoint> stop_points, ckpt_points, kill_points;
+  std::string specimen, lab_table, prm_file, prm_dir;
+  std::vector<double> stresses;
+  std::optional<coupling::CompliantSettings> boundary;
+  std::string where() const { return prm_file.empty() ? std::string("defaults") : prm_file; }
+};
+
+RunInputs read_inputs(dealii::ParameterHandler& prm, const std::string& prm_file) {
+  RunInputs r;
+  if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
+  r.prm_file = prm_file;
+  r.prm_dir = prm_file.find('/') == std::string::npos ? "" : prm_file.substr(0, prm_file.rfind('/') + 1);
+  r.cfg = parse(prm, r.prm_dir, prm_file);
+  r.out.parse_parameters(prm);
+  prm.enter_subsection("Checkpoint");
+  r.ckpt_minutes = prm.get_double("interval minutes");
+  r.stop_points = parse_points(prm, "stop at step", prm_file);
+  r.ckpt_points = parse_points(prm, "at steps", prm_file);
+  r.kill_points = parse_points(prm, "kill at step", prm_file);
+  r.specimen = prm.get("specimen");
+  prm.leave_subsection();
+  prm.enter_subsection("Analysis");
+  r.stresses = parse_list(prm, "normal stresses", "Analysis", prm_file, "Pa", 1, 1e9);
+  r.lab_table = prm.get("lab table");
+  prm.leave_subsection();
+  if (r.lab_table.empty()) r.lab_table = source_data_table();
+  if (!r.specimen.empty() && r.specimen.front() != '/') r.specimen = r.prm_dir + r.specimen;
+  if (!r.specimen.empty() && !std::ifstream(r.specimen))
+    throw dem::InputError("Checkpoint/specimen = '" + r.specimen + "': no such file");
+  r.boundary = parse_boundary(prm, r.prm_dir, prm_file);
+  return r;
+}
+
+// The apparatus of a run: the FE plates first (their surfaces become the plate walls and the
+// particle-plate contact takes the FE material's E and nu), then the box and specimen, all
+// checked before any output is written; errors name the file.
+struct Apparatus {
+  std::unique_ptr<coupling::CompliantBoundary> compliant;
+  std::unique_ptr<dem::DirectShear> test;
+};
+
+Apparatus build_apparatus(const RunInputs& in) {
+  Apparatus a;
+  dem::DirectShearConfig cfg = in.cfg;
+  const auto& bs = in.boundary;
+  if (bs) {
+    if (!bs->material.rigid()) {
+      cfg.plate.youngs_modulus = bs->material.youngs_modulus;
+      cfg.plate.poisson_ratio = bs->material.poisson_ratio;
+    }
+    try {
+      a.compliant = std::make_unique<coupling::CompliantBoundary>(*bs, cfg);
+    } catch (const std::runtime_error& e) {  // std::invalid_argument or a deal.II / Gmsh failure
+      throw dem::InputError(in.where() + ": " + e.what());
+    } catch (const std::invalid_argument& e) {
+      throw dem::InputError(in.where() + ": " + e.what());
+    }
+    a.compliant->configure(cfg);
+  }
+  try {
+    a.test = std::make_unique<dem::DirectShear>(cfg);
+    if (a.compliant) a.compliant->attach(*a.test);
+  } catch (const dem::InputError& e) {
+    throw dem::InputError(in.where() + ": " + e.what());
+  } catch (const std::invalid_argument& e) {
+    throw dem::InputError(in.where() + ": " + e.what());
+  }
+  if (a.compliant) {
+    const auto& st = a.compliant->stability();
+    if (bs->material.rigid())
+      std::cout << "direct_shear: rigid plates on the FE surface mesh (Boundary/plate material = rigid: "
+                   "nothing is solved)\n" << a.compliant->describe() << std::endl;
+    else
+      std::cout << "direct_shear: compliant plates (" << a.compliant->n_plates() << "), coupling every "
+                << bs->interval << " steps (limit " << st.max_interval << "); contact / surface stiffness g = "
+                << st.ratio << "\n" << a.compliant->describe() << std::endl;
+  }
+  const dem::DirectShear& t = *a.test;
+  const dem::DirectShearConfig& c = in.cfg;
+  std::cout << "direct_shear: " << t.n_mobile() << " spheres, box " << c.diameter * 1e3 << " x "
+            << c.height * 1e3 << " mm, plates " << c.top_plate << " / " << c.bottom_plate
+            << ", dt = " << t.simulation().dt() << " s, sigma_n = " << c.normal_stress * 1e-3
+            << " kPa, shear " << c.shear_velocity << " m/s (I = " << t.inertial_number() << ")" << std::endl;
+  return a;
+}
+
+// When a run stops or writes a checkpoint: SIGINT / SIGTERM, and the testing points.
+class RunControl {
+ public:
+  explicit RunControl(const RunInputs& in) : in_(in), ckpt_done_(in.ckpt_points.size(), false) {}
+  // Starts watching a run of `test` from its present step.
+  void watch(dem::DirectShear& test) {
+    test_ = &test;
+    start_step_ = static_cast<double>(test.simulation().step_count());
+  }
+  bool stop() const {
+    if (test_) {
+      for (const auto& k : in_.kill_points) {
+        // The checkpoint point ahead of the kill, in the same phase.
+        TestingPoint ahead{k.first, -1.0};
+        for (const auto& c : in_.ckpt_points)
+          if (c.first == k.first && c.second < k.second) ahead.second = std::max(ahead.second, c.second);
+        if (ahead.second >= 0.0 && reached(k) && start_step_ < step_of(ahead)) std::raise(SIGKILL);
+      }
+      for (const auto& p : in_.stop_points)
+        if (reached(p)) return true;
+    }
+    return g_stop != 0;
+  }
+  bool checkpoint_now() {
+    bool now = false;
+    for (std::size_t k = 0; k < in_.ckpt_points.size(); ++k)
+      if (!ckpt_done_[k] && reached(in_.ckpt_points[k])) now = ckpt_done_[k] = true;
+    return now;
+  }
+
+ private:
+  // The step of a testing point: +inf before its phase, -1 after it.
+  double step_of(const TestingPoint& p) const {
+    if (p.first < 0) return p.second;
+    const int phase = test_->state().phase;
+    if (phase < p.first) return std::numeric_limits<double>::infinity();
+    if (phase > p.first) return -1.0;
+    return std::round(test_->state().phase_start_time / test_->simulation().dt()) + p.second;
+  }
+  // Reached in this run: after the step it started from, at or before the present step.
+  bool reached(const TestingPoint& p) const {
+    const double s = step_of(p);
+    return s > start_step_ && static_cast<double>(test_->simulation().step_count()) >= s && s > 0.0;
+  }
+  const RunInputs& in_;
+  dem::DirectShear* test_ = nullptr;
+  double start_step_ = 0.0;
+  std::vector<bool> ckpt_done_;
+};
+
+// --mohr-coulomb: prepare once (or take the given specimen), shear it at each normal stress
+// and fit the Mohr-Coulomb line through the peaks.
+int run_mohr_coulomb(const RunInputs& in, RunControl& control) {
+  const auto stop = [&] { return control.stop(); };
+  std::string spec = in.specimen;
+  if (spec.empty()) {
+    dem::DirectShearConfig prep = in.cfg;
+    prep.shear_displacement = prep.record_interval;  // stop right after consolidation
+    dem::DirectShear first(prep);
+    if (!first.run(in.out.folder, in.out, in.ckpt_minutes, stop, std::cout, false)) return dem::kExitInterrupted;
+    spec = in.out.folder + "/specimen.ckpt";
+  }
+  std::vector<double> sig, tau;
+  for (double s : in.stresses) {
+    const std::string sub = in.out.folder + "/sigma_" + std::to_string(static_cast<long>(s / 1000)) + "kPa";
+    dem::prepare_output_folder(sub, in.out.overwrite);
+    dem::DirectShearConfig c = in.cfg;
+    c.normal_stress = s;
+    dem::DirectShear t(c);
+    t.load_specimen(spec);
+    std::cout << "direct_shear: shearing the specimen at " << s * 1e-3 << " kPa into " << sub << std::endl;
+    if (!t.run(sub, in.out, in.ckpt_minutes, stop, std::cout, false)) return dem::kExitInterrupted;
+    sig.push_back(s * 1e-3);
+    tau.push_back(report_curve(sub + "/shear.csv", c, in.lab_table, std::cout));
+  }
+  const analysis::MohrCoulombFit fit = analysis::fit_mohr_coulomb(sig, tau);
+  std::cout << "analysis: Mohr-Coulomb over " << fit.n << " normal stresses: phi' = " << fit.phi_deg
+            << " deg, intercept " << fit.cohesion_kPa << " kPa (r^2 = " << fit.r_squared << ")" << std::endl;
+  std::ofstream(in.out.folder + "/mohr_coulomb.txt") << "phi_deg " << fit.phi_deg << "\nintercept_kPa "
+                                                      << fit.cohesion_kPa << "\nr_squared " << fit.r_squared << "\n";
+  return dem::kExitSuccess;
+}
+
+// The FE solves' share of the run's wall time.
+void report_compliant(const coupling::CompliantBoundary& c, double wall) {
+  std::cout << "direct_shear: compliant plates: " << c.n_solves() << " FE solves (" << c.n_refined()
+            << " with iterative refinement), " << c.solve_seconds() << " s of " << wall << " s wall time ("
+            << 100.0 * c.solve_seconds() / std::max(wall, 1e-9) << " %)" << std::endl;
+}
+
+constexpr const char* kUsage =
+    "direct_shear [file.prm] [--restart | --preview | --mohr-coulomb] | --print-parameters";
+
 }  // namespace
 
 int main(int argc, char** argv) {
   dealii::ParameterHandler prm;
   declare(prm);
-  std::string prm_file;
-  bool restart = false, preview = false, mohr = false;
-  for (int a = 1; a < argc; ++a) {
-    const std::string arg = argv[a];
-    if (arg == "--print-parameters") {
-      dem::print_parameter_reference(prm, std::cout);
-      return 0;
-    } else if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: direct_shear [file.prm] [--restart | --preview | --mohr-coulomb] | --print-parameters\n";
-      return 0;
-    } else if (arg == "--restart") {
-      restart = true;
-    } else if (arg == "--preview") {
-      preview = true;
-    } else if (arg == "--mohr-coulomb") {
-      mohr = true;
-    } else if (!arg.empty() && arg[0] == '-') {
-      std::cerr << "direct_shear: error: unknown option '" << arg << "'\n";
-      return 2;
-    } else {
-      prm_file = arg;
-    }
-  }
+  const auto cl = scenarios::parse_command_line(argc, argv, "direct_shear", kUsage,
+                                                {"--restart", "--preview", "--mohr-coulomb"}, prm);
+  if (cl.exit_now) return *cl.exit_now;
+  const bool restart = cl.has("--restart"), preview = cl.has("--preview"), mohr = cl.has("--mohr-coulomb");
   if (restart && (mohr || preview)) {
     std::cerr << "direct_shear: error: --restart continues the run in Output/folder from its checkpoint and cannot be "
                  "combined with " << (mohr ? "--mohr-coulomb" : "--preview") << ", which starts over\n";
-    return 2;
+    return dem::kExitBadInput;
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
-  try {
-    if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
-    const std::string prm_dir = prm_file.find('/') == std::string::npos ? "" : prm_file.substr(0, prm_file.rfind('/') + 1);
-    const dem::DirectShearConfig cfg = parse(prm, prm_dir, prm_file);
-    dem::OutputParameters out;
-    out.parse_parameters(prm);
-    prm.enter_subsection("Checkpoint");
-    const double ckpt_minutes = prm.get_double("interval minutes");
-    // Testing points: "N" (step N) or "pour+N", "consolidation+N", "shear+N" (N steps into the
-    // phase; phase -1: an absolute step).
-    auto points = [&](const char* entry) {
-      std::vector<std::pair<int, double>> v;
-      std::istringstream in(prm.get(entry));
-      for (std::string item; std::getline(in, item, ',');) {
-        const std::string all = item;
-        item.erase(0, item.find_first_not_of(" \t"));
-        item.erase(item.find_last_not_of(" \t") + 1);
-        if (item.empty()) continue;
-        int phase = -1;
-        const std::size_t plus = item.find('+');
-        if (plus != std::string::npos) {
-          const std::string ph = item.substr(0, plus);
-          phase = ph == "pour" ? 0 : ph == "consolidation" ? 1 : ph == "shear" ? 2 : -2;
-          item = item.substr(plus + 1);
-        }
-        char* end = nullptr;
-        const double n = std::strtod(item.c_str(), &end);
-        if (phase == -2 || end == item.c_str() || *end != '\0' || !(n >= 0.0) || n != std::floor(n))
-          throw dem::InputError((prm_file.empty() ? std::string("defaults") : prm_file) + ": Checkpoint/" + entry +
-                                ": item '" + all + "' is not a step N or pour+N, consolidation+N, shear+N (N >= 0)");
-        v.emplace_back(phase, n);
-      }
-      return v;
-    };
-    const auto stop_points = points("stop at step"), ckpt_points = points("at steps"),
-               kill_points = points("kill at step");
-    std::string specimen = prm.get("specimen");
-    prm.leave_subsection();
-    prm.enter_subsection("Analysis");
-    const std::vector<double> stresses = parse_list(prm, "normal stresses", "Analysis", prm_file, "Pa", 1, 1e9);
-    std::string lab_table = prm.get("lab table");
-    prm.leave_subsection();
-    if (lab_table.empty()) lab_table = source_data_table();
-    if (!specimen.empty() && specimen.front() != '/') specimen = prm_dir + specimen;
-    if (!specimen.empty() && !std::ifstream(specimen))
-      throw dem::InputError("Checkpoint/specimen = '" + specimen + "': no such file");
-    const std::string ckpt = out.folder + "/checkpoint.ckpt";
+  return scenarios::run_main("direct_shear", [&]() -> int {
+    const RunInputs in = read_inputs(prm, cl.prm_file);
+    const std::string ckpt = in.out.folder + "/checkpoint.ckpt";
     if (restart && !std::ifstream(ckpt))
-      throw dem::InputError("--restart: no checkpoint '" + ckpt + "' (Output/folder = '" + out.folder + "')");
-
-    // Compliant plates: the FE plates are built first; their surfaces become the plate walls,
-    // and the particle-plate contact takes the FE material's E and nu.
-    dem::DirectShearConfig cfg_run = cfg;
-    std::unique_ptr<coupling::CompliantBoundary> compliant;
-    const std::string where = prm_file.empty() ? std::string("defaults") : prm_file;
-    const auto bs = parse_boundary(prm, prm_dir, prm_file);
-    if (bs && mohr)
+      throw dem::InputError("--restart: no checkpoint '" + ckpt + "' (Output/folder = '" + in.out.folder + "')");
+    if (in.boundary && mohr)
       throw dem::InputError("--mohr-coulomb shears with the rigid boundary model only (Boundary/model = rigid)");
-    if (bs) {
-      if (!bs->material.rigid()) {
-        cfg_run.plate.youngs_modulus = bs->material.youngs_modulus;
-        cfg_run.plate.poisson_ratio = bs->material.poisson_ratio;
-      }
-      try {
-        compliant = std::make_unique<coupling::CompliantBoundary>(*bs, cfg_run);
-      } catch (const std::invalid_argument& e) {
-        throw dem::InputError(where + ": " + e.what());
-      } catch (const std::runtime_error& e) {
-        throw dem::InputError(where + ": " + e.what());
-      }
-      compliant->configure(cfg_run);
-    }
-    // Builds and checks everything before any output is written; errors name the file.
-    std::unique_ptr<dem::DirectShear> built;
-    try {
-      built = std::make_unique<dem::DirectShear>(cfg_run);
-    } catch (const dem::InputError& e) {
-      throw dem::InputError(where + ": " + e.what());
-    }
-    dem::DirectShear& test = *built;
-    if (compliant) {
-      try {
-        compliant->attach(test);
-      } catch (const std::invalid_argument& e) {
-        throw dem::InputError(where + ": " + e.what());
-      }
-      const auto& st = compliant->stability();
-      if (bs->material.rigid())
-        std::cout << "direct_shear: rigid plates on the FE surface mesh (Boundary/plate material = rigid: "
-                     "nothing is solved)\n" << compliant->describe() << std::endl;
-      else
-        std::cout << "direct_shear: compliant plates (" << compliant->n_plates() << "), coupling every "
-                  << bs->interval << " steps (limit " << st.max_interval << "); contact / surface stiffness g = "
-                  << st.ratio << "\n" << compliant->describe() << std::endl;
-    }
-    std::cout << "direct_shear: " << test.n_mobile() << " spheres, box " << cfg.diameter * 1e3 << " x "
-              << cfg.height * 1e3 << " mm, plates " << cfg.top_plate << " / " << cfg.bottom_plate
-              << ", dt = " << test.simulation().dt() << " s, sigma_n = " << cfg.normal_stress * 1e-3
-              << " kPa, shear " << cfg.shear_velocity << " m/s (I = " << test.inertial_number() << ")" << std::endl;
+    Apparatus a = build_apparatus(in);
+    dem::DirectShear& test = *a.test;
     if (preview) {
-      dem::prepare_output_folder(out.folder, out.overwrite);
-      dem::write_mesh_vtp(out.folder + "/geometry.vtp", test.preview_geometry(), {});
-      std::cout << "direct_shear: geometry written to " << out.folder << "/geometry.vtp" << std::endl;
-      return 0;
+      dem::prepare_output_folder(in.out.folder, in.out.overwrite);
+      dem::write_mesh_vtp(in.out.folder + "/geometry.vtp", test.preview_geometry(), {});
+      std::cout << "direct_shear: geometry written to " << in.out.folder << "/geometry.vtp" << std::endl;
+      return dem::kExitSuccess;
     }
     if (!restart) {
-      dem::prepare_output_folder(out.folder, out.overwrite);
-      dem::write_resolved_parameters(prm, out.folder + "/parameters.prm");
+      dem::prepare_output_folder(in.out.folder, in.out.overwrite);
+      dem::write_resolved_parameters(prm, in.out.folder + "/parameters.prm");
     }
-    const dem::Simulation* running = nullptr;
-    double start_step = 0.0;
-    // The step of a testing point: +inf before its phase, -1 after it.
-    auto step_of = [&](const std::pair<int, double>& p) {
-      if (p.first < 0) return p.second;
-      const int phase = test.state().phase;
-      if (phase < p.first) return std::numeric_limits<double>::infinity();
-      if (phase > p.first) return -1.0;
-      return std::round(test.state().phase_start_time / test.simulation().dt()) + p.second;
-    };
-    // Reached in this run: after the step it started from, at or before the present step.
-    auto reached = [&](const std::pair<int, double>& p) {
-      const double s = step_of(p);
-      return s > start_step && static_cast<double>(running->step_count()) >= s && s > 0.0;
-    };
-    auto stop = [&] {
-      if (running) {
-        for (const auto& k : kill_points) {
-          // The checkpoint point ahead of the kill, in the same phase.
-          std::pair<int, double> ahead{k.first, -1.0};
-          for (const auto& c : ckpt_points)
-            if (c.first == k.first && c.second < k.second) ahead.second = std::max(ahead.second, c.second);
-          if (ahead.second >= 0.0 && reached(k) && start_step < step_of(ahead)) std::raise(SIGKILL);
-        }
-        for (const auto& p : stop_points)
-          if (reached(p)) return true;
-      }
-      return g_stop != 0;
-    };
-    std::vector<bool> ckpt_done(ckpt_points.size(), false);
-    auto checkpoint_now = [&] {
-      bool now = false;
-      for (std::size_t k = 0; k < ckpt_points.size(); ++k)
-        if (!ckpt_done[k] && reached(ckpt_points[k])) now = ckpt_done[k] = true;
-      return now;
-    };
-
-    if (mohr) {
-      // Prepare once (or take the given specimen), then shear it at each normal stress.
-      std::string spec = specimen;
-      if (spec.empty()) {
-        dem::DirectShearConfig prep = cfg;
-        prep.shear_displacement = prep.record_interval;  // stop right after consolidation
-        dem::DirectShear first(prep);
-        if (!first.run(out.folder + "", out, ckpt_minutes, stop, std::cout, false)) return 4;
-        spec = out.folder + "/specimen.ckpt";
-      }
-      std::vector<double> sig, tau;
-      for (double s : stresses) {
-        const std::string sub = out.folder + "/sigma_" + std::to_string(static_cast<long>(s / 1000)) + "kPa";
-        dem::prepare_output_folder(sub, out.overwrite);
-        dem::DirectShearConfig c = cfg;
-        c.normal_stress = s;
-        dem::DirectShear t(c);
-        t.load_specimen(spec);
-        std::cout << "direct_shear: shearing the specimen at " << s * 1e-3 << " kPa into " << sub << std::endl;
-        if (!t.run(sub, out, ckpt_minutes, stop, std::cout, false)) return 4;
-        sig.push_back(s * 1e-3);
-        tau.push_back(report_curve(sub + "/shear.csv", c, lab_table, std::cout));
-      }
-      const analysis::MohrCoulombFit fit = analysis::fit_mohr_coulomb(sig, tau);
-      std::cout << "analysis: Mohr-Coulomb over " << fit.n << " normal stresses: phi' = " << fit.phi_deg
-                << " deg, intercept " << fit.cohesion_kPa << " kPa (r^2 = " << fit.r_squared << ")" << std::endl;
-      std::ofstream(out.folder + "/mohr_coulomb.txt") << "phi_deg " << fit.phi_deg << "\nintercept_kPa "
-                                                       << fit.cohesion_kPa << "\nr_squared " << fit.r_squared << "\n";
-      return 0;
-    }
-
+    RunControl control(in);
+    if (mohr) return run_mohr_coulomb(in, control);
     if (restart) {
       test.load_checkpoint(ckpt);
       std::cout << "direct_shear: restarting from " << ckpt << " at t = " << test.simulation().time() << " s" << std::endl;
-    } else if (!specimen.empty()) {
-      test.load_specimen(specimen);
-      std::cout << "direct_shear: shearing the prepared specimen " << specimen << std::endl;
+    } else if (!in.specimen.empty()) {
+      test.load_specimen(in.specimen);
+      std::cout << "direct_shear: shearing the prepared specimen " << in.specimen << std::endl;
     }
-    running = &test.simulation();
-    start_step = static_cast<double>(running->step_count());
-    test.set_checkpoint_hook(checkpoint_now);
+    control.watch(test);
+    test.set_checkpoint_hook([&] { return control.checkpoint_now(); });
     const auto wall_start = std::chrono::steady_clock::now();
-    const bool finished = test.run(out.folder, out, ckpt_minutes, stop, std::cout, restart);
-    if (compliant && !bs->material.rigid()) {
-      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-      std::cout << "direct_shear: compliant plates: " << compliant->n_solves() << " FE solves ("
-                << compliant->n_refined() << " with iterative refinement), "
-                << compliant->solve_seconds() << " s of " << wall << " s wall time ("
-                << 100.0 * compliant->solve_seconds() / std::max(wall, 1e-9) << " %)" << std::endl;
-    }
-    if (!finished) return 4;
-    report_curve(out.folder + "/shear.csv", cfg, lab_table, std::cout, false);
-    std::cout << "direct_shear: done; " << out.folder << "/shear.csv, " << out.folder
-              << "/scene.pvd" << std::endl;
-  } catch (const dem::InputError& e) {
-    std::cerr << "direct_shear: error: " << e.what() << std::endl;
-    return 2;
-  } catch (const analysis::InputError& e) {
-    std::cerr << "direct_shear: error: " << e.what() << std::endl;
-    return 2;
-  } catch (const dem::SimulationError& e) {
-    std::cerr << "direct_shear: simulation failed: " << e.what() << std::endl;
-    return 3;
-  } catch (const std::exception& e) {
-    std::cerr << "direct_shear: error: " << e.what() << std::endl;
-    return 1;
-  }
-  return 0;
+    const bool finished =
+        test.run(in.out.folder, in.out, in.ckpt_minutes, [&] { return control.stop(); }, std::cout, restart);
+    if (a.compliant && !in.boundary->material.rigid())
+      report_compliant(*a.compliant, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count());
+    if (!finished) return dem::kExitInterrupted;
+    report_curve(in.out.folder + "/shear.csv", in.cfg, in.lab_table, std::cout, false);
+    std::cout << "direct_shear: done; " << in.out.folder << "/shear.csv, " << in.out.folder << "/scene.pvd" << std::endl;
+    return dem::kExitSuccess;
+  });
 }
