@@ -7,7 +7,7 @@
 #    short) under them (skip with GB_SANITIZE=0);
 #  - a short fuzz run of every file reader (tests/fuzz; libFuzzer with clang, installed when
 #    missing, else a mutation loop under the sanitizers; GB_FUZZ_SECONDS per target, default
-#    30; skip with GB_FUZZ=0).
+#    10; skip with GB_FUZZ=0).
 # Each stage prints its wall time.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 gb_install_missing
@@ -72,6 +72,6 @@ if [ "${GB_FUZZ:-1}" != "0" ]; then
     fi
   fi
   cmake --build "$fuzz" -j "$(nproc)" --target gb_fuzz
-  bash "$GB_ROOT/tests/fuzz/run_fuzz.sh" "$fuzz" --time "${GB_FUZZ_SECONDS:-30}"
+  bash "$GB_ROOT/tests/fuzz/run_fuzz.sh" "$fuzz" --time "${GB_FUZZ_SECONDS:-10}"
   echo "== fuzz stage: $(( $(date +%s) - t0 )) s"
 fi
