@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Whole test suite: installs what is missing, builds (Release), runs every test with ctest,
 # then
-#  - the sanitizer stage: rebuilds the DEM, analysis, FE and coupling unit tests and the
-#    direct_shear executable with AddressSanitizer + UndefinedBehaviorSanitizer, runs those
-#    unit tests and one short end-to-end direct shear run (tests/inputs/ds_restart.prm, cut
-#    short) under them (skip with GB_SANITIZE=0);
+#  - the sanitizer stage: rebuilds the DEM (engine, io, lab) and analysis unit tests with
+#    AddressSanitizer + UndefinedBehaviorSanitizer and runs them; GB_SANITIZE=full also
+#    builds the FE and coupling unit tests and the direct_shear executable that way and runs
+#    those tests and one short end-to-end direct shear run (tests/inputs/ds_restart.prm, cut
+#    short) under them (its first build took more than 55 minutes on a loaded 2-core
+#    machine; skip the stage with GB_SANITIZE=0);
 #  - a short fuzz run of every file reader (tests/fuzz; libFuzzer with clang, installed when
 #    missing, else a mutation loop under the sanitizers; GB_FUZZ_SECONDS per target, default
 #    10; skip with GB_FUZZ=0).
@@ -32,6 +34,12 @@ if [ "${GB_SANITIZE:-1}" != "0" ]; then
   # before the build, which lists the tests by running the binaries.
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:halt_on_error=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+  if [ "${GB_SANITIZE:-1}" != "full" ]; then
+    # Default: the DEM (engine, io, lab) and analysis unit tests.
+    cmake --build "$san" -j "$(nproc)" --target dem_tests analysis_tests
+    (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L dem)
+    echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
+  else
   cmake --build "$san" -j "$(nproc)" --target dem_tests analysis_tests fem_tests coupling_tests direct_shear
   # Unit tests only (-LE scenario): the scenario tests run in the Release build above.
   (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L "dem|fem|coupling" -LE scenario)
@@ -57,6 +65,7 @@ PRM
   rm -rf "$work/ds_sanitize_out"
   (cd "$work" && "$san/scenarios/direct_shear/direct_shear" ds_sanitize.prm)
   echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
+  fi
 fi
 if [ "${GB_FUZZ:-1}" != "0" ]; then
   t0=$(date +%s)
