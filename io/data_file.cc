@@ -8,13 +8,17 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <unordered_map>
 #include <vector>
 
+#include "dem/constants.h"
 #include "dem/errors.h"
+#include "io/checkpoint.h"
 
 namespace dem {
 
@@ -426,6 +430,103 @@ DataFileContents parse_lammps_data(const std::string& text, const std::string& p
   check_fraction(path, max_overlap_fraction);
   LineReader reader(path, text);
   return read_data(reader, path, material_of_type1, max_overlap_fraction);
+}
+
+namespace {
+
+// Sphere mass as ParticleData::add computes it from a density (the same operations in the
+// same order, so that a density found here reproduces the mass bit for bit).
+double sphere_mass(double density, double r) {
+  return density * 4.0 / 3.0 * kPi * r * r * r;
+}
+
+// A density that gives back exactly mass m for radius r: the value of mass / volume rounded to
+// 12 significant digits (e.g. 7780 rather than 7780.000000000001) if it does, else the nearest
+// doubles around mass / volume; mass / volume itself if none does.
+double density_for_mass(double m, double r) {
+  const double rho = m / (4.0 / 3.0 * kPi * r * r * r);
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.12g", rho);
+  const double rounded = std::strtod(buf, nullptr);
+  if (sphere_mass(rounded, r) == m) return rounded;
+  double up = rho, down = rho;
+  for (int k = 0; k < 8; ++k) {
+    if (sphere_mass(up, r) == m) return up;
+    if (sphere_mass(down, r) == m) return down;
+    up = std::nextafter(up, std::numeric_limits<double>::infinity());
+    down = std::nextafter(down, 0.0);
+  }
+  return rho;
+}
+
+// The shortest decimal that reads back as the same double (std::to_chars).
+void put_number(std::string& out, double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, r.ptr);
+}
+
+}  // namespace
+
+void write_lammps_data(const std::string& path, const ParticleData& p, const Vec3& box_lo,
+                       const Vec3& box_hi, const std::string& title, int material_of_type1) {
+  std::vector<std::size_t> order;
+  order.reserve(p.n_owned());
+  for (std::size_t i = 0; i < p.n_owned(); ++i)
+    if (!p.fixed[i]) order.push_back(i);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return p.id[a] < p.id[b]; });
+  Vec3 lo = box_lo, hi = box_hi;
+  int n_types = 1;
+  for (const std::size_t i : order) {
+    const double r = p.radius[i];
+    lo = {std::min(lo.x, p.x[i] - r), std::min(lo.y, p.y[i] - r), std::min(lo.z, p.z[i] - r)};
+    hi = {std::max(hi.x, p.x[i] + r), std::max(hi.y, p.y[i] + r), std::max(hi.z, p.z[i] + r)};
+    const int type = p.material[i] - material_of_type1 + 1;
+    if (type < 1)
+      throw InputError(path + ": particle id " + std::to_string(p.id[i]) + " has material " +
+                       std::to_string(p.material[i]) + ", below the material of atom type 1 (" +
+                       std::to_string(material_of_type1) + ")");
+    n_types = std::max(n_types, type);
+  }
+  std::string out;
+  out.reserve(160 * (order.size() + 10));
+  std::string first_line = title;
+  std::replace(first_line.begin(), first_line.end(), '\n', ' ');
+  out += first_line + "\n\n" + std::to_string(order.size()) + " atoms\n" + std::to_string(n_types) +
+         " atom types\n\n";
+  const char* axes[] = {"x", "y", "z"};
+  const double los[] = {lo.x, lo.y, lo.z}, his[] = {hi.x, hi.y, hi.z};
+  for (int a = 0; a < 3; ++a) {
+    put_number(out, los[a]);
+    out += ' ';
+    put_number(out, his[a]);
+    out += std::string(" ") + axes[a] + "lo " + axes[a] + "hi\n";
+  }
+  out += "\nAtoms # sphere\n\n";
+  for (const std::size_t i : order) {
+    out += std::to_string(p.id[i]) + ' ' + std::to_string(p.material[i] - material_of_type1 + 1);
+    for (const double v :
+         {2.0 * p.radius[i], density_for_mass(p.mass[i], p.radius[i]), p.x[i], p.y[i], p.z[i]}) {
+      out += ' ';
+      put_number(out, v);
+    }
+    out += " 0 0 0\n";
+  }
+  out += "\nVelocities\n\n";
+  for (const std::size_t i : order) {
+    out += std::to_string(p.id[i]);
+    for (const double v : {p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i]}) {
+      out += ' ';
+      put_number(out, v);
+    }
+    out += '\n';
+  }
+  try {
+    write_file_atomically(path, out);
+  } catch (const InputError& e) {
+    throw InputError(std::string("data file ") + e.what());
+  }
 }
 
 }  // namespace dem

@@ -1,8 +1,8 @@
 #pragma once
-// Reader for LAMMPS / LIGGGHTS data files written by write_data with atom_style
-// granular (sphere): an "Atoms" section of "id type diameter density x y z [ix iy iz]"
-// and an optional "Velocities" section of "id vx vy vz wx wy wz". Gzip-compressed files
-// are read transparently.
+// Reader and writer of LAMMPS / LIGGGHTS data files as write_data writes them with atom_style
+// sphere (LAMMPS) or granular (LIGGGHTS): an "Atoms" section of "id type diameter density
+// x y z [ix iy iz]" and an optional "Velocities" section of "id vx vy vz wx wy wz".
+// Gzip-compressed files are read transparently.
 #include <string>
 
 #include "dem/particles.h"
@@ -36,5 +36,17 @@ DataFileContents read_lammps_data(const std::string& path, int material_of_type1
 DataFileContents parse_lammps_data(const std::string& text, const std::string& path,
                                    int material_of_type1 = 0,
                                    double max_overlap_fraction = kDefaultMaxOverlapFraction);
+
+// Writes the owned particles with fixed == 0 (the mobile spheres) as a data file that
+// read_lammps_data reads back to the same values: atoms sorted by id, every number as the
+// shortest decimal that reads back as the same double, diameter 2 r (exact), atom type material -
+// material_of_type1 + 1, zero image flags, and a Velocities section. The density written
+// for each sphere is the one whose mass density * 4/3 pi r^3 equals the sphere's mass
+// (the nearest double to mass / volume if no double does). The box bounds are box_lo,
+// box_hi widened to hold every sphere. Written to a temporary file and renamed, so a reader
+// never sees half a file; throws InputError naming the file when it cannot be written or a
+// material lies below material_of_type1.
+void write_lammps_data(const std::string& path, const ParticleData& p, const Vec3& box_lo,
+                       const Vec3& box_hi, const std::string& title, int material_of_type1 = 0);
 
 }  // namespace dem

@@ -45,7 +45,10 @@ void prepare_output_folder(const std::string& folder, bool overwrite) {
 namespace {
 bool is_run_output(const fs::path& p) {
   static const char* const kExt[] = {".csv", ".pvd", ".vtu", ".vtp", ".ckpt", ".tmp", ".log"};
-  static const char* const kNames[] = {"parameters.prm", "mohr_coulomb.txt", "diagnosis.txt", "summary.txt"};
+  // The specimen data files of direct_shear (Specimen/write data) by name: other .data files
+  // in the folder may be inputs.
+  static const char* const kNames[] = {"parameters.prm", "mohr_coulomb.txt", "diagnosis.txt", "summary.txt",
+                                       "specimen.data",  "sheared.data"};
   const std::string ext = p.extension().string(), name = p.filename().string();
   for (const char* e : kExt)
     if (ext == e) return true;

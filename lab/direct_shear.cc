@@ -8,10 +8,12 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "dem/binary_io.h"
 #include "dem/errors.h"
+#include "io/data_file.h"
 #include "lab/pour.h"
 #include "dem/time_step.h"
 
@@ -112,7 +114,7 @@ DirectShear::DirectShear(const DirectShearConfig& c) : cfg_(c) {
   // The box must hold several of the largest grains across (ASTM D3080 asks for 10 d_max in
   // the lab; 5 d_max is the smallest box accepted here, see docs/user_guide.md).
   const double d_largest = *std::max_element(cfg_.diameters.begin(), cfg_.diameters.end());
-  require(cfg_.diameter >= kMinBoxOverGrain * d_largest,
+  require(!cfg_.specimen_data.empty() || cfg_.diameter >= kMinBoxOverGrain * d_largest,
           "Box/diameter = " + num(cfg_.diameter * 1e3) + " mm is below " + num(kMinBoxOverGrain) +
               " x the largest of Particles/diameters (" + num(d_largest * 1e3) + " mm); allowed: >= " +
               num(kMinBoxOverGrain * d_largest * 1e3) + " mm");
@@ -125,6 +127,8 @@ DirectShear::DirectShear(const DirectShearConfig& c) : cfg_(c) {
           "Box/ring lateral stiffness = " + num(cfg_.ring_lateral_stiffness) +
               " N/m is not allowed: it must be >= 0 (0: the upper box is held rigidly)");
   require(cfg_.upper_box_mass > 0.0, "Box/upper box mass = " + num(cfg_.upper_box_mass) + " kg is not allowed: it must be > 0");
+  require(cfg_.specimen_max_overlap >= 0.0 && cfg_.specimen_max_overlap <= 1.0,
+          "Specimen/max overlap fraction = " + num(cfg_.specimen_max_overlap) + " is not allowed: it must be in [0, 1]");
   require(cfg_.frame_stiffness >= 0.0, "Cap/frame stiffness = " + num(cfg_.frame_stiffness) +
                                            " N/m is not allowed: it must be >= 0 (0: the servo moves the cap directly)");
   build_box();
@@ -161,10 +165,23 @@ void DirectShear::check_frame() const {
 
 void DirectShear::build_box() {
   const double r_box = 0.5 * cfg_.diameter;
-  d_max_ = *std::max_element(cfg_.diameters.begin(), cfg_.diameters.end());
+  const bool from_file = !cfg_.specimen_data.empty();
+  ParticleData p;
   std::vector<double> sorted = cfg_.diameters;
+  if (from_file) {
+    // The sizes come from the file's spheres: d_max sets the rib spacing and the cap's
+    // clearances, d50 the inertial number.
+    p = read_specimen();
+    sorted.clear();
+    for (std::size_t i = 0; i < p.n_owned(); ++i) sorted.push_back(2.0 * p.radius[i]);
+  }
   std::sort(sorted.begin(), sorted.end());
+  d_max_ = sorted.back();
   d50_ = sorted[sorted.size() / 2];
+  require(!from_file || cfg_.diameter >= kMinBoxOverGrain * d_max_,
+          "Box/diameter = " + num(cfg_.diameter * 1e3) + " mm is below " + num(kMinBoxOverGrain) +
+              " x the largest sphere of Specimen/data file = '" + cfg_.specimen_data + "' (" + num(d_max_ * 1e3) +
+              " mm); allowed: >= " + num(kMinBoxOverGrain * d_max_ * 1e3) + " mm");
   area_ = inscribed_polygon_area(r_box, cfg_.plate_defaults.segments);
 
   // Plates: bottom facing up with its base at z = 0; cap facing down, parked above the cloud.
@@ -187,7 +204,12 @@ void DirectShear::build_box() {
   const double split = 0.5 * cfg_.height;
   const double ring_top = 1.5 * cfg_.height;
   const double cloud_bottom = proj_bottom + 0.5 * d_max_;
-  const double cloud_top = cloud_bottom + cfg_.cloud_height_factor * cfg_.diameter;
+  double cloud_top = cloud_bottom + cfg_.cloud_height_factor * cfg_.diameter;
+  if (from_file) {
+    // The cap is parked above the file's spheres and the rings.
+    cloud_top = ring_top;
+    for (std::size_t i = 0; i < p.n_owned(); ++i) cloud_top = std::max(cloud_top, p.z[i] + p.radius[i]);
+  }
   const double cap_park = cloud_top + 2.0 * d_max_ + projection_height(ts);
   place_plate(top_, cap_park, true);
   projection_volume_ = projection_volume(bottom_) + projection_volume(top_);
@@ -202,9 +224,8 @@ void DirectShear::build_box() {
   cloud.z_max = cloud_top;
   cloud.gap = 0.05 * 0.5 * sorted.front();
   cloud.seed = cfg_.seed;
-  ParticleData p;
   try {
-    p = random_cloud_in_cylinder(cloud);
+    if (!from_file) p = random_cloud_in_cylinder(cloud);
   } catch (const InputError& e) {
     throw InputError(std::string("Particles/number = ") + std::to_string(cfg_.n_particles) +
                      " does not fit the cloud cylinder (Specimen/cloud height factor = " +
@@ -231,6 +252,13 @@ void DirectShear::build_box() {
   mt.set_pair(m_particle_, m_plate_, interface(cfg_.particle, cfg_.plate));
   // Glued balls of F plates: fixed particles carried by the plate's body.
   std::int64_t next_id = static_cast<std::int64_t>(cfg_.n_particles);
+  if (from_file) {
+    next_id = 0;
+    for (std::size_t i = 0; i < p.n_owned(); ++i) {
+      p.material[i] = m_particle_;
+      next_id = std::max(next_id, p.id[i] + 1);
+    }
+  }
   for (const Vec3& c : bottom_.ball_centres) {
     const std::size_t i = p.add(next_id++, c, bottom_.ball_radius, cfg_.plate.density > 0 ? cfg_.plate.density : 7780, m_plate_);
     p.fixed[i] = kLowerTag;
@@ -283,6 +311,102 @@ void DirectShear::build_box() {
   upper_ = std::make_unique<RigidBody>("upper_box", Vec3{0, 0, 0}, cfg_.upper_box_mass + cfg_.cap_mass, Vec3{});
   upper_->attach_wall(*sim_, w_upper_);
   z_bottom_face_ = 0.0;
+  if (from_file) check_specimen_in_box();
+}
+
+ParticleData DirectShear::read_specimen() const {
+  const std::string& path = cfg_.specimen_data;
+  DataFileContents d;
+  try {
+    d = read_lammps_data(path, 0, cfg_.specimen_max_overlap);
+  } catch (const InputError& e) {
+    throw InputError(std::string("Specimen/data file: ") + e.what());
+  }
+  ParticleData& p = d.particles;
+  require(p.n_owned() > 0, "Specimen/data file: " + path + ": the file holds no atoms");
+  for (std::size_t i = 0; i < p.n_owned(); ++i) {
+    // Atom type t was given material t - 1: every sphere takes Materials/particle.
+    require(p.material[i] == 0, "Specimen/data file: " + path + ": atom " + std::to_string(p.id[i]) +
+                                    " has atom type " + std::to_string(p.material[i] + 1) +
+                                    "; every sphere takes the properties of Materials/particle: allowed: atom type 1");
+    p.set_position(i, p.position(i) + cfg_.specimen_offset);
+  }
+  return std::move(p);
+}
+
+void DirectShear::check_specimen_in_box() const {
+  // Overlap delta = r - (distance from the centre to the wall surface), refused above
+  // Specimen/max overlap fraction of the radius (over 100 %: the centre lies beyond the wall).
+  const ParticleData& p = sim_->particles();
+  const double frac = cfg_.specimen_max_overlap;
+  const int n = cfg_.plate_defaults.segments;
+  const double r_box = 0.5 * cfg_.diameter, apothem = r_box * std::cos(kPi / n);
+  const double split = 0.5 * cfg_.height, ring_top = 1.5 * cfg_.height;
+  const TriangleMesh& plate = dynamic_cast<const MeshWall&>(sim_->wall(w_bottom_)).mesh();
+  double plate_top = z_bottom_face_;
+  for (const Vec3& v : plate.vertices) plate_top = std::max(plate_top, v.z);
+  std::vector<std::size_t> balls;
+  for (std::size_t j = 0; j < p.n_owned(); ++j)
+    if (p.fixed[j] == kLowerTag) {
+      balls.push_back(j);
+      plate_top = std::max(plate_top, p.z[j] + p.radius[j]);
+    }
+  const std::string plate_name = "bottom plate (Plates/bottom = " + cfg_.bottom_plate + ")";
+  auto check = [&](std::size_t i, double overlap, double r_ref, const std::string& wall) {
+    if (overlap <= frac * r_ref) return;
+    throw InputError("Specimen/data file: " + cfg_.specimen_data + ": atom " + std::to_string(p.id[i]) + " overlaps the " +
+                     wall + " by " + num(overlap * 1e3) + " mm = " + num(100.0 * overlap / r_ref) + " % of its radius" +
+                     (overlap > r_ref ? " (its centre lies beyond the wall)" : "") + "; allowed: up to " +
+                     num(100.0 * frac) + " % (Specimen/max overlap fraction; positions moved by Specimen/offset = " +
+                     num(cfg_.specimen_offset.x) + ", " + num(cfg_.specimen_offset.y) + ", " + num(cfg_.specimen_offset.z) +
+                     " m)");
+  };
+  for (std::size_t i = 0; i < p.n_owned(); ++i) {
+    if (p.fixed[i]) continue;
+    const double r = p.radius[i];
+    const Vec3 x = p.position(i);
+    // Rings: the inner face of the polygon sector holding the centre (vertices on the circle,
+    // the first on +x), whose plane lies at the apothem R cos(pi / n).
+    if (x.z - r < ring_top) {
+      const double sector = 2.0 * kPi / n;
+      double angle = std::atan2(x.y, x.x);
+      if (angle < 0.0) angle += 2.0 * kPi;
+      const double mid = (std::floor(angle / sector) + 0.5) * sector;
+      const double dist = apothem - (x.x * std::cos(mid) + x.y * std::sin(mid));
+      check(i, r - dist, r, x.z < split ? "wall lower_ring" : "wall upper_ring");
+    }
+    if (x.z + r > ring_top) check(i, r - (r_box - std::hypot(x.x, x.y)), r, "wall pour_column");
+    if (x.z - r >= plate_top) continue;
+    // Bottom plate: the nearest point of its surface; the centre lies inside the plate when it
+    // is below the surface at its (x, y) (the surface is a height field facing up).
+    double d_min = std::numeric_limits<double>::infinity(), surface = -std::numeric_limits<double>::infinity();
+    for (std::size_t t = 0; t < plate.n_triangles(); ++t) {
+      const Vec3 a = plate.vertex(t, 0), b = plate.vertex(t, 1), c = plate.vertex(t, 2);
+      int region = 0;
+      Vec3 bary;
+      d_min = std::min(d_min, norm(x - closest_point_on_triangle(x, a, b, c, region, bary)));
+      const double area2 = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);  // 2 x projected area
+      if (!(area2 > 0.0)) continue;  // faces not facing up
+      const double wb = ((x.x - a.x) * (c.y - a.y) - (c.x - a.x) * (x.y - a.y)) / area2;
+      const double wc = ((b.x - a.x) * (x.y - a.y) - (x.x - a.x) * (b.y - a.y)) / area2;
+      if (wb >= 0.0 && wc >= 0.0 && wb + wc <= 1.0) surface = std::max(surface, a.z + wb * (b.z - a.z) + wc * (c.z - a.z));
+    }
+    check(i, x.z < surface ? r + d_min : r - d_min, r, plate_name);
+    for (const std::size_t j : balls) {
+      const double overlap = r + p.radius[j] - norm(x - p.position(j));  // delta = r_i + r_j - |x_i - x_j|
+      check(i, overlap, std::min(r, p.radius[j]), "glued balls of the " + plate_name);
+    }
+  }
+}
+
+void DirectShear::write_specimen_data(const std::string& path) const {
+  const double r_box = 0.5 * cfg_.diameter;
+  const double shift = sim_->body(b_lower_).position().x;
+  std::ostringstream title;
+  title << std::setprecision(9) << "direct_shear specimen at t = " << sim_->time() << " s (step " << sim_->step_count()
+        << "), atom_style sphere, SI units; box frame: axis at x = y = 0, bottom plate base at z = 0";
+  write_lammps_data(path, sim_->particles(), {-r_box + std::min(0.0, shift), -r_box, z_bottom_face_},
+                    {r_box + std::max(0.0, shift), r_box, cap_height()}, title.str(), m_particle_);
 }
 
 TriangleMesh DirectShear::preview_geometry() const {
@@ -407,7 +531,11 @@ void DirectShear::start_consolidation(std::ostream& log) {
   set_cap_tilt();
   state_.phase = kPhaseConsolidate;
   state_.phase_start_time = sim.time();
-  log << "direct_shear: poured and settled at t = " << sim.time() << " s; cap lowered onto the bed top at "
+  if (sim.step_count() == 0)
+    log << "direct_shear: specimen of " << n_mobile_ << " spheres from " << cfg_.specimen_data << "; cap lowered onto the bed top at "
+        << top * 1e3 << " mm, servo to " << cfg_.normal_stress * 1e-3 << " kPa" << std::endl;
+  else
+    log << "direct_shear: poured and settled at t = " << sim.time() << " s; cap lowered onto the bed top at "
       << top * 1e3 << " mm, servo to " << cfg_.normal_stress * 1e-3 << " kPa" << std::endl;
 }
 
@@ -524,6 +652,16 @@ std::uint64_t DirectShear::compute_parameter_hash() const {
     put(g->ball_centres.size());
     for (const Vec3& v : g->ball_centres) put(v);
     put(g->ball_radius);
+  }
+  if (!c.specimen_data.empty()) {
+    // A specimen from a data file: its spheres as placed (and how the run starts), so that a
+    // checkpoint of another file's specimen is refused.
+    put_string(c.specimen_data);
+    put(c.specimen_settle);
+    const ParticleData& p = sim_->particles();
+    for (std::size_t i = 0; i < p.n_owned(); ++i)
+      for (double v : {p.x[i], p.y[i], p.z[i], p.vx[i], p.vy[i], p.vz[i], p.wx[i], p.wy[i], p.wz[i], p.radius[i], p.mass[i]})
+        put(v);
   }
   return fnv1a64(b);
 }
@@ -677,6 +815,8 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
     if (cfg_.preparation_friction >= 0.0 && state_.phase == kPhasePour && sim.step_count() == 0)
       sim.set_pair_friction(m_particle_, m_particle_, cfg_.preparation_friction);
     if (sim.step_count() == 0) {
+      // A specimen from a data file is consolidated at once unless it is to settle first.
+      if (!cfg_.specimen_data.empty() && !cfg_.specimen_settle && state_.phase == kPhasePour) start_consolidation(log);
       sim.setup();
       vtk.after_step(sim, true);
     }
@@ -787,6 +927,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
               << normal_stress() * 1e-3 << " kPa (target " << cfg_.normal_stress * 1e-3
               << " kPa); raise Preparation/settle time max or servo max speed" << std::endl;
         save_checkpoint(folder + "/specimen.ckpt");
+        if (cfg_.write_data_consolidated) write_specimen_data(folder + "/specimen.data");
         start_shear(log);
         profile_reference_ = positions_by_id(sim.particles());
         open_csv(false);
@@ -841,6 +982,7 @@ bool DirectShear::run(const std::string& folder, const OutputParameters& out, do
   }
   if (csv) csv->flush();
   checkpoint(ckpt);
+  if (cfg_.write_data_end) write_specimen_data(folder + "/sheared.data");
   static const char* stage[] = {"pour", "consolidation", "shear"};
   log << "direct_shear: wall time" << (restarted ? " of this restart" : "");
   for (std::size_t k = 0; k < 3; ++k)

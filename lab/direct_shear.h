@@ -38,6 +38,21 @@ struct DirectShearConfig {
   std::string top_plate = "N", bottom_plate = "N";
   PlateSpec plate_defaults;        // rib sizes, sawtooth, F balls, STL (type ignored)
   // Particles.
+  // A specimen from elsewhere (LIGGGHTS, LAMMPS, PFC exported): a LAMMPS data file
+  // (io/data_file.h) whose spheres replace the poured cloud (empty: the specimen is poured
+  // here from the cloud below). Its positions plus specimen_offset are taken in this box's
+  // frame: axis at x = y = 0, the bottom plate's base face at z = 0.
+  std::string specimen_data;
+  Vec3 specimen_offset{};
+  // Largest overlap accepted at the start, as a fraction of the (smaller) radius, between two
+  // spheres of the file and between a sphere and a wall or glued ball of the box.
+  double specimen_max_overlap = 0.05;
+  // true: the spheres first settle under gravity (the pour phase with its criteria); false:
+  // the cap comes down onto them at once (the consolidation phase).
+  bool specimen_settle = false;
+  // Data files of the specimen in the output folder: specimen.data when consolidated (beside
+  // specimen.ckpt), sheared.data at the end of the run.
+  bool write_data_consolidated = false, write_data_end = false;
   std::size_t n_particles = 29298;
   std::vector<double> diameters{1.19e-3, 1.59e-3, 1.98e-3};  // equal numbers (Table 4.1)
   std::uint64_t seed = 1;
@@ -127,6 +142,9 @@ class DirectShear {
   const DirectShearConfig& config() const { return cfg_; }
   DirectShearState& state() { return state_; }
 
+  // Writes the mobile spheres in the LAMMPS data-file format (io/data_file.h; box frame, SI
+  // units): what read back as DirectShearConfig::specimen_data gives the same spheres.
+  void write_specimen_data(const std::string& path) const;
   // Changes the target normal stress (Pa), e.g. after loading a prepared specimen.
   void set_normal_stress(double sigma);
   // Loads a prepared specimen (specimen.ckpt of a run with the same box, plates and
@@ -195,6 +213,8 @@ class DirectShear {
 
  private:
   void build_box();
+  ParticleData read_specimen() const;
+  void check_specimen_in_box() const;
   void start_consolidation(std::ostream& log);
   void start_shear(std::ostream& log);
   std::vector<double> csv_row() const;

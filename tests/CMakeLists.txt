@@ -186,6 +186,58 @@ if(TARGET direct_shear)
   set_tests_properties(plate_study.resumes PROPERTIES LABELS scenario TIMEOUT 900)
   gb_bad_input(ds_frame_too_stiff "Cap/frame stiffness = 1e.20 N/m .*the time step .* s must be below 2/omega"
                --no-folder ds_frame_too_stiff_out -- ${DS} ${GB_IN}/ds_frame_too_stiff.prm)
+  # A specimen from a LAMMPS data file (Specimen/data file): spheres reaching into a wall beyond
+  # the allowed fraction of their radius, a malformed or missing file, Particles entries that a
+  # data file would leave unused, an offset that is not three numbers; Box/ring segments' range.
+  gb_bad_input(ds_data_wall_overlap "ds_data_wall_overlap\\.prm: Specimen/data file: .*ds_wall_overlap\\.data: atom 3 overlaps the wall lower_ring by 0\\.49.* mm = 49\\.5.* % of its radius. allowed: up to 5 % \\(Specimen/max overlap fraction. positions moved by Specimen/offset = 0, 0, 0 m\\)"
+               --exit 2 --no-folder ds_data_wall_overlap_out -- ${DS} ${GB_IN}/ds_data_wall_overlap.prm)
+  gb_bad_input(ds_data_plate_overlap "ds_plate_overlap\\.data: atom 2 overlaps the bottom plate \\(Plates/bottom = N\\) by 0\\.19 mm = 19\\.19.* % of its radius. allowed: up to 5 %"
+               --exit 2 --no-folder ds_data_plate_overlap_out -- ${DS} ${GB_IN}/ds_data_plate_overlap.prm)
+  gb_bad_input(ds_data_malformed "ds_malformed\\.data: line 9: non-numeric value '0\\.003x' in field 5 \\(x\\) of Atoms line"
+               --exit 2 --no-folder ds_data_malformed_out -- ${DS} ${GB_IN}/ds_data_malformed.prm)
+  gb_bad_input(ds_data_missing "Specimen/data file: .*no_such_specimen\\.data: cannot open data file"
+               --exit 2 --no-folder ds_data_missing_out -- ${DS} ${GB_IN}/ds_data_missing.prm)
+  gb_bad_input(ds_data_with_particles "ds_data_with_particles\\.prm: Particles/number is set, but the spheres come from Specimen/data file = '.*ds_core_specimen\\.data': remove the entry"
+               --exit 2 --no-folder ds_data_with_particles_out -- ${DS} ${GB_IN}/ds_data_with_particles.prm)
+  gb_bad_input(ds_data_offset "ds_data_offset\\.prm: Specimen/offset = '0, 0\\.004' has 2 numbers. allowed: three"
+               --exit 2 --no-folder ds_data_offset_out -- ${DS} ${GB_IN}/ds_data_offset.prm)
+  gb_bad_input(ds_ring_segments "Line <2> of file <.*ds_ring_segments\\.prm>.*value 4 for the entry named ring segments.*Integer range 8\\.\\.\\.4096"
+               --exit 2 --no-folder ds_ring_segments_out -- ${DS} ${GB_IN}/ds_ring_segments.prm)
+
+  # A specimen prepared elsewhere, sheared here: 320 spheres cored out of the confined benchmark
+  # specimen (tests/inputs/ds_core_specimen.data, LAMMPS data file), consolidated at 50 kPa and
+  # sheared 0.2 mm (a few seconds). It writes its specimen as data files, which direct_shear
+  # takes back (--preview builds the box around them and checks every sphere against the walls).
+  file(WRITE ${GB_TEST_WORK}/ds_data_specimen.prm
+       "include ${GB_IN}/ds_data_specimen.prm\nsubsection Specimen\n  set data file = ${GB_IN}/ds_core_specimen.data\nend\n"
+       "subsection Output\n  set folder = ds_data_specimen_out\n  set overwrite = true\nend\n")
+  file(WRITE ${GB_TEST_WORK}/ds_data_readback.prm
+       "include ${GB_IN}/ds_data_specimen.prm\nsubsection Specimen\n"
+       "  set data file = ${GB_TEST_WORK}/ds_data_specimen_out/specimen.data\n  set offset = 0, 0, 0\nend\n"
+       "subsection Output\n  set folder = ds_data_readback_out\n  set overwrite = true\nend\n")
+  add_test(NAME direct_shear.data_file.sheared COMMAND ${DS} ds_data_specimen.prm WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.data_file.sheared PROPERTIES FIXTURES_SETUP ds_data LABELS scenario TIMEOUT 300)
+  set(DSD ${GB_TEST_WORK}/ds_data_specimen_out/shear.csv)
+  # name column statistic lo hi: the servo holds 50 kPa on the 320 spheres (mean of the rows
+  # within -10 / +15 %; 52.9 kPa measured); the shear reaches 0.2 mm; the spheres carry shear
+  # (peak tau / sigma_n between 0.1 and 1; 18 kPa measured); the consolidated core's void ratio
+  # (0.833 measured; the cored specimen is looser than the benchmark's near the ring).
+  foreach(band "normal_stress_held normal_stress_kPa mean 45 57.5"
+               "shear_reached shear_displacement_mm last 0.199 0.21"
+               "shear_carried shear_stress_kPa max 5 50"
+               "initial_void_ratio void_ratio first 0.78 0.90")
+    string(REPLACE " " ";" b "${band}")
+    list(GET b 0 name)
+    list(GET b 1 column)
+    list(GET b 2 stat)
+    list(GET b 3 lo)
+    list(GET b 4 hi)
+    add_test(NAME direct_shear.data_file.${name} COMMAND check_csv_band ${DSD} ${column} ${stat} ${lo} ${hi})
+    set_tests_properties(direct_shear.data_file.${name} PROPERTIES FIXTURES_REQUIRED ds_data LABELS scenario)
+  endforeach()
+  add_test(NAME direct_shear.data_file.own_output_accepted COMMAND ${DS} ds_data_readback.prm --preview
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.data_file.own_output_accepted PROPERTIES FIXTURES_REQUIRED ds_data LABELS scenario)
 
   # The quick scenario as a regression test with tolerance bands (a few minutes).
   file(WRITE ${GB_TEST_WORK}/ds_regression.prm

@@ -62,6 +62,29 @@ void declare(dealii::ParameterHandler& prm) {
   prm.declare_entry("upper box mass", "1.0", P::Double(1e-6, 1e6),
                     "Mass of the upper ring and the frame parts moving with it (kg; the cap's mass is added); "
                     "used with ring lateral stiffness > 0.");
+  prm.declare_entry("ring segments", std::to_string(d.plate_defaults.segments), P::Integer(8, 4096),
+                    "Facets around the rings and the plate discs (sides of the inscribed polygon; the box area "
+                    "is the polygon's). The sagitta R (1 - cos(pi / n)) is 9.6 um at 128 for R = 31.75 mm; "
+                    "multiples of 4 keep the box symmetric about x and y.");
+  prm.leave_subsection();
+  prm.enter_subsection("Specimen");
+  prm.declare_entry("data file", "", P::Anything(),
+                    "A specimen prepared elsewhere (LIGGGHTS, LAMMPS, PFC exported): a LAMMPS data file, atom_style "
+                    "sphere or granular (id type diameter density x y z, optional Velocities id vx vy vz wx wy wz; "
+                    ".gz read as such; SI units), sheared instead of a specimen poured here (empty: poured). Every "
+                    "sphere takes Materials/particle except its density; the Particles entries are then not used.");
+  prm.declare_entry("offset", "0, 0, 0", P::Anything(),
+                    "Added to the file's positions to place the spheres in the box frame: axis at x = y = 0, the "
+                    "bottom plate's base face at z = 0 (m; three numbers).");
+  prm.declare_entry("max overlap fraction", "0.05", P::Double(0, 1),
+                    "Largest overlap accepted in the file, as a fraction of the radius (of the smaller sphere): "
+                    "between spheres and between a sphere and the rings, the bottom plate or its glued balls.");
+  prm.declare_entry("start", "consolidation", P::Selection("consolidation|settle"),
+                    "consolidation: the cap comes down onto the file's spheres at once; settle: they first settle "
+                    "under gravity, as at the end of a pour (Preparation/settle entries).");
+  prm.declare_entry("write data", "none", P::Selection("none|consolidated|end|both"),
+                    "Write the specimen as a LAMMPS data file into the output folder: specimen.data when "
+                    "consolidated (beside specimen.ckpt), sheared.data at the end of the run, or both.");
   prm.leave_subsection();
   prm.enter_subsection("Plates");
   prm.declare_entry("top", "N", P::Anything(), "Top plate: N, R1.5, R4.8, T1.5, T4.8, S, F or STL.");
@@ -161,6 +184,35 @@ void declare(dealii::ParameterHandler& prm) {
   prm.leave_subsection();
 }
 
+// Specimen subsection: a specimen from a data file and the data files written. The Particles
+// entries that shape the poured cloud are refused with a data file (they would be ignored).
+void parse_specimen(dealii::ParameterHandler& prm, const std::string& prm_dir, const std::string& file,
+                    dem::DirectShearConfig& c) {
+  const std::string where = file.empty() ? std::string("defaults") : file;
+  prm.enter_subsection("Specimen");
+  c.specimen_data = prm.get("data file");
+  if (!c.specimen_data.empty() && c.specimen_data.front() != '/') c.specimen_data = prm_dir + c.specimen_data;
+  const std::vector<double> offset = parse_list(prm, "offset", "Specimen", file, "m", -1e4, 1e4);
+  if (offset.size() != 3)
+    throw dem::InputError(where + ": Specimen/offset = '" + prm.get("offset") + "' has " + std::to_string(offset.size()) +
+                          " numbers; allowed: three (x, y, z in m)");
+  c.specimen_offset = {offset[0], offset[1], offset[2]};
+  c.specimen_max_overlap = prm.get_double("max overlap fraction");
+  c.specimen_settle = prm.get("start") == "settle";
+  const std::string write = prm.get("write data");
+  c.write_data_consolidated = write == "consolidated" || write == "both";
+  c.write_data_end = write == "end" || write == "both";
+  prm.leave_subsection();
+  const dem::DirectShearConfig d;
+  if (c.specimen_data.empty()) return;
+  for (const auto& [set, entry] : {std::pair{c.n_particles != d.n_particles, "number"},
+                                   std::pair{c.diameters != d.diameters, "diameters"}, std::pair{c.seed != d.seed, "seed"},
+                                   std::pair{c.cloud_height_factor != d.cloud_height_factor, "cloud height factor"}})
+    if (set)
+      throw dem::InputError(where + ": Particles/" + entry + " is set, but the spheres come from Specimen/data file = '" +
+                            c.specimen_data + "': remove the entry (allowed: its default)");
+}
+
 dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& prm_dir, const std::string& file) {
   dem::DirectShearConfig c;
   dem::TimeParameters time;
@@ -178,6 +230,7 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.cap_clearance = prm.get_double("cap clearance");
   c.ring_lateral_stiffness = prm.get_double("ring lateral stiffness");
   c.upper_box_mass = prm.get_double("upper box mass");
+  c.plate_defaults.segments = static_cast<int>(prm.get_integer("ring segments"));
   prm.leave_subsection();
   prm.enter_subsection("Plates");
   c.top_plate = prm.get("top");
@@ -226,6 +279,7 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.cap_thickness = prm.get_double("thickness");
   c.frame_stiffness = prm.get_double("frame stiffness");
   prm.leave_subsection();
+  parse_specimen(prm, prm_dir, file, c);
   return c;
 }
 
@@ -369,6 +423,8 @@ RunInputs read_inputs(dealii::ParameterHandler& prm, const std::string& prm_file
   if (!r.specimen.empty() && r.specimen.front() != '/') r.specimen = r.prm_dir + r.specimen;
   if (!r.specimen.empty() && !std::ifstream(r.specimen))
     throw dem::InputError("Checkpoint/specimen = '" + r.specimen + "': no such file");
+  if (!r.specimen.empty() && !r.cfg.specimen_data.empty())
+    throw dem::InputError(r.where() + ": Checkpoint/specimen and Specimen/data file are both set; allowed: one of them");
   r.boundary = parse_boundary(prm, r.prm_dir, prm_file);
   return r;
 }
