@@ -2,6 +2,7 @@
 #include "dem/constants.h"
 
 #include "analysis/csv_fields.h"
+#include "io/number_format.h"
 
 #include <algorithm>
 #include <cmath>
@@ -18,7 +19,7 @@ namespace {
 using dem::kPi;
 
 std::string fmt(double v) {
-  return csv::format_number(v);
+  return dem::format_number(v, 10);
 }
 
 void require_positive(const char* what, double v) {
@@ -92,7 +93,7 @@ std::vector<ShapeMeasurement> read_shape_table(const std::string& path) {
   static const char* const kColumns[] = {
       "table", "material", "nominal_diameter_mm", "specimen", "d1_mm", "d2_mm", "d3_mm"};
   constexpr std::size_t kN = sizeof(kColumns) / sizeof(kColumns[0]);
-  std::size_t index[kN] = {};
+  std::vector<std::size_t> index;
   std::size_t needed = 0;
   bool have_header = false;
   std::vector<ShapeMeasurement> rows;
@@ -104,12 +105,8 @@ std::vector<ShapeMeasurement> read_shape_table(const std::string& path) {
     if (!csv::data_fields(line, line_no, fields)) continue;
     const std::string where = path + ": line " + std::to_string(line_no) + ": ";
     if (!have_header) {
-      for (std::size_t c = 0; c < kN; ++c) {
-        index[c] = csv::column_index(fields, kColumns[c]);
-        if (index[c] == std::string_view::npos)
-          throw InputError(where + "missing column '" + kColumns[c] + "' in the header");
-        needed = std::max(needed, index[c] + 1);
-      }
+      index = csv::column_indices(fields, kColumns, kN, where);
+      needed = *std::max_element(index.begin(), index.end()) + 1;
       have_header = true;
       continue;
     }
@@ -147,8 +144,7 @@ std::vector<ShapeMeasurement> read_shape_table(const std::string& path) {
 double effective_modulus(double e, double nu, double e_p, double nu_p) {
   require_positive("effective_modulus: E (MPa)", e);
   require_positive("effective_modulus: platen E (MPa)", e_p);
-  // 1/E* = (1 - nu^2)/E + (1 - nu_p^2)/E_p (Eq. 2.11, Hertz)
-  return 1.0 / ((1.0 - nu * nu) / e + (1.0 - nu_p * nu_p) / e_p);
+  return dem::effective_modulus(e, nu, e_p, nu_p);  // 1/E* = (1 - nu^2)/E + (1 - nu_p^2)/E_p (Eq. 2.11)
 }
 
 double youngs_modulus_from_effective(double e_star, double nu, double e_p, double nu_p) {

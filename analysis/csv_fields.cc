@@ -6,6 +6,8 @@
 #include <cmath>
 #include <system_error>
 
+#include "dem/errors.h"
+
 namespace analysis::csv {
 
 std::size_t column_index(const std::vector<std::string_view>& header, std::string_view name) {
@@ -42,17 +44,21 @@ bool data_fields(std::string_view line, std::size_t line_no, std::vector<std::st
   return true;
 }
 
+std::vector<std::size_t> column_indices(const std::vector<std::string_view>& header, const char* const* names,
+                                        std::size_t n, const std::string& where) {
+  std::vector<std::size_t> index(n);
+  for (std::size_t c = 0; c < n; ++c) {
+    index[c] = column_index(header, names[c]);
+    if (index[c] == std::string_view::npos) throw dem::InputError(where + "missing column '" + names[c] + "' in the header");
+  }
+  return index;
+}
+
 bool parse_double(std::string_view s, double& value) {
   if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   if (s.empty()) return false;
   const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
   return ec == std::errc() && end == s.data() + s.size() && std::isfinite(value);
-}
-
-std::string format_number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
 }
 
 }  // namespace analysis::csv

@@ -15,9 +15,11 @@ std::vector<std::string_view> split_fields(std::string_view line);
 bool data_fields(std::string_view line, std::size_t line_no, std::vector<std::string_view>& fields);
 // Position of the column called name in a header line's fields, or npos if it has none.
 std::size_t column_index(const std::vector<std::string_view>& header, std::string_view name);
+// Positions of the columns called names[0..n) in a header line's fields; throws InputError
+// "<where>missing column '<name>' in the header" for the first one it lacks.
+std::vector<std::size_t> column_indices(const std::vector<std::string_view>& header, const char* const* names,
+                                        std::size_t n, const std::string& where);
 // Parses the whole field as a finite double (a leading '+' allowed); false otherwise.
 bool parse_double(std::string_view s, double& value);
-// Shortest readable form of a number for messages ("%.10g").
-std::string format_number(double v);
 
 }  // namespace analysis::csv

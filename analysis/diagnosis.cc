@@ -9,18 +9,14 @@
 
 #include "analysis/csv_fields.h"
 #include "analysis/mohr_coulomb.h"
+#include "io/number_format.h"
 
 namespace analysis {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string fmt(double v, int digits = 3) {
-  std::ostringstream s;
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
+std::string fmt(double v, int digits = 3) { return dem::format_number(v, digits); }
 
 // Least-squares slope of y on x over the samples with lo <= x <= hi; NaN if fewer than two
 // distinct x.

@@ -17,18 +17,14 @@
 #include <sstream>
 
 #include "analysis/csv_fields.h"
+#include "io/number_format.h"
 
 namespace analysis {
 namespace fs = std::filesystem;
 
 namespace {
 
-std::string fmt(double v, int digits = 3) {
-  std::ostringstream s;
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
+std::string fmt(double v, int digits = 3) { return dem::format_number(v, digits); }
 
 std::string read_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -60,11 +56,7 @@ std::string last_line(const std::string& path) {
   return last;
 }
 
-std::string value_text(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
+std::string value_text(double v) { return dem::format_number(v, 9); }
 
 }  // namespace
 

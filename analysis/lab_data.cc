@@ -1,6 +1,7 @@
 #include "analysis/lab_data.h"
 
 #include "analysis/csv_fields.h"
+#include "io/number_format.h"
 
 #include <algorithm>
 #include <charconv>
@@ -24,19 +25,14 @@ using csv::trim;
 
 // Lab values as printed: shortest form, at least one decimal ("42.0", "78.04").
 std::string format_lab(double v) {
-  std::string s = csv::format_number(v);
+  std::string s = dem::format_number(v, 10);
   if (s.find_first_of(".e") == std::string::npos) s += ".0";
   return s;
 }
 
 // One decimal, or two significant digits for a small non-zero value that would print as 0.0.
 std::string format_kpa(double v) {
-  char buf[32];
-  if (v != 0.0 && std::fabs(v) < 0.05)
-    std::snprintf(buf, sizeof buf, "%.2g", v);
-  else
-    std::snprintf(buf, sizeof buf, "%.1f", v);
-  return buf;
+  return v != 0.0 && std::fabs(v) < 0.05 ? dem::format_number(v, 2) : dem::format_fixed(v, 1);
 }
 
 const char* const kColumns[] = {"designation",
@@ -68,7 +64,7 @@ std::vector<LabRow> read_lab_table(std::istream& in, const std::string& path) {
 
   std::string line;
   std::size_t line_no = 0;
-  std::size_t index[kNumColumns] = {};
+  std::vector<std::size_t> index;
   std::size_t header_fields = 0;
   bool have_header = false;
   std::vector<LabRow> rows;
@@ -80,11 +76,7 @@ std::vector<LabRow> read_lab_table(std::istream& in, const std::string& path) {
     const std::string where = path + ": line " + std::to_string(line_no) + ": ";
 
     if (!have_header) {
-      for (std::size_t c = 0; c < kNumColumns; ++c) {
-        index[c] = csv::column_index(fields, kColumns[c]);
-        if (index[c] == std::string_view::npos)
-          throw InputError(where + "missing column '" + kColumns[c] + "' in the header");
-      }
+      index = csv::column_indices(fields, kColumns, kNumColumns, where);
       header_fields = fields.size();
       have_header = true;
       continue;

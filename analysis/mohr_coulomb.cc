@@ -2,6 +2,7 @@
 #include "dem/constants.h"
 
 #include "analysis/csv_fields.h"
+#include "io/number_format.h"
 
 #include <Eigen/Dense>
 #include <cmath>
@@ -17,7 +18,7 @@ namespace {
 
 using dem::kPi;
 
-std::string fmt(double v) { return csv::format_number(v); }
+std::string fmt(double v) { return dem::format_number(v, 10); }
 
 double rad_to_deg(double rad) {
   return rad * 180.0 / kPi;

@@ -1,6 +1,7 @@
 #include "analysis/shear_curve.h"
 
 #include "analysis/csv_fields.h"
+#include "io/number_format.h"
 
 #include <algorithm>
 #include <charconv>
@@ -24,7 +25,7 @@ using csv::parse_double;
 using csv::split_fields;
 using csv::trim;
 
-std::string fmt(double v) { return csv::format_number(v); }
+std::string fmt(double v) { return dem::format_number(v, 10); }
 
 std::string line_prefix(const std::string& path, std::size_t line_no) {
   return path + ": line " + std::to_string(line_no) + ": ";

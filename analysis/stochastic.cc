@@ -1,4 +1,5 @@
 #include "analysis/stochastic.h"
+#include "io/number_format.h"
 
 #include <algorithm>
 #include <cmath>
@@ -11,12 +12,7 @@ namespace {
 
 constexpr double kLog2Pi = 1.8378770664093453;  // log(2 pi)
 
-std::string fmt(double v, int digits = 3) {
-  std::ostringstream s;
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
+std::string fmt(double v, int digits = 3) { return dem::format_number(v, digits); }
 
 // Cholesky factor of a symmetric positive definite V; a relative jitter on the diagonal is
 // added if rounding makes it indefinite.

@@ -3,13 +3,12 @@
 #include <cmath>
 #include <sstream>
 
+#include "dem/constants.h"
 #include "dem/errors.h"
 
 namespace dem {
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
-
 void check_range(const std::string& mat, const char* what, double v, double lo, double hi,
                  bool lo_open, bool hi_open = false) {
   const bool ok = (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
@@ -20,16 +19,11 @@ void check_range(const std::string& mat, const char* what, double v, double lo, 
     throw InputError(s.str());
   }
 }
-
-// Harmonic mean, the mixing rule for restitution and friction of unlike materials.
-double harmonic(double a, double b) { return (a + b) > 0.0 ? 2.0 * a * b / (a + b) : 0.0; }
 }  // namespace
 
 double hertz_damping_factor(double e) {
   if (e >= 1.0) return 0.0;
-  const double le = std::log(e);
-  const double beta = le / std::sqrt(le * le + kPi * kPi);  // beta = ln e / sqrt(ln^2 e + pi^2)
-  return -2.0 * std::sqrt(5.0 / 6.0) * beta;
+  return -2.0 * std::sqrt(5.0 / 6.0) * restitution_beta(e);
 }
 
 int MaterialTable::add(const Material& m) {
@@ -75,20 +69,16 @@ void MaterialTable::finalize() {
       const Material& a = materials_[i];
       const Material& b = materials_[j];
       PairCoefficients& c = coeff_[i * n_ + j];
-      // 1/E* = (1-nu_i^2)/E_i + (1-nu_j^2)/E_j
-      c.e_star = 1.0 / ((1.0 - a.poisson_ratio * a.poisson_ratio) / a.youngs_modulus +
-                        (1.0 - b.poisson_ratio * b.poisson_ratio) / b.youngs_modulus);
-      // 1/G* = 2(2-nu_i)(1+nu_i)/E_i + 2(2-nu_j)(1+nu_j)/E_j
-      c.g_star = 1.0 / (2.0 * (2.0 - a.poisson_ratio) * (1.0 + a.poisson_ratio) / a.youngs_modulus +
-                        2.0 * (2.0 - b.poisson_ratio) * (1.0 + b.poisson_ratio) / b.youngs_modulus);
+      c.e_star = effective_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
+      c.g_star = effective_shear_modulus(a.youngs_modulus, a.poisson_ratio, b.youngs_modulus, b.poisson_ratio);
       PairProperties p;
       if (overrides_[i * n_ + j]) {
         p = *overrides_[i * n_ + j];
       } else {
-        p.restitution = i == j ? a.restitution : harmonic(a.restitution, b.restitution);
-        p.friction = i == j ? a.friction : harmonic(a.friction, b.friction);
+        p.restitution = i == j ? a.restitution : harmonic_mean(a.restitution, b.restitution);
+        p.friction = i == j ? a.friction : harmonic_mean(a.friction, b.friction);
         p.rolling_friction =
-            i == j ? a.rolling_friction : harmonic(a.rolling_friction, b.rolling_friction);
+            i == j ? a.rolling_friction : harmonic_mean(a.rolling_friction, b.rolling_friction);
       }
       c.restitution = p.restitution;
       c.damping = hertz_damping_factor(p.restitution);

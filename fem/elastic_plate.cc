@@ -38,6 +38,7 @@
 #include <stdexcept>
 
 #include "dem/errors.h"
+#include "io/number_format.h"
 
 namespace fem {
 
@@ -59,11 +60,7 @@ constexpr double kGeomTolRelative = 1e-7;
 // about 1.6 ball diameters; see docs/fem.md for the cost of finer meshes.
 constexpr double kAutoCellsPerDiameter = 20.0;
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string num(double v) { return dem::format_number(v, 6); }
 
 [[noreturn]] void bad(const std::string& where, const std::string& what) {
   throw std::invalid_argument(where + ": " + what);

@@ -7,17 +7,14 @@
 #include <utility>
 
 #include "dem/errors.h"
+#include "io/number_format.h"
 
 namespace dem {
 
 namespace {
 
-// Locale-independent equivalent of %.10g.
-void append_value(std::string& out, double v) {
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::general, 10);
-  out.append(buf, res.ptr);
-}
+// A value as %.10g.
+void append_value(std::string& out, double v) { append_number(out, v, 10); }
 
 std::string error_text(int err) {
   return err != 0 ? std::string(": ") + std::strerror(err) : "";

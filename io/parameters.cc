@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "dem/errors.h"
+#include "io/number_format.h"
 
 namespace dem {
 
@@ -23,12 +24,14 @@ namespace Patterns = dealii::Patterns;
 namespace {
 
 
-// Shortest faithful text of a default value (std::to_string prints 0.096300).
-std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(12);
-  s << v;
-  return s.str();
+// Text of a default value with 12 significant digits (std::to_string prints 0.096300).
+std::string fmt(double v) { return format_number(v, 12); }
+
+std::string bool_text(bool b) { return b ? "true" : "false"; }
+
+// The .prm name of a rolling resistance model (Time/rolling resistance).
+std::string rolling_name(RollingModel m) {
+  return m == RollingModel::constant_torque ? "constant" : (m == RollingModel::epsd ? "epsd" : "none");
 }
 
 Vec3 parse_vec(const std::string& text, const std::string& entry) {
@@ -209,21 +212,22 @@ std::vector<double> parse_number_list(const std::string& text, const std::string
 }
 
 void TimeParameters::declare_parameters(ParameterHandler& prm) {
+  const TimeParameters d;  // the defaults are the struct's
   prm.enter_subsection("Time");
-  prm.declare_entry("time step", "0", Patterns::Double(0.0, 1.0),
+  prm.declare_entry("time step", fmt(d.time_step), Patterns::Double(0.0, 1.0),
                     "Time step (s). 0 selects 'safety factor' x the Rayleigh time step; a "
                     "value above the Rayleigh step is refused.");
-  prm.declare_entry("safety factor", "0.2", Patterns::Double(1e-6, 1.0),
+  prm.declare_entry("safety factor", fmt(d.safety_factor), Patterns::Double(1e-6, 1.0),
                     "Fraction of the Rayleigh time step used when 'time step' is 0 (-).");
-  prm.declare_entry("end time", "0.5", Patterns::Double(0.0, 1e6), "Simulated time (s).");
-  prm.declare_entry("gravity", "0, 0, -9.81",
+  prm.declare_entry("end time", fmt(d.end_time), Patterns::Double(0.0, 1e6), "Simulated time (s).");
+  prm.declare_entry("gravity", fmt(d.gravity.x) + ", " + fmt(d.gravity.y) + ", " + fmt(d.gravity.z),
                     Patterns::List(Patterns::Double(), 3, 3, ","),
                     "Gravitational acceleration vector (m/s2).");
-  prm.declare_entry("neighbour skin", "0", Patterns::Double(0.0, 1.0),
+  prm.declare_entry("neighbour skin", fmt(d.skin), Patterns::Double(0.0, 1.0),
                     "Verlet list skin (m). 0 selects 0.3 x the largest particle radius.");
-  prm.declare_entry("sort interval", "1000", Patterns::Integer(0, 100000000),
+  prm.declare_entry("sort interval", std::to_string(d.sort_interval), Patterns::Integer(0, 100000000),
                     "Steps between re-sorts of particles by cell (0: never).");
-  prm.declare_entry("rolling resistance", "none", Patterns::Selection("none|constant|epsd"),
+  prm.declare_entry("rolling resistance", rolling_name(d.rolling), Patterns::Selection("none|constant|epsd"),
                     "Rolling resistance model: none, constant torque (Ai et al. 2011 model A) "
                     "or elastic-plastic spring (EPSD, model C).");
   prm.leave_subsection();
@@ -238,8 +242,8 @@ void TimeParameters::parse_parameters(ParameterHandler& prm) {
   skin = prm.get_double("neighbour skin");
   sort_interval = prm.get_integer("sort interval");
   const std::string r = prm.get("rolling resistance");
-  rolling = r == "constant" ? RollingModel::constant_torque
-                            : (r == "epsd" ? RollingModel::epsd : RollingModel::none);
+  for (const RollingModel m : {RollingModel::none, RollingModel::constant_torque, RollingModel::epsd})
+    if (r == rolling_name(m)) rolling = m;
   prm.leave_subsection();
 }
 
@@ -279,20 +283,21 @@ Material MaterialParameters::parse_parameters(ParameterHandler& prm, const std::
 }
 
 void OutputParameters::declare_parameters(ParameterHandler& prm) {
+  const OutputParameters d;  // the defaults are the struct's
   prm.enter_subsection("Output");
-  prm.declare_entry("folder", "output", Patterns::Anything(),
+  prm.declare_entry("folder", d.folder, Patterns::Anything(),
                     "Output folder (created if missing).");
-  prm.declare_entry("overwrite", "false", Patterns::Bool(),
+  prm.declare_entry("overwrite", bool_text(d.overwrite), Patterns::Bool(),
                     "Allow writing into a non-empty output folder.");
-  prm.declare_entry("vtk interval", "0.01", Patterns::Double(0.0, 1e6),
+  prm.declare_entry("vtk interval", fmt(d.vtk_interval), Patterns::Double(0.0, 1e6),
                     "Simulated time between VTK frames (s); 0 writes only the last frame.");
-  prm.declare_entry("csv interval", "0.001", Patterns::Double(0.0, 1e6),
+  prm.declare_entry("csv interval", fmt(d.csv_interval), Patterns::Double(0.0, 1e6),
                     "Simulated time between CSV rows (s); 0 writes every step.");
-  prm.declare_entry("write contacts", "true", Patterns::Bool(),
+  prm.declare_entry("write contacts", bool_text(d.write_contacts), Patterns::Bool(),
                     "Write the contact force network (.vtp) with each VTK frame.");
-  prm.declare_entry("contacts above mean only", "false", Patterns::Bool(),
+  prm.declare_entry("contacts above mean only", bool_text(d.contacts_above_mean_only), Patterns::Bool(),
                     "Keep only contacts whose normal force exceeds the mean.");
-  prm.declare_entry("progress interval", "2", Patterns::Double(0.0, 1e6),
+  prm.declare_entry("progress interval", fmt(d.progress_interval), Patterns::Double(0.0, 1e6),
                     "Wall-clock seconds between progress lines (0: none).");
   prm.leave_subsection();
 }

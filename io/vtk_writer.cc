@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "dem/errors.h"
+#include "io/number_format.h"
 
 namespace dem {
 
@@ -39,12 +40,8 @@ void append_le(std::string& out, const T* values, std::size_t n) {
   }
 }
 
-// Locale-independent shortest-round-trip-safe text of a double (same as %.17g).
-std::string format_double(double v) {
-  char buf[64];
-  const auto res = std::to_chars(buf, buf + sizeof(buf), v, std::chars_format::general, 17);
-  return std::string(buf, res.ptr);
-}
+// Round-trip-safe text of a double (%.17g).
+std::string format_double(double v) { return format_number(v, 17); }
 
 std::string xml_escape(const std::string& s) {
   std::string out;

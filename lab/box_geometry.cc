@@ -12,13 +12,14 @@
 #include <string>
 #include <vector>
 
+#include "dem/constants.h"
 #include "dem/errors.h"
+#include "io/number_format.h"
 
 namespace dem {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kMaxSegments = 1 << 20;
 // Vertices closer than this fraction of the plate or ring size are one vertex.
 constexpr double kWeldRelative = 1e-9;
@@ -36,17 +37,9 @@ struct P2 {
 };
 
 // Length in millimetres for messages, e.g. "63.5 mm".
-std::string mm(double metres) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.4g mm", metres * 1e3);
-  return buf;
-}
+std::string mm(double metres) { return format_number(metres * 1e3, 4) + " mm"; }
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string num(double v) { return format_number(v, 6); }
 
 bool positive(double v) {
   return std::isfinite(v) && v > 0.0;

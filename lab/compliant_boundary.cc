@@ -115,21 +115,18 @@ void CompliantBoundary::check_stability(const dem::DirectShear& test) {
   const double d_min = *std::min_element(cfg.diameters.begin(), cfg.diameters.end());
   const double d_max = *std::max_element(cfg.diameters.begin(), cfg.diameters.end());
   const double r = 0.5 * d_min;
-  const double inv_e = (1 - cfg.particle.poisson_ratio * cfg.particle.poisson_ratio) / cfg.particle.youngs_modulus +
-                       (1 - cfg.plate.poisson_ratio * cfg.plate.poisson_ratio) / cfg.plate.youngs_modulus;
-  const double e_star = 1.0 / inv_e;
+  const double e_star = dem::effective_modulus(cfg.particle.youngs_modulus, cfg.particle.poisson_ratio,
+                                               cfg.plate.youngs_modulus, cfg.plate.poisson_ratio);
   const double force = 10.0 * cfg.normal_stress * d_max * d_max;
   const double kc = std::cbrt(6.0 * force * r * e_star * e_star);
   const double mass = cfg.particle.density * 4.0 / 3.0 * kPi * r * r * r;
-  const double e = std::min(0.999, 2.0 * cfg.particle.restitution * cfg.plate.restitution /
-                                       (cfg.particle.restitution + cfg.plate.restitution));
-  const double lne = std::log(e);
+  const double e = std::min(0.999, dem::harmonic_mean(cfg.particle.restitution, cfg.plate.restitution));
   CouplingStability& st = stability_;
   st.surface_stiffness = k_surface;
   st.contact_stiffness = kc;
   st.ratio = kc / k_surface;
   st.contact_frequency = std::sqrt(kc / mass);
-  st.damping_ratio = -lne / std::sqrt(lne * lne + kPi * kPi);
+  st.damping_ratio = -dem::restitution_beta(e);
   // The surface follows the loads with an effective lag of 1.5 intervals (the interval mean
   // is centred half an interval back, the motion to it takes one interval). A lagged
   // compliant support adds damping while omega_c t_lag < pi and removes it beyond, so the

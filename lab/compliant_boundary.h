@@ -21,7 +21,7 @@ struct CompliantSettings {
   double cell_size = 0.0;    // m; 0: automatic
   int layers = 2;            // elements through the thickness
   int degree = 1;            // FE degree
-  int interval = 20;         // DEM steps per coupling step (sub-cycling ratio)
+  int interval = 10;         // DEM steps per coupling step (sub-cycling ratio)
   bool top = true, bottom = true;  // which plates are compliant
   std::string mesh_file;     // optional .msh volume mesh for both plates
   // Stop the run when the largest plate displacement exceeds this fraction of the plate

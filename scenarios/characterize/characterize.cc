@@ -131,6 +131,154 @@ std::vector<SummaryRow> summary_rows(const analysis::CompressionSetup& s,
           {"Coefficient of determination", "R^2", f.r_squared, ""}};
 }
 
+// What a run needs, read from the parameter file (empty: the defaults).
+struct Inputs {
+  std::string where;  // the parameter file, for messages
+  analysis::CompressionSetup setup;
+  dem::PlatenCompressionConfig vt;  // the DEM virtual test
+  std::string source, curve_file, shape_file, folder;
+  bool overwrite = false, plot = true;
+};
+
+Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& prm_file) {
+  Inputs in;
+  in.where = prm_file.empty() ? std::string("defaults") : prm_file;
+  const std::string dir =
+      prm_file.find('/') == std::string::npos ? "" : prm_file.substr(0, prm_file.rfind('/') + 1);
+  analysis::CompressionSetup& setup = in.setup;
+  prm.enter_subsection("Specimen");
+  setup.diameter_mm = prm.get_double("diameter") * 1e3;
+  setup.rms_f_mm = prm.get_double("flattened roughness") * 1e3;
+  setup.poisson_ratio = prm.get_double("Poisson's ratio");
+  prm.leave_subsection();
+  prm.enter_subsection("Platen");
+  setup.platen_modulus_MPa = prm.get_double("Young's modulus") * 1e-6;
+  setup.platen_poisson_ratio = prm.get_double("Poisson's ratio");
+  prm.leave_subsection();
+  prm.enter_subsection("Test");
+  in.source = prm.get("source");
+  in.curve_file = from_prm_dir(dir, prm.get("curve file"));
+  setup.contacts = static_cast<int>(prm.get_integer("contacts"));
+  prm.leave_subsection();
+  dem::PlatenCompressionConfig& vt = in.vt;
+  vt.radius = 0.5e-3 * setup.diameter_mm;
+  prm.enter_subsection("Virtual test");
+  vt.particle.youngs_modulus = prm.get_double("Young's modulus");
+  vt.particle.poisson_ratio = setup.poisson_ratio;
+  vt.particle.density = prm.get_double("density");
+  vt.particle.restitution = prm.get_double("restitution");
+  vt.platen.restitution = vt.particle.restitution;
+  vt.gap = prm.get_double("gap");
+  vt.approach = prm.get_double("approach");
+  vt.speed = prm.get_double("platen speed");
+  vt.time_step = prm.get_double("time step");
+  vt.record_every = static_cast<std::size_t>(prm.get_integer("record interval"));
+  prm.leave_subsection();
+  vt.platen.youngs_modulus = setup.platen_modulus_MPa * 1e6;
+  vt.platen.poisson_ratio = setup.platen_poisson_ratio;
+  prm.enter_subsection("Shape");
+  in.shape_file = from_prm_dir(dir, prm.get("table"));
+  prm.leave_subsection();
+  prm.enter_subsection("Output");
+  in.folder = prm.get("folder");
+  in.overwrite = prm.get_bool("overwrite");
+  in.plot = prm.get_bool("plot");
+  prm.leave_subsection();
+  if (in.source == "lab" && in.curve_file.empty())
+    throw dem::InputError(in.where + ": Test/curve file is empty; a lab run needs a load-displacement CSV");
+  if (in.source == "lab" && !std::ifstream(in.curve_file))
+    throw dem::InputError(in.where + ": Test/curve file = '" + in.curve_file + "': no such file");
+  try {
+    setup.validate();
+  } catch (const analysis::InputError& e) {
+    throw dem::InputError(in.where + ": " + e.what());
+  }
+  return in;
+}
+
+// The load-displacement curve: the lab CSV, or the DEM virtual test run now.
+analysis::LoadCurve load_curve(const Inputs& in) {
+  if (in.source == "lab") return analysis::read_load_curve_csv(in.curve_file);
+  analysis::LoadCurve curve;
+  for (const auto& s : dem::run_platen_compression(in.vt)) {
+    curve.displacement_mm.push_back(s.approach_m * 1e3);
+    curve.load_N.push_back(s.load_N);
+  }
+  return curve;
+}
+
+// curve.csv (virtual test), fit.csv and fit_summary.csv.
+void write_fit(const Inputs& in, const analysis::LoadCurve& curve, const analysis::HertzFit& fit,
+               const std::vector<SummaryRow>& rows) {
+  const std::string& folder = in.folder;
+  if (in.source == "virtual") {
+    std::ofstream out(folder + "/curve.csv");
+    out << "# DEM virtual compression: E " << in.vt.particle.youngs_modulus * 1e-6 << " MPa, nu "
+        << in.vt.particle.poisson_ratio << ", d " << in.setup.diameter_mm << " mm, platen E "
+        << in.setup.platen_modulus_MPa << " MPa, nu " << in.setup.platen_poisson_ratio << "\n"
+        << "displacement_mm,load_N\n"
+        << std::setprecision(10);
+    for (std::size_t i = 0; i < curve.load_N.size(); ++i)
+      out << curve.displacement_mm[i] << "," << curve.load_N[i] << "\n";
+  }
+  {
+    std::ofstream out(folder + "/fit.csv");
+    out << "displacement_mm,load_N,load_fit_N,fitted\n" << std::setprecision(10);
+    std::size_t peak = 0;
+    for (std::size_t i = 0; i < curve.load_N.size(); ++i)
+      if (curve.load_N[i] > curve.load_N[peak]) peak = i;
+    for (std::size_t i = 0; i < curve.load_N.size(); ++i) {
+      const double d = curve.displacement_mm[i];
+      const bool used = i <= peak && curve.load_N[i] > fit.n_gt_N;
+      out << d << "," << curve.load_N[i] << "," << analysis::hertz_load(fit, in.setup.contacts, d) << ","
+          << (used ? 1 : 0) << "\n";
+    }
+  }
+  std::ofstream out(folder + "/fit_summary.csv");
+  out << "quantity,symbol,value,unit\n" << std::setprecision(10);
+  for (const auto& r : rows) out << r.quantity << "," << r.symbol << "," << r.value << "," << r.unit << "\n";
+}
+
+// The summary on stdout.
+void print_fit(const Inputs& in, const analysis::LoadCurve& curve, const analysis::HertzFit& fit,
+               const std::vector<SummaryRow>& rows) {
+  std::cout << "characterize: " << (in.source == "lab" ? in.curve_file : std::string("DEM virtual test")) << ", "
+            << curve.load_N.size() << " samples; Hertz fit above N_GT (" << fit.iterations << " threshold updates)\n";
+  for (const auto& r : rows)
+    std::cout << "  " << std::left << std::setw(34) << r.quantity << std::setw(9) << r.symbol << std::setprecision(6)
+              << r.value << (*r.unit ? " " : "") << r.unit << "\n";
+  if (in.source == "virtual")
+    std::cout << "characterize: input E " << in.vt.particle.youngs_modulus * 1e-6 << " MPa, fitted "
+              << fit.youngs_modulus_MPa << " MPa (" << std::showpos << std::setprecision(3)
+              << 100.0 * (fit.youngs_modulus_MPa / (in.vt.particle.youngs_modulus * 1e-6) - 1.0) << std::noshowpos
+              << " %); the offset is the two initial gaps, so H is no "
+                 "material property here\n";
+}
+
+// shape.csv: the shape descriptors of each measured particle.
+void write_shapes(const std::string& folder, const std::vector<analysis::ShapeMeasurement>& shapes) {
+  std::ofstream out(folder + "/shape.csv");
+  out << "table,material,nominal_diameter_mm,specimen,d1_mm,d2_mm,d3_mm,aspect_ratio,"
+         "sphericity,"
+         "circularity_12,circularity_13,circularity_23,circularity_mean\n"
+      << std::setprecision(6);
+  for (const auto& m : shapes) {
+    const auto s = analysis::shape_descriptors(m.d_mm[0], m.d_mm[1], m.d_mm[2]);
+    out << m.table << "," << m.material << "," << m.nominal_mm << "," << m.specimen << "," << m.d_mm[0] << ","
+        << m.d_mm[1] << "," << m.d_mm[2] << "," << s.aspect_ratio << "," << s.sphericity << "," << s.circularity[0]
+        << "," << s.circularity[1] << "," << s.circularity[2] << "," << s.circularity_mean << "\n";
+  }
+  std::cout << "characterize: shape descriptors of " << shapes.size() << " particles in " << folder << "/shape.csv\n";
+}
+
+// hertz_fit.png with scripts/plot_hertz_fit.py; a warning when it cannot be made.
+void plot_fit(const std::string& folder) {
+  const std::string cmd = "/usr/bin/python3 " + quote(dem::resource_path("scripts/plot_hertz_fit.py")) + " " +
+                          quote(folder + "/fit.csv") + " --summary " + quote(folder + "/fit_summary.csv") + " --out " +
+                          quote(folder + "/hertz_fit.png");
+  if (std::system(cmd.c_str()) != 0) std::cerr << "characterize: warning: the plot was not written (" << cmd << ")\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -139,150 +287,24 @@ int main(int argc, char** argv) {
   const scenarios::CommandLine cl = scenarios::parse_command_line(
       argc, argv, "characterize", "characterize [file.prm] | --print-parameters", {}, prm);
   if (cl.exit_now) return *cl.exit_now;
-  const std::string& prm_file = cl.prm_file;
   return scenarios::run_main("characterize", [&]() -> int {
-    if (!prm_file.empty()) dem::read_parameter_file(prm, prm_file);
-    const std::string where = prm_file.empty() ? std::string("defaults") : prm_file;
-    const std::string dir =
-        prm_file.find('/') == std::string::npos ? "" : prm_file.substr(0, prm_file.rfind('/') + 1);
-
-    analysis::CompressionSetup setup;
-    prm.enter_subsection("Specimen");
-    setup.diameter_mm = prm.get_double("diameter") * 1e3;
-    setup.rms_f_mm = prm.get_double("flattened roughness") * 1e3;
-    setup.poisson_ratio = prm.get_double("Poisson's ratio");
-    prm.leave_subsection();
-    prm.enter_subsection("Platen");
-    setup.platen_modulus_MPa = prm.get_double("Young's modulus") * 1e-6;
-    setup.platen_poisson_ratio = prm.get_double("Poisson's ratio");
-    prm.leave_subsection();
-    prm.enter_subsection("Test");
-    const std::string source = prm.get("source");
-    const std::string curve_file = from_prm_dir(dir, prm.get("curve file"));
-    setup.contacts = static_cast<int>(prm.get_integer("contacts"));
-    prm.leave_subsection();
-    dem::PlatenCompressionConfig vt;
-    vt.radius = 0.5e-3 * setup.diameter_mm;
-    prm.enter_subsection("Virtual test");
-    vt.particle.youngs_modulus = prm.get_double("Young's modulus");
-    vt.particle.poisson_ratio = setup.poisson_ratio;
-    vt.particle.density = prm.get_double("density");
-    vt.particle.restitution = prm.get_double("restitution");
-    vt.platen.restitution = vt.particle.restitution;
-    vt.gap = prm.get_double("gap");
-    vt.approach = prm.get_double("approach");
-    vt.speed = prm.get_double("platen speed");
-    vt.time_step = prm.get_double("time step");
-    vt.record_every = static_cast<std::size_t>(prm.get_integer("record interval"));
-    prm.leave_subsection();
-    vt.platen.youngs_modulus = setup.platen_modulus_MPa * 1e6;
-    vt.platen.poisson_ratio = setup.platen_poisson_ratio;
-    prm.enter_subsection("Shape");
-    const std::string shape_file = from_prm_dir(dir, prm.get("table"));
-    prm.leave_subsection();
-    prm.enter_subsection("Output");
-    const std::string folder = prm.get("folder");
-    const bool overwrite = prm.get_bool("overwrite");
-    const bool plot = prm.get_bool("plot");
-    prm.leave_subsection();
-    if (source == "lab" && curve_file.empty())
-      throw dem::InputError(where +
-                            ": Test/curve file is empty; a lab run needs a load-displacement CSV");
-    if (source == "lab" && !std::ifstream(curve_file))
-      throw dem::InputError(where + ": Test/curve file = '" + curve_file + "': no such file");
-    try {
-      setup.validate();
-    } catch (const analysis::InputError& e) {
-      throw dem::InputError(where + ": " + e.what());
-    }
-
+    if (!cl.prm_file.empty()) dem::read_parameter_file(prm, cl.prm_file);
+    const Inputs in = read_inputs(prm, cl.prm_file);
     // Everything is read and checked (the curve, the fit, the shape table) before any output.
-    analysis::LoadCurve curve;
-    if (source == "lab") {
-      curve = analysis::read_load_curve_csv(curve_file);
-    } else {
-      for (const auto& s : dem::run_platen_compression(vt)) {
-        curve.displacement_mm.push_back(s.approach_m * 1e3);
-        curve.load_N.push_back(s.load_N);
-      }
-    }
-    const analysis::HertzFit fit = analysis::fit_hertz(curve, setup);
+    const analysis::LoadCurve curve = load_curve(in);
+    const analysis::HertzFit fit = analysis::fit_hertz(curve, in.setup);
     std::vector<analysis::ShapeMeasurement> shapes;
-    if (!shape_file.empty()) shapes = analysis::read_shape_table(shape_file);
+    if (!in.shape_file.empty()) shapes = analysis::read_shape_table(in.shape_file);
 
-    dem::prepare_output_folder(folder, overwrite);
-    dem::write_resolved_parameters(prm, folder + "/parameters.prm");
-    if (source == "virtual") {
-      std::ofstream out(folder + "/curve.csv");
-      out << "# DEM virtual compression: E " << vt.particle.youngs_modulus * 1e-6 << " MPa, nu "
-          << vt.particle.poisson_ratio << ", d " << setup.diameter_mm << " mm, platen E "
-          << setup.platen_modulus_MPa << " MPa, nu " << setup.platen_poisson_ratio << "\n"
-          << "displacement_mm,load_N\n"
-          << std::setprecision(10);
-      for (std::size_t i = 0; i < curve.load_N.size(); ++i)
-        out << curve.displacement_mm[i] << "," << curve.load_N[i] << "\n";
-    }
-    {
-      std::ofstream out(folder + "/fit.csv");
-      out << "displacement_mm,load_N,load_fit_N,fitted\n" << std::setprecision(10);
-      std::size_t peak = 0;
-      for (std::size_t i = 0; i < curve.load_N.size(); ++i)
-        if (curve.load_N[i] > curve.load_N[peak]) peak = i;
-      for (std::size_t i = 0; i < curve.load_N.size(); ++i) {
-        const double d = curve.displacement_mm[i];
-        const bool used = i <= peak && curve.load_N[i] > fit.n_gt_N;
-        out << d << "," << curve.load_N[i] << "," << analysis::hertz_load(fit, setup.contacts, d)
-            << "," << (used ? 1 : 0) << "\n";
-      }
-    }
-    const auto rows = summary_rows(setup, fit);
-    {
-      std::ofstream out(folder + "/fit_summary.csv");
-      out << "quantity,symbol,value,unit\n" << std::setprecision(10);
-      for (const auto& r : rows)
-        out << r.quantity << "," << r.symbol << "," << r.value << "," << r.unit << "\n";
-    }
-    std::cout << "characterize: "
-              << (source == "lab" ? curve_file : std::string("DEM virtual test")) << ", "
-              << curve.load_N.size() << " samples; Hertz fit above N_GT (" << fit.iterations
-              << " threshold updates)\n";
-    for (const auto& r : rows)
-      std::cout << "  " << std::left << std::setw(34) << r.quantity << std::setw(9) << r.symbol
-                << std::setprecision(6) << r.value << (*r.unit ? " " : "") << r.unit << "\n";
-    if (source == "virtual")
-      std::cout << "characterize: input E " << vt.particle.youngs_modulus * 1e-6 << " MPa, fitted "
-                << fit.youngs_modulus_MPa << " MPa (" << std::showpos << std::setprecision(3)
-                << 100.0 * (fit.youngs_modulus_MPa / (vt.particle.youngs_modulus * 1e-6) - 1.0)
-                << std::noshowpos
-                << " %); the offset is the two initial gaps, so H is no "
-                   "material property here\n";
-
-    if (!shapes.empty()) {
-      std::ofstream out(folder + "/shape.csv");
-      out << "table,material,nominal_diameter_mm,specimen,d1_mm,d2_mm,d3_mm,aspect_ratio,"
-             "sphericity,"
-             "circularity_12,circularity_13,circularity_23,circularity_mean\n"
-          << std::setprecision(6);
-      for (const auto& m : shapes) {
-        const auto s = analysis::shape_descriptors(m.d_mm[0], m.d_mm[1], m.d_mm[2]);
-        out << m.table << "," << m.material << "," << m.nominal_mm << "," << m.specimen << ","
-            << m.d_mm[0] << "," << m.d_mm[1] << "," << m.d_mm[2] << "," << s.aspect_ratio << ","
-            << s.sphericity << "," << s.circularity[0] << "," << s.circularity[1] << ","
-            << s.circularity[2] << "," << s.circularity_mean << "\n";
-      }
-      std::cout << "characterize: shape descriptors of " << shapes.size() << " particles in "
-                << folder << "/shape.csv\n";
-    }
-    if (plot) {
-      const std::string cmd =
-          "/usr/bin/python3 " + quote(dem::resource_path("scripts/plot_hertz_fit.py")) +
-          " " + quote(folder + "/fit.csv") + " --summary " + quote(folder + "/fit_summary.csv") +
-          " --out " + quote(folder + "/hertz_fit.png");
-      if (std::system(cmd.c_str()) != 0)
-        std::cerr << "characterize: warning: the plot was not written (" << cmd << ")\n";
-    }
-    std::cout << "characterize: done; " << folder << "/fit.csv, " << folder << "/fit_summary.csv"
-              << (plot ? ", " + folder + "/hertz_fit.png" : std::string()) << std::endl;
+    dem::prepare_output_folder(in.folder, in.overwrite);
+    dem::write_resolved_parameters(prm, in.folder + "/parameters.prm");
+    const auto rows = summary_rows(in.setup, fit);
+    write_fit(in, curve, fit, rows);
+    print_fit(in, curve, fit, rows);
+    if (!shapes.empty()) write_shapes(in.folder, shapes);
+    if (in.plot) plot_fit(in.folder);
+    std::cout << "characterize: done; " << in.folder << "/fit.csv, " << in.folder << "/fit_summary.csv"
+              << (in.plot ? ", " + in.folder + "/hertz_fit.png" : std::string()) << std::endl;
     return dem::kExitSuccess;
   });
 }

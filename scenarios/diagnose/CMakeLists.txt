@@ -1,6 +1,5 @@
-add_executable(diagnose diagnose.cc)
+add_executable(diagnose diagnose.cc diagnose_app.cc diagnose_report.cc)
 target_compile_options(diagnose PRIVATE ${GB_WARNINGS})
 target_link_libraries(diagnose PRIVATE analysis io_parameters)
-target_compile_definitions(diagnose PRIVATE GB_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-                                            GB_DIRECT_SHEAR_EXE="$<TARGET_FILE:direct_shear>")
+# It runs the direct_shear beside it (io/resources.h: sibling_executable).
 add_dependencies(diagnose direct_shear)

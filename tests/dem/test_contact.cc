@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "dem/constants.h"
 #include "dem/errors.h"
 #include "dem/simulation.h"
 #include "dem/time_step.h"
@@ -14,7 +15,6 @@ using namespace dem;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 const double kRigid = std::numeric_limits<double>::infinity();
 
 Material make_material(const char* name, double e, double nu, double rho, double rest, double mu) {
@@ -84,6 +84,30 @@ ImpactRecord plane_impact(Simulation& sim, std::size_t max_steps) {
 }
 
 }  // namespace
+
+// The pair mixing rules (dem/constants.h) against hand values, and the material table built on them.
+TEST(Mixing, EffectiveModuliHarmonicMeanAndDamping) {
+  // Like spheres: E* = E / (2 (1 - nu^2)), G* = E / (4 (2 - nu)(1 + nu)).
+  EXPECT_NEAR(effective_modulus(48e9, 0.2, 48e9, 0.2), 48e9 / (2 * 0.96), 1e-6);
+  EXPECT_NEAR(effective_shear_modulus(48e9, 0.2, 48e9, 0.2), 48e9 / (4 * 1.8 * 1.2), 1e-6);
+  // A rigid partner (E = infinity) drops out: E* = E / (1 - nu^2).
+  EXPECT_NEAR(effective_modulus(70e9, 0.3, std::numeric_limits<double>::infinity(), 0.3), 70e9 / 0.91, 1e-3);
+  EXPECT_DOUBLE_EQ(harmonic_mean(0.6, 0.3), 0.4);
+  EXPECT_EQ(harmonic_mean(0.0, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(restitution_beta(1.0), 0.0);
+  // e = exp(-pi): ln e = -pi, beta = -pi / sqrt(2 pi^2) = -1/sqrt(2).
+  EXPECT_NEAR(restitution_beta(std::exp(-kPi)), -1.0 / std::sqrt(2.0), 1e-15);
+  EXPECT_NEAR(hertz_damping_factor(std::exp(-kPi)), 2.0 * std::sqrt(5.0 / 6.0) / std::sqrt(2.0), 1e-15);
+  MaterialTable t;
+  const int a = t.add({"a", 48e9, 0.2, 2800, 0.6, 0.3, 0.0});
+  const int b = t.add({"b", 20e9, 0.25, 2500, 0.3, 0.5, 0.0});
+  t.finalize();
+  EXPECT_DOUBLE_EQ(t.pair(a, b).e_star, effective_modulus(48e9, 0.2, 20e9, 0.25));
+  EXPECT_DOUBLE_EQ(t.pair(a, b).g_star, effective_shear_modulus(48e9, 0.2, 20e9, 0.25));
+  EXPECT_DOUBLE_EQ(t.pair(a, b).restitution, 0.4);
+  EXPECT_DOUBLE_EQ(t.pair(a, b).friction, 0.375);
+  EXPECT_DOUBLE_EQ(t.pair(a, b).damping, hertz_damping_factor(0.4));
+}
 
 // Test 1: two glass (and limestone) spheres, R = 10 mm, +-10 m/s, e = 1.
 TEST(ChungOoi, Test1SphereSphereNormalImpact) {

@@ -16,12 +16,13 @@
 
 #include <unistd.h>
 
+#include "dem/constants.h"
 #include "lab/box_geometry.h"
 #include "fem/elastic_plate.h"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using dem::kPi;
 
 // x extents of the rib tops of a surface: vertices at z = height grouped into intervals
 // separated by more than `gap`.

@@ -14,6 +14,7 @@
 #include <utility>
 #include <vector>
 
+#include "dem/constants.h"
 #include "lab/box_geometry.h"
 #include "dem/errors.h"
 #include "dem/triangle_mesh.h"
@@ -24,7 +25,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 // Box of the dissertation, Ch. 3: 63.5 mm diameter; ring wall thickness chosen for the test.
 constexpr double kRi = 31.75e-3;

@@ -8,12 +8,13 @@
 #include <sstream>
 #include <string>
 
+#include "dem/constants.h"
 #include "dem/material.h"
 #include "io/parameters.h"
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using dem::kPi;
 const std::string kCards = std::string(GB_SOURCE_DIR) + "/data/materials/";
 
 dem::Material read_card(const std::string& name) {

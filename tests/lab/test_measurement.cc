@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "dem/constants.h"
 #include "dem/errors.h"
 #include "lab/measurement.h"
 
@@ -16,7 +17,6 @@ using namespace dem;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kDensity = 7780.0;  // kg/m3, steel (value irrelevant here)
 
 double ball_volume(double r) {

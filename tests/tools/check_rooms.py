@@ -22,8 +22,9 @@ RULES = {
     "coupling": ({"analysis", "scenarios"}, {"lab/direct_shear.h", "lab/compliant_boundary.h"}),
     "analysis": ({"dem", "io", "lab", "fem", "coupling", "scenarios"}, set()),
 }
-# Headers every room may reach: the one error hierarchy and the constants (both self-contained).
-SHARED = {"dem/errors.h", "dem/constants.h"}
+# Headers every room may reach: the one error hierarchy, the constants and mixing rules, and
+# the number formatter (all self-contained).
+SHARED = {"dem/errors.h", "dem/constants.h", "io/number_format.h"}
 # Files that may include deal.II directly; everything else in these rooms may not.
 DEALII_ALLOWED = {"io/parameters.cc"}
 DEALII_FREE_ROOMS = {"dem", "io", "lab", "coupling", "analysis"}

@@ -1,0 +1,49 @@
+#pragma once
+// The diagnose executable's inputs and modes: the .prm reference, the resolved inputs, the
+// grid and ensemble diagnosis of lab data and their blind checks. The methods live in
+// analysis/diagnosis*.h; this reads their settings, runs them and writes the reports.
+#include <deal.II/base/parameter_handler.h>
+
+#include <string>
+
+#include "analysis/diagnosis.h"
+#include "analysis/diagnosis_run.h"
+
+namespace diagnose {
+
+void declare_parameters(dealii::ParameterHandler& prm);
+
+// What every mode needs, read from a parameter file (relative paths resolved against its
+// folder, the output folder against the working directory).
+struct Inputs {
+  std::string where;     // the parameter file, for messages
+  std::string dir;       // its folder
+  std::string baseline;  // Diagnosis/baseline
+  std::string exe;       // the direct_shear executable
+  std::string cache;     // cache folder of simulation runs
+  std::string out;       // Output/folder
+  bool overwrite = false;
+  int jobs = 1;
+  bool ensemble = false;  // Diagnosis/method = ensemble
+  analysis::DiagnosisSetup setup;
+  analysis::EnsembleSettings es;
+  analysis::MeasurementNoise noise;
+};
+
+// Reads the sections Diagnosis, Ensemble, Features, Noise and Output of a read parameter
+// file; throws InputError naming the file and the entry on bad input.
+Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file);
+
+// Pass marks of a blind check (--require-top1, --require-false-rate); a negative top-1
+// mark is none.
+struct BlindLimits {
+  double top1 = -1;
+  double false_rate = 2;
+};
+
+// The diagnosis of the lab data of section Lab; the status of the run.
+int run_lab(dealii::ParameterHandler& prm, Inputs& in);
+// The blind check of section Blind; 1 when a case did not run or a pass mark is missed.
+int run_blind(dealii::ParameterHandler& prm, Inputs& in, const BlindLimits& limits);
+
+}  // namespace diagnose
