@@ -91,7 +91,8 @@ std::vector<std::uint32_t> NeighborList::sort_order(const ParticleData& p) const
   return order;
 }
 
-void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>* new_to_old) {
+void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>* new_to_old,
+                         bool carry_history) {
   const std::size_t n_own = p.n_owned();
   const std::size_t n_all = p.size();
   r_max_ = 0.0;
@@ -139,7 +140,7 @@ void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>
   // the higher one, so it changes sign when the order flips.
   std::vector<double> hist(nbrs.size() * hsize_, 0.0);
   std::vector<std::uint8_t> touch(nbrs.size(), 0);
-  if (!history_.empty() && n_builds_ > 0) {
+  if (carry_history && !history_.empty() && n_builds_ > 0) {
     auto old_index = [&](std::uint32_t k) -> std::uint32_t {
       return (new_to_old && k < n_own) ? (*new_to_old)[k] : k;
     };

@@ -67,8 +67,10 @@ class NeighborList {
   std::vector<std::uint32_t> sort_order(const ParticleData& p) const;
 
   // Rebuilds the list. If the owned particles were permuted since the previous build,
-  // new_to_old gives the permutation so that history follows the particles.
-  void build(const ParticleData& p, const std::vector<std::uint32_t>* new_to_old = nullptr);
+  // new_to_old gives the permutation so that history follows the particles. Without
+  // carry_history the history starts at zero (a distributed build fills it by particle id).
+  void build(const ParticleData& p, const std::vector<std::uint32_t>* new_to_old = nullptr,
+             bool carry_history = true);
 
   std::size_t n_pairs() const { return neighbors_.size(); }
   std::size_t n_builds() const { return n_builds_; }
@@ -79,6 +81,7 @@ class NeighborList {
   std::vector<double>& history() { return history_; }
   // 1 where the pair was in contact at the last force computation (history is live).
   std::vector<std::uint8_t>& touching() { return touching_; }
+  const std::vector<std::uint8_t>& touching() const { return touching_; }
   const std::vector<double>& history() const { return history_; }
   const CellGrid& grid() const { return grid_; }
   // Largest particle radius at the last build.

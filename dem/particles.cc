@@ -76,6 +76,56 @@ void ParticleData::permute(const std::vector<std::uint32_t>& new_to_old) {
   permute_array(fixed, new_to_old, su);
 }
 
+void ParticleData::pack(std::size_t i, double* out) const {
+  std::size_t k = 0;
+  for (const auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                        &radius, &mass, &inv_mass, &inv_inertia})
+    out[k++] = (*a)[i];
+  out[k++] = static_cast<double>(material[i]);
+  out[k++] = static_cast<double>(id[i]);
+  out[k++] = static_cast<double>(fixed[i]);
+}
+
+std::size_t ParticleData::append_packed(const double* in, bool ghost) {
+  if (!ghost && n_ghost() != 0) throw std::logic_error("ParticleData::append_packed: owned after ghosts");
+  std::size_t k = 0;
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    a->push_back(in[k++]);
+  material.push_back(static_cast<int>(in[k++]));
+  id.push_back(static_cast<std::int64_t>(in[k++]));
+  fixed.push_back(static_cast<std::uint8_t>(in[k++]));
+  if (!ghost) ++n_owned_;
+  return size() - 1;
+}
+
+void ParticleData::keep_owned(const std::vector<std::uint8_t>& keep) {
+  drop_ghosts();
+  std::vector<std::uint32_t> kept;
+  for (std::size_t i = 0; i < n_owned_; ++i)
+    if (keep[i]) kept.push_back(static_cast<std::uint32_t>(i));
+  auto compact = [&](auto& a) {
+    for (std::size_t k = 0; k < kept.size(); ++k) a[k] = a[kept[k]];
+    a.resize(kept.size());
+  };
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    compact(*a);
+  compact(material);
+  compact(id);
+  compact(fixed);
+  n_owned_ = kept.size();
+}
+
+void ParticleData::drop_ghosts() {
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    a->resize(n_owned_);
+  material.resize(n_owned_);
+  id.resize(n_owned_);
+  fixed.resize(n_owned_);
+}
+
 void ParticleData::zero_forces() {
   std::fill(fx.begin(), fx.end(), 0.0);
   std::fill(fy.begin(), fy.end(), 0.0);

@@ -56,6 +56,18 @@ class ParticleData {
   double kinetic_energy() const;
   double total_mass() const;
 
+  // Distributed runs (dem/domain.h). One particle's state as kPackedValues doubles (the
+  // id, material and fixed tag as exact small integers).
+  static constexpr std::size_t kPackedValues = 22;
+  void pack(std::size_t i, double* out) const;
+  // Appends a particle written by pack(): an owned one (only while there are no ghosts) or
+  // a ghost. Returns its index.
+  std::size_t append_packed(const double* in, bool ghost);
+  // Keeps the owned particles with keep[i] != 0, in their order; ghosts are dropped.
+  void keep_owned(const std::vector<std::uint8_t>& keep);
+  // Removes the ghosts.
+  void drop_ghosts();
+
   // Binary state for checkpoints (all arrays, owned count).
   void save(std::ostream& out) const;
   void load(std::istream& in);

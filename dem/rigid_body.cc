@@ -157,11 +157,22 @@ void RigidBody::update(Simulation& sim, bool advance) {
   if (particle_tag_ != 0) {
     const ParticleData& p = sim.particles();
     const Vec3 g = sim.settings().gravity;
+    // Distributed: this process's glued particles first, then summed over the processes.
+    const bool distributed = sim.domain().distributed();
+    Vec3 pf, pm;
+    Vec3& f_sum = distributed ? pf : force_;
+    Vec3& m_sum = distributed ? pm : moment_;
     for (std::size_t i = 0; i < p.n_owned(); ++i) {
       if (p.fixed[i] != particle_tag_) continue;
       const Vec3 f = p.force(i) - g * p.mass[i];
-      force_ += f;
-      moment_ += cross(p.position(i) - position_, f) + p.torque(i);
+      f_sum += f;
+      m_sum += cross(p.position(i) - position_, f) + p.torque(i);
+    }
+    if (distributed) {
+      double v[6] = {pf.x, pf.y, pf.z, pm.x, pm.y, pm.z};
+      sim.domain().sum(v, 6);
+      force_ += Vec3{v[0], v[1], v[2]};
+      moment_ += Vec3{v[3], v[4], v[5]};
     }
   }
   // Velocities for the next step.

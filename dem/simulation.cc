@@ -21,15 +21,25 @@ double default_skin(const ParticleData& p) {
 
 Simulation::Simulation(ParticleData particles, MaterialTable materials,
                        const SimulationSettings& s)
+    : Simulation(std::move(particles), std::move(materials), s, nullptr) {}
+
+Simulation::Simulation(ParticleData particles, MaterialTable materials,
+                       const SimulationSettings& s, std::shared_ptr<Domain> domain)
     : p_(std::move(particles)),
       materials_(std::move(materials)),
       settings_(s),
-      nlist_(s.skin > 0.0 ? s.skin : std::max(default_skin(p_), 1e-12), s.contact.history_size()) {
+      nlist_(s.skin > 0.0 ? s.skin : std::max(default_skin(p_), 1e-12), s.contact.history_size()),
+      domain_(domain ? std::move(domain) : std::make_shared<Domain>()) {
   if (!(settings_.dt > 0.0)) throw InputError("time step must be positive");
   for (std::size_t i = 0; i < p_.size(); ++i)
     if (p_.material[i] < 0 || p_.material[i] >= materials_.size())
       throw InputError("particle " + std::to_string(p_.id[i]) + " has an unknown material index");
   materials_.finalize();
+  n_global_ = p_.n_owned();
+  if (domain_->distributed()) {
+    if (p_.n_ghost() != 0) throw InputError("a distributed simulation starts without ghosts");
+    domain_->partition(p_);
+  }
 }
 
 std::size_t Simulation::add_wall(std::unique_ptr<Wall> w) {
@@ -47,6 +57,10 @@ std::size_t Simulation::add_body(std::unique_ptr<RigidBody> b) {
 }
 
 void Simulation::rebuild_lists() {
+  if (domain_->distributed()) {
+    rebuild_lists_distributed();
+    return;
+  }
   const bool sort = settings_.sort_interval > 0 &&
                     (nlist_.n_builds() == 0 ||
                      step_ - last_sort_step_ >= static_cast<std::size_t>(settings_.sort_interval));
@@ -59,6 +73,120 @@ void Simulation::rebuild_lists() {
   const std::vector<std::uint32_t>* perm = order.empty() ? nullptr : &order;
   nlist_.build(p_, perm);
   for (auto& w : walls_) w->rebuild(p_, nlist_.skin(), nlist_.history_size(), perm);
+  force_rebuild_ = false;
+}
+
+// Distributed build (dem/domain.h). Each owned particle's contact history travels with it
+// as a payload record: its pair entries (the number of entries, then per entry the other
+// particle's id, the touching flag and the history of this particle relative to the other),
+// then one record per wall. A pair of two owned particles is entered in both records, so
+// that it survives either one leaving; a pair with a ghost is kept by both processes.
+void Simulation::pack_history(ParticlePayload& payload) const {
+  const std::size_t n = p_.n_owned();
+  const int hs = nlist_.history_size();
+  const auto& off = nlist_.offsets();
+  const auto& nb = nlist_.neighbors();
+  const auto& hist = nlist_.history();
+  const auto& touch = nlist_.touching();
+  const bool listed = off.size() == n + 1;  // the list matches the particles
+  // Entries per particle, in a flat array with per-particle starts (two passes).
+  const std::size_t entry = 2 + static_cast<std::size_t>(hs);
+  std::vector<std::size_t> count(n + 1, 0);
+  auto live = [&](std::uint32_t k) {
+    if (touch[k]) return true;
+    for (int h = 0; h < hs; ++h)
+      if (hist[static_cast<std::size_t>(k) * hs + h] != 0.0) return true;
+    return false;
+  };
+  if (listed)
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
+        if (!live(k)) continue;
+        ++count[i + 1];
+        if (nb[k] < n) ++count[nb[k] + 1];
+      }
+  for (std::size_t i = 0; i < n; ++i) count[i + 1] += count[i];
+  std::vector<double> entries(count[n] * entry);
+  std::vector<std::size_t> fill(count.begin(), count.end() - 1);
+  auto put = [&](std::size_t self, std::int64_t other, double touching, const double* h, double sign) {
+    double* e = &entries[fill[self]++ * entry];
+    e[0] = static_cast<double>(other);
+    e[1] = touching;
+    for (int c = 0; c < hs; ++c) e[2 + c] = sign * h[c];
+  };
+  if (listed)
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
+        if (!live(k)) continue;
+        const double* h = &hist[static_cast<std::size_t>(k) * hs];
+        const std::uint32_t j = nb[k];
+        put(i, p_.id[j], touch[k], h, 1.0);
+        if (j < n) put(j, p_.id[i], touch[k], h, -1.0);
+      }
+  payload.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    payload.data.push_back(static_cast<double>(count[i + 1] - count[i]));
+    payload.data.insert(payload.data.end(), entries.begin() + static_cast<std::ptrdiff_t>(count[i] * entry),
+                        entries.begin() + static_cast<std::ptrdiff_t>(count[i + 1] * entry));
+    for (const auto& w : walls_) w->pack_history(i, payload.data);
+    payload.close_particle();
+  }
+}
+
+void Simulation::unpack_history(const ParticlePayload& payload) {
+  const std::size_t n = p_.n_owned();
+  const int hs = nlist_.history_size();
+  const std::size_t entry = 2 + static_cast<std::size_t>(hs);
+  const auto& off = nlist_.offsets();
+  const auto& nb = nlist_.neighbors();
+  auto& hist = nlist_.history();
+  auto& touch = nlist_.touching();
+  std::vector<const double*> wall_records(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double* r = payload.begin(i);
+    const auto ne = static_cast<std::size_t>(r[0]);
+    const double* e = r + 1;
+    for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
+      const auto other = static_cast<double>(p_.id[nb[k]]);
+      for (std::size_t m = 0; m < ne; ++m) {
+        const double* x = e + m * entry;
+        if (x[0] != other) continue;
+        touch[k] = static_cast<std::uint8_t>(x[1]);
+        std::copy(x + 2, x + 2 + hs, &hist[static_cast<std::size_t>(k) * hs]);
+        break;
+      }
+    }
+    wall_records[i] = e + ne * entry;
+  }
+  for (auto& w : walls_) w->unpack_history(n, wall_records);
+}
+
+void Simulation::rebuild_lists_distributed() {
+  ParticlePayload payload;
+  pack_history(payload);  // before the ghosts go: the entries name them by id
+  domain_->migrate(p_, payload);
+  n_global_ = static_cast<std::size_t>(domain_->sum(static_cast<std::uint64_t>(p_.n_owned())));
+  const bool sort = settings_.sort_interval > 0 &&
+                    (nlist_.n_builds() == 0 ||
+                     step_ - last_sort_step_ >= static_cast<std::size_t>(settings_.sort_interval));
+  if (sort && p_.n_owned() > 1) {
+    const std::vector<std::uint32_t> order = nlist_.sort_order(p_);
+    p_.permute(order);
+    ParticlePayload sorted;
+    for (std::uint32_t o : order) {
+      sorted.data.insert(sorted.data.end(), payload.begin(o), payload.begin(o) + payload.length(o));
+      sorted.close_particle();
+    }
+    payload = std::move(sorted);
+    last_sort_step_ = step_;
+  }
+  double r_max = 0.0;
+  for (std::size_t i = 0; i < p_.n_owned(); ++i) r_max = std::max(r_max, p_.radius[i]);
+  r_max = domain_->max(r_max);
+  domain_->build_ghosts(p_, 2.0 * r_max + nlist_.skin());
+  nlist_.build(p_, nullptr, false);
+  unpack_history(payload);
+  for (auto& w : walls_) w->rebuild(p_, nlist_.skin(), nlist_.history_size(), nullptr);
   force_rebuild_ = false;
 }
 
@@ -354,6 +482,32 @@ void Simulation::compute_forces() {
   }
   stats_.wall_contacts = ctx.n_contacts;
   record_next_ = false;
+  if (domain_->distributed()) {
+    // Contacts with ghosts: the last entries of each list (ghost indices follow the owned).
+    const std::uint32_t* off = nlist_.offsets().data();
+    const std::uint32_t* nb = nlist_.neighbors().data();
+    const std::uint8_t* touch = nlist_.touching().data();
+    std::size_t ghost_contacts = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t k = off[i + 1]; k > off[i] && nb[k - 1] >= n; --k) ghost_contacts += touch[k - 1];
+    reduce_loads(stats_.pair_contacts, ghost_contacts, ctx.n_contacts);
+  }
+}
+
+void Simulation::reduce_loads(std::size_t local_pair_contacts, std::size_t ghost_pair_contacts,
+                              std::size_t wall_contacts) {
+  // One sum for every wall's load and the contact counts (exact as doubles below 2^53).
+  load_buffer_.clear();
+  for (const auto& w : walls_) w->append_load(load_buffer_);
+  load_buffer_.push_back(static_cast<double>(local_pair_contacts - ghost_pair_contacts));
+  load_buffer_.push_back(static_cast<double>(ghost_pair_contacts));
+  load_buffer_.push_back(static_cast<double>(wall_contacts));
+  domain_->sum(load_buffer_.data(), load_buffer_.size());
+  const double* in = load_buffer_.data();
+  for (auto& w : walls_) in = w->assign_load(in);
+  // A pair with a ghost is counted by both processes.
+  stats_.pair_contacts = static_cast<std::size_t>(in[0]) + static_cast<std::size_t>(in[1]) / 2;
+  stats_.wall_contacts = static_cast<std::size_t>(in[2]);
 }
 
 void Simulation::setup() {
@@ -442,8 +596,12 @@ void Simulation::finish_step(double max_displacement2) {
   }
   time_ += dt;
   ++step_;
-  if (force_rebuild_ || nlist_.needs_rebuild(max_displacement2, p_.n_owned(), wall_motion))
-    rebuild_lists();
+  bool rebuild = force_rebuild_ || nlist_.needs_rebuild(max_displacement2, p_.n_owned(), wall_motion);
+  if (domain_->distributed()) {
+    rebuild = domain_->max(rebuild ? 1.0 : 0.0) > 0.0;  // every process rebuilds together
+    if (!rebuild) domain_->update_ghosts(p_);
+  }
+  if (rebuild) rebuild_lists();
   compute_forces();
   for (auto& b : bodies_) b->update(*this, true);
   for (auto& h : hooks_) h(*this);
@@ -455,16 +613,18 @@ void Simulation::run(std::size_t n_steps) {
   if (n_steps == 0) return;
   if (!initialised_) setup();
   const double dt = settings_.dt;
-  const std::size_t n = p_.n_owned();
   // Velocity Verlet; the closing half kick of one step and the opening half kick and drift
   // of the next run as one pass over the particles (the same operations in the same order).
-  finish_step(integrate<1, true>(p_, n, dt, nlist_));
-  for (std::size_t s = 1; s < n_steps; ++s) finish_step(integrate<2, true>(p_, n, dt, nlist_));
-  integrate<1, false>(p_, n, dt, nlist_);
+  // The owned count changes when particles migrate between processes.
+  finish_step(integrate<1, true>(p_, p_.n_owned(), dt, nlist_));
+  for (std::size_t s = 1; s < n_steps; ++s)
+    finish_step(integrate<2, true>(p_, p_.n_owned(), dt, nlist_));
+  integrate<1, false>(p_, p_.n_owned(), dt, nlist_);
 }
 
 double Simulation::coordination_number() const {
-  return p_.n_owned() > 0 ? 2.0 * static_cast<double>(stats_.pair_contacts) / p_.n_owned() : 0.0;
+  const std::size_t n = domain_->distributed() ? n_global_ : p_.n_owned();
+  return n > 0 ? 2.0 * static_cast<double>(stats_.pair_contacts) / static_cast<double>(n) : 0.0;
 }
 
 void Simulation::check_state() const {
@@ -481,6 +641,8 @@ void Simulation::check_state() const {
 }
 
 void Simulation::save_state(std::ostream& out) const {
+  if (domain_->distributed())
+    throw InputError("checkpoints of a run on more than one process are not supported yet");
   bin::put(out, settings_.dt);
   bin::put(out, time_);
   bin::put(out, static_cast<std::uint64_t>(step_));
@@ -503,6 +665,8 @@ void Simulation::save_state(std::ostream& out) const {
 }
 
 void Simulation::load_state(std::istream& in) {
+  if (domain_->distributed())
+    throw InputError("restarting a run on more than one process is not supported yet");
   double dt = 0;
   bin::get(in, dt);
   if (dt != settings_.dt) throw InputError("its time step differs from this run's");

@@ -9,6 +9,7 @@
 
 #include "dem/contact_law.h"
 #include "dem/contact_record.h"
+#include "dem/domain.h"
 #include "dem/material.h"
 #include "dem/neighbor_list.h"
 #include "dem/particles.h"
@@ -27,13 +28,23 @@ struct SimulationSettings {
 };
 
 struct StepStatistics {
-  std::size_t pair_contacts = 0;  // particle-particle contacts
-  std::size_t wall_contacts = 0;  // particle-wall contacts
+  std::size_t pair_contacts = 0;  // particle-particle contacts (all processes)
+  std::size_t wall_contacts = 0;  // particle-wall contacts (all processes)
 };
 
 class Simulation {
  public:
   Simulation(ParticleData particles, MaterialTable materials, const SimulationSettings& s);
+  // Distributed over the processes of `domain` (dem/domain.h): every process passes the same
+  // particles (the whole specimen) and keeps its share; walls, bodies and hooks are added on
+  // every process alike. With a one-process domain this is the serial simulation, bit for bit.
+  Simulation(ParticleData particles, MaterialTable materials, const SimulationSettings& s,
+             std::shared_ptr<Domain> domain);
+
+  Domain& domain() { return *domain_; }
+  const Domain& domain() const { return *domain_; }
+  // Particles owned by all processes together.
+  std::size_t n_particles_global() const { return n_global_; }
 
   ParticleData& particles() { return p_; }
   const ParticleData& particles() const { return p_; }
@@ -72,7 +83,7 @@ class Simulation {
   double dt() const { return settings_.dt; }
 
   const StepStatistics& statistics() const { return stats_; }
-  // Mean coordination number 2 C / N over owned particles (C: particle-particle contacts).
+  // Mean coordination number 2 C / N over all particles (C: particle-particle contacts).
   double coordination_number() const;
 
   // Asks the next force computation to record every contact (for force-network output).
@@ -96,6 +107,11 @@ class Simulation {
 
  private:
   void rebuild_lists();
+  void rebuild_lists_distributed();
+  void pack_history(ParticlePayload& payload) const;
+  void unpack_history(const ParticlePayload& payload);
+  void reduce_loads(std::size_t local_pair_contacts, std::size_t ghost_pair_contacts,
+                    std::size_t wall_contacts);
   void finish_step(double max_displacement2);
   void compute_forces();
   template <bool kRolling, bool kRecord>
@@ -108,6 +124,9 @@ class Simulation {
   std::vector<std::unique_ptr<Wall>> walls_;
   std::vector<std::unique_ptr<RigidBody>> bodies_;
   std::vector<std::function<void(Simulation&)>> hooks_;
+  std::shared_ptr<Domain> domain_;
+  std::size_t n_global_ = 0;
+  std::vector<double> load_buffer_;  // wall loads being reduced
   std::vector<ContactForceRecord> records_;
   std::vector<std::uint32_t> hit_buffer_;  // touching neighbours of one particle
   std::vector<double> pair_batch_;            // touching pairs gathered for the contact law

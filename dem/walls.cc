@@ -677,3 +677,101 @@ void MeshWall::load(std::istream& in) {
 }
 
 }  // namespace dem
+
+// ---------------------------------------------------------------------------------------
+// Distributed runs: loads as values to be summed over the processes, history with particles.
+namespace dem {
+
+namespace {
+void append_vec(std::vector<double>& out, const Vec3& v) {
+  out.push_back(v.x); out.push_back(v.y); out.push_back(v.z);
+}
+Vec3 read_vec(const double*& in) {
+  const Vec3 v{in[0], in[1], in[2]};
+  in += 3;
+  return v;
+}
+}  // namespace
+
+void Wall::append_load(std::vector<double>& out) const {
+  append_vec(out, force_);
+  append_vec(out, torque_);
+  out.push_back(stiffness_);
+  out.push_back(damping_);
+}
+
+const double* Wall::assign_load(const double* in) {
+  force_ = read_vec(in);
+  torque_ = read_vec(in);
+  stiffness_ = *in++;
+  damping_ = *in++;
+  return in;
+}
+
+void MeshWall::append_load(std::vector<double>& out) const {
+  Wall::append_load(out);
+  for (const Vec3& f : tri_force_) append_vec(out, f);
+  for (const Vec3& f : vertex_force_) append_vec(out, f);
+}
+
+const double* MeshWall::assign_load(const double* in) {
+  in = Wall::assign_load(in);
+  for (Vec3& f : tri_force_) f = read_vec(in);
+  for (Vec3& f : vertex_force_) f = read_vec(in);
+  return in;
+}
+
+void PrimitiveWall::pack_history(std::size_t i, std::vector<double>& out) const {
+  if (history_.size() < (i + 1) * static_cast<std::size_t>(hsize_)) {
+    out.insert(out.end(), static_cast<std::size_t>(hsize_), 0.0);
+    return;
+  }
+  const double* h = &history_[i * hsize_];
+  out.insert(out.end(), h, h + hsize_);
+}
+
+void PrimitiveWall::unpack_history(std::size_t n, std::vector<const double*>& records) {
+  history_.assign(n * hsize_, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::copy(records[i], records[i] + hsize_, &history_[i * hsize_]);
+    records[i] += hsize_;
+  }
+}
+
+// Record: the number of candidates c, then per candidate its triangle, its active flag and
+// its history.
+void MeshWall::pack_history(std::size_t i, std::vector<double>& out) const {
+  const std::size_t n_old = cand_offset_.empty() ? 0 : cand_offset_.size() - 1;
+  if (i >= n_old) {
+    out.push_back(0.0);
+    return;
+  }
+  out.push_back(static_cast<double>(cand_offset_[i + 1] - cand_offset_[i]));
+  for (std::uint32_t k = cand_offset_[i]; k < cand_offset_[i + 1]; ++k) {
+    out.push_back(static_cast<double>(cand_tri_[k]));
+    out.push_back(static_cast<double>(cand_active_[k]));
+    out.insert(out.end(), cand_hist_.begin() + static_cast<std::ptrdiff_t>(k) * hsize_,
+               cand_hist_.begin() + static_cast<std::ptrdiff_t>(k + 1) * hsize_);
+  }
+}
+
+void MeshWall::unpack_history(std::size_t n, std::vector<const double*>& records) {
+  cand_offset_.assign(n + 1, 0);
+  cand_tri_.clear();
+  cand_active_.clear();
+  cand_hist_.clear();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double*& r = records[i];
+    const auto c = static_cast<std::size_t>(*r++);
+    for (std::size_t k = 0; k < c; ++k) {
+      cand_tri_.push_back(static_cast<std::uint32_t>(r[0]));
+      cand_active_.push_back(static_cast<std::uint8_t>(r[1]));
+      cand_hist_.insert(cand_hist_.end(), r + 2, r + 2 + hsize_);
+      r += 2 + hsize_;
+    }
+    cand_offset_[i + 1] = static_cast<std::uint32_t>(cand_tri_.size());
+  }
+  rebuilt_once_ = true;
+}
+
+}  // namespace dem

@@ -72,6 +72,18 @@ class Wall {
   virtual void save(std::ostream& out) const;
   virtual void load(std::istream& in);
 
+  // Distributed runs (dem/domain.h). The load of the last force computation as values to be
+  // summed over the processes (append_load), and set back from the sums (assign_load, which
+  // returns the position after this wall's values).
+  virtual void append_load(std::vector<double>& out) const;
+  virtual const double* assign_load(const double* in);
+  // The contact history of owned particle i, appended to out, so that it can move with the
+  // particle to another process; unpack_history replaces the history of all n owned
+  // particles from such records (records[i]: particle i's, advanced past it). The next
+  // rebuild (new_to_old null) keeps it.
+  virtual void pack_history(std::size_t i, std::vector<double>& out) const = 0;
+  virtual void unpack_history(std::size_t n, std::vector<const double*>& records) = 0;
+
  protected:
   void add_load(const Vec3& point, const Vec3& force_on_wall, double stiffness, double damping) {
     force_ += force_on_wall;
@@ -103,6 +115,8 @@ class PrimitiveWall : public Wall {
   }
   void save(std::ostream& out) const override;
   void load(std::istream& in) override;
+  void pack_history(std::size_t i, std::vector<double>& out) const override;
+  void unpack_history(std::size_t n, std::vector<const double*>& records) override;
   // Distance from point x to the wall surface, positive on the particle side (m).
   virtual double surface_distance(const Vec3& x) const = 0;
 
@@ -183,6 +197,10 @@ class MeshWall : public Wall {
   const std::vector<Vec3>& vertex_forces() const { return vertex_force_; }
   void save(std::ostream& out) const override;
   void load(std::istream& in) override;
+  void append_load(std::vector<double>& out) const override;
+  const double* assign_load(const double* in) override;
+  void pack_history(std::size_t i, std::vector<double>& out) const override;
+  void unpack_history(std::size_t n, std::vector<const double*>& records) override;
   std::size_t n_candidates() const { return cand_tri_.size(); }
 
  private:

@@ -536,3 +536,17 @@ if(TARGET diagnose)
     set_tests_properties(diagnose.example_writes.${f} PROPERTIES FIXTURES_REQUIRED diag_example LABELS scenario)
   endforeach()
 endif()
+
+# The distributed step (dem/mpi_domain.h) on 2 and 3 ranks against the serial one, under
+# mpirun (3 ranks oversubscribe a 2-core machine). Label mpi (not dem: the sanitizer stage
+# runs the dem label without MPI).
+add_executable(dem_mpi_tests mpi/test_mpi.cc)
+target_compile_options(dem_mpi_tests PRIVATE ${GB_WARNINGS} -O2)
+target_link_libraries(dem_mpi_tests PRIVATE dem GTest::gtest MPI::MPI_CXX)
+foreach(np 2 3)
+  add_test(NAME dem_mpi.np${np}
+           COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe
+                   ${MPIEXEC_PREFLAGS} $<TARGET_FILE:dem_mpi_tests> ${MPIEXEC_POSTFLAGS})
+  set_tests_properties(dem_mpi.np${np} PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
+    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+endforeach()

@@ -1,0 +1,70 @@
+#pragma once
+// Domain decomposition over MPI ranks (dem/domain.h): one box per rank from recursive
+// coordinate bisection by particle count, re-cut when the owned counts drift out of balance;
+// particles migrate at neighbour-list builds, ghosts are exchanged with every rank whose box
+// lies within the ghost width. mpi.h stays in the .cc.
+#include <memory>
+#include <vector>
+
+#include "dem/domain.h"
+
+namespace dem {
+
+// Initialises MPI for the life of the object unless it already is (MPI_Init_thread with
+// MPI_THREAD_FUNNELED), and finalises it at the end if it initialised it.
+class MpiSession {
+ public:
+  MpiSession(int& argc, char**& argv);
+  ~MpiSession();
+  MpiSession(const MpiSession&) = delete;
+  MpiSession& operator=(const MpiSession&) = delete;
+  int rank() const;
+  int size() const;
+
+ private:
+  bool owner_ = false;
+};
+
+struct MpiDomainSettings {
+  // Re-cut the boxes at a neighbour-list build when the largest owned count exceeds the
+  // mean by this factor.
+  double rebalance_threshold = 1.10;
+};
+
+class MpiDomain : public Domain {
+ public:
+  // Uses a duplicate of MPI_COMM_WORLD. MPI must be initialised.
+  explicit MpiDomain(const MpiDomainSettings& s = {});
+  ~MpiDomain() override;
+
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+  void sum(double* values, std::size_t n) override;
+  double max(double v) override;
+  std::uint64_t sum(std::uint64_t v) override;
+  void partition(ParticleData& p) override;
+  void migrate(ParticleData& p, ParticlePayload& payload) override;
+  void build_ghosts(ParticleData& p, double width) override;
+  void update_ghosts(ParticleData& p) override;
+  DomainBox box() const override { return boxes_[static_cast<std::size_t>(rank_)]; }
+  std::vector<DomainBox> boxes() const override { return boxes_; }
+  std::size_t n_recuts() const override { return recuts_; }
+
+ private:
+  int owner_of(const Vec3& x) const;
+  void recut(const ParticleData& p);
+
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  MpiDomainSettings settings_;
+  int rank_ = 0, size_ = 1;
+  std::vector<DomainBox> boxes_;
+  std::vector<std::vector<std::uint32_t>> ghost_send_;  // owned indices sent to each rank
+  std::vector<int> ghost_recv_count_;                   // ghosts received from each rank
+  std::size_t recuts_ = 0;
+};
+
+// An MpiDomain when this program runs on more than one rank, else the serial Domain.
+std::shared_ptr<Domain> make_domain(const MpiDomainSettings& s = {});
+
+}  // namespace dem
