@@ -75,8 +75,14 @@ class Domain {
   virtual std::uint64_t sum(std::uint64_t v) { return v; }
 
   // Given the same particles on every process (the whole specimen, as every process builds
-  // it), keeps this process's share and cuts the boxes by particle count.
-  virtual void partition(ParticleData& p) { (void)p; }
+  // it), keeps this process's share and cuts the boxes by particle count; payload (if given,
+  // one record per particle) is kept alongside.
+  virtual void partition(ParticleData& p, ParticlePayload* payload = nullptr) {
+    (void)p;
+    (void)payload;
+  }
+  // Every process's values, concatenated in rank order, on rank 0 (empty elsewhere).
+  virtual std::vector<double> gather(const std::vector<double>& mine) { return mine; }
   // At a neighbour-list build (no ghosts): sends each owned particle outside this process's
   // box, with its payload record, to its owner. Afterwards the owned particles are the kept
   // ones in their order, then the received ones in rank order; payload matches.
@@ -91,6 +97,10 @@ class Domain {
   virtual std::vector<DomainBox> boxes() const { return {DomainBox{}}; }
   // Number of re-cuts of the boxes so far (load balancing).
   virtual std::size_t n_recuts() const { return 0; }
+  // Wall-clock seconds this process spent in communication so far (waiting for the others
+  // included), and the number of collective operations it took part in.
+  virtual double communication_seconds() const { return 0.0; }
+  virtual std::size_t n_collectives() const { return 0; }
 };
 
 }  // namespace dem

@@ -3,6 +3,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -46,6 +47,20 @@ std::vector<double> all_to_all(MPI_Comm comm, const std::vector<std::vector<doub
 constexpr std::size_t kGhostUpdateValues = 9;  // x, y, z, v, omega
 
 }  // namespace
+
+// Adds the wall-clock time of its scope to the domain's communication time.
+class CommTimer {
+ public:
+  explicit CommTimer(MpiDomain& d) : d_(d), t0_(std::chrono::steady_clock::now()) {}
+  ~CommTimer() {
+    d_.comm_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count();
+    ++d_.collectives_;
+  }
+
+ private:
+  MpiDomain& d_;
+  std::chrono::steady_clock::time_point t0_;
+};
 
 struct MpiDomain::Impl {
   MPI_Comm comm = MPI_COMM_NULL;
@@ -108,6 +123,7 @@ void MpiDomain::sum(double* values, std::size_t n) {
   if (n == 0) return;
   // Gathered and summed in rank order: the same bits on every rank, for any MPI library.
   std::vector<double> all(n * static_cast<std::size_t>(size_));
+  CommTimer timer(*this);
   check(MPI_Allgather(values, static_cast<int>(n), MPI_DOUBLE, all.data(), static_cast<int>(n),
                       MPI_DOUBLE, impl_->comm),
         "Allgather");
@@ -119,12 +135,14 @@ void MpiDomain::sum(double* values, std::size_t n) {
 }
 
 double MpiDomain::max(double v) {
+  CommTimer timer(*this);
   double out = v;
   check(MPI_Allreduce(&v, &out, 1, MPI_DOUBLE, MPI_MAX, impl_->comm), "Allreduce");
   return out;
 }
 
 std::uint64_t MpiDomain::sum(std::uint64_t v) {
+  CommTimer timer(*this);
   std::uint64_t out = v;
   check(MPI_Allreduce(&v, &out, 1, MPI_UINT64_T, MPI_SUM, impl_->comm), "Allreduce");
   return out;
@@ -137,13 +155,39 @@ int MpiDomain::owner_of(const Vec3& x) const {
   return rank_;  // not finite: stays (the state check names it)
 }
 
-void MpiDomain::partition(ParticleData& p) {
+void MpiDomain::partition(ParticleData& p, ParticlePayload* payload) {
   std::vector<Vec3> pts(p.n_owned());
   for (std::size_t i = 0; i < p.n_owned(); ++i) pts[i] = p.position(i);
   boxes_ = recursive_bisection(pts, size_);
   std::vector<std::uint8_t> keep(p.n_owned());
   for (std::size_t i = 0; i < p.n_owned(); ++i) keep[i] = owner_of(pts[i]) == rank_;
+  if (payload) {
+    ParticlePayload kept;
+    for (std::size_t i = 0; i < p.n_owned(); ++i) {
+      if (!keep[i]) continue;
+      kept.data.insert(kept.data.end(), payload->begin(i), payload->begin(i) + payload->length(i));
+      kept.close_particle();
+    }
+    *payload = std::move(kept);
+  }
   p.keep_owned(keep);
+}
+
+std::vector<double> MpiDomain::gather(const std::vector<double>& mine) {
+  CommTimer timer(*this);
+  const int n = static_cast<int>(mine.size());
+  std::vector<int> counts(static_cast<std::size_t>(size_)), displ(static_cast<std::size_t>(size_), 0);
+  check(MPI_Gather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, 0, impl_->comm), "Gather");
+  int total = 0;
+  for (int r = 0; r < size_; ++r) {
+    displ[static_cast<std::size_t>(r)] = total;
+    total += counts[static_cast<std::size_t>(r)];
+  }
+  std::vector<double> all(rank_ == 0 ? static_cast<std::size_t>(total) : 0);
+  check(MPI_Gatherv(mine.data(), n, MPI_DOUBLE, all.data(), counts.data(), displ.data(),
+                    MPI_DOUBLE, 0, impl_->comm),
+        "Gatherv");
+  return all;
 }
 
 void MpiDomain::recut(const ParticleData& p) {
@@ -173,7 +217,10 @@ void MpiDomain::migrate(ParticleData& p, ParticlePayload& payload) {
   // Load balance: re-cut when the largest owned count exceeds the mean by the threshold.
   const std::uint64_t mine = p.n_owned();
   std::uint64_t largest = 0;
-  check(MPI_Allreduce(&mine, &largest, 1, MPI_UINT64_T, MPI_MAX, impl_->comm), "Allreduce");
+  {
+    CommTimer timer(*this);
+    check(MPI_Allreduce(&mine, &largest, 1, MPI_UINT64_T, MPI_MAX, impl_->comm), "Allreduce");
+  }
   const double mean = static_cast<double>(sum(mine)) / size_;
   if (mean > 0.0 && static_cast<double>(largest) > settings_.rebalance_threshold * mean) recut(p);
 
@@ -192,7 +239,11 @@ void MpiDomain::migrate(ParticleData& p, ParticlePayload& payload) {
     b.insert(b.end(), payload.begin(i), payload.begin(i) + payload.length(i));
   }
   std::vector<int> counts;
-  const std::vector<double> recv = all_to_all(impl_->comm, send, counts);
+  std::vector<double> recv;
+  {
+    CommTimer timer(*this);
+    recv = all_to_all(impl_->comm, send, counts);
+  }
   // Kept particles and their payload, in order; then the received ones.
   p.keep_owned(keep);
   ParticlePayload kept;
@@ -232,7 +283,11 @@ void MpiDomain::build_ghosts(ParticleData& p, double width) {
     }
   }
   std::vector<int> counts;
-  const std::vector<double> recv = all_to_all(impl_->comm, send, counts);
+  std::vector<double> recv;
+  {
+    CommTimer timer(*this);
+    recv = all_to_all(impl_->comm, send, counts);
+  }
   for (std::size_t at = 0; at < recv.size(); at += ParticleData::kPackedValues)
     p.append_packed(&recv[at], true);
   // Fixed counts and displacements for update_ghosts.
@@ -267,6 +322,7 @@ void MpiDomain::update_ghosts(ParticleData& p) {
       b[6] = p.wx[i]; b[7] = p.wy[i]; b[8] = p.wz[i];
       k += kGhostUpdateValues;
     }
+  CommTimer timer(*this);
   check(MPI_Alltoallv(m.sbuf.data(), m.scount.data(), m.sdispl.data(), MPI_DOUBLE, m.rbuf.data(),
                       m.rcount.data(), m.rdispl.data(), MPI_DOUBLE, impl_->comm),
         "Alltoallv");

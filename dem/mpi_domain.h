@@ -42,13 +42,16 @@ class MpiDomain : public Domain {
   void sum(double* values, std::size_t n) override;
   double max(double v) override;
   std::uint64_t sum(std::uint64_t v) override;
-  void partition(ParticleData& p) override;
+  void partition(ParticleData& p, ParticlePayload* payload = nullptr) override;
+  std::vector<double> gather(const std::vector<double>& mine) override;
   void migrate(ParticleData& p, ParticlePayload& payload) override;
   void build_ghosts(ParticleData& p, double width) override;
   void update_ghosts(ParticleData& p) override;
   DomainBox box() const override { return boxes_[static_cast<std::size_t>(rank_)]; }
   std::vector<DomainBox> boxes() const override { return boxes_; }
   std::size_t n_recuts() const override { return recuts_; }
+  double communication_seconds() const override { return comm_seconds_; }
+  std::size_t n_collectives() const override { return collectives_; }
 
  private:
   int owner_of(const Vec3& x) const;
@@ -62,6 +65,9 @@ class MpiDomain : public Domain {
   std::vector<std::vector<std::uint32_t>> ghost_send_;  // owned indices sent to each rank
   std::vector<int> ghost_recv_count_;                   // ghosts received from each rank
   std::size_t recuts_ = 0;
+  double comm_seconds_ = 0.0;
+  std::size_t collectives_ = 0;
+  friend class CommTimer;
 };
 
 // An MpiDomain when this program runs on more than one rank, else the serial Domain.

@@ -165,6 +165,10 @@ void Simulation::rebuild_lists_distributed() {
   ParticlePayload payload;
   pack_history(payload);  // before the ghosts go: the entries name them by id
   domain_->migrate(p_, payload);
+  build_from_payload(payload);
+}
+
+void Simulation::build_from_payload(ParticlePayload& payload) {
   n_global_ = static_cast<std::size_t>(domain_->sum(static_cast<std::uint64_t>(p_.n_owned())));
   const bool sort = settings_.sort_interval > 0 &&
                     (nlist_.n_builds() == 0 ||
@@ -628,21 +632,135 @@ double Simulation::coordination_number() const {
 }
 
 void Simulation::check_state() const {
-  for (std::size_t i = 0; i < p_.n_owned(); ++i) {
+  std::string problem;
+  for (std::size_t i = 0; i < p_.n_owned() && problem.empty(); ++i) {
     const double s = p_.x[i] + p_.y[i] + p_.z[i] + p_.vx[i] + p_.vy[i] + p_.vz[i] + p_.wx[i] +
                      p_.wy[i] + p_.wz[i];
     if (!std::isfinite(s)) {
       std::ostringstream m;
       m << "non-finite state of particle id " << p_.id[i] << " at step " << step_ << " (t = "
         << time_ << " s): the time step is likely too large or an overlap was huge";
-      throw SimulationError(m.str());
+      problem = m.str();
     }
   }
+  // Distributed: every process throws together (a lone throw would leave the others
+  // waiting in the next collective).
+  if (domain_->distributed() && domain_->max(problem.empty() ? 0.0 : 1.0) > 0.0 && problem.empty())
+    problem = "non-finite state of a particle of another process at step " + std::to_string(step_);
+  if (!problem.empty()) throw SimulationError(problem);
+}
+
+namespace {
+// First value of a portable checkpoint (a NaN pattern: a serial one starts with the time
+// step, a positive number).
+constexpr std::uint64_t kPortableMagic = 0xFFF8'4744'4953'5431ULL;
+}  // namespace
+
+// Portable state: the simulation's scalars, walls and bodies (from rank 0), then every
+// particle (state and history record, as a migration carries them) in the order of the ids.
+// It restarts on any number of processes: each keeps its share and builds its lists from the
+// records. Collective; only rank 0 writes.
+void Simulation::save_state_portable(std::ostream& out) const {
+  ParticlePayload payload;
+  pack_history(payload);
+  std::vector<double> mine;
+  double state[ParticleData::kPackedValues];
+  for (std::size_t i = 0; i < p_.n_owned(); ++i) {
+    p_.pack(i, state);
+    mine.insert(mine.end(), state, state + ParticleData::kPackedValues);
+    mine.push_back(static_cast<double>(payload.length(i)));
+    mine.insert(mine.end(), payload.begin(i), payload.begin(i) + payload.length(i));
+  }
+  const std::vector<double> all = domain_->gather(mine);
+  if (domain_->rank() != 0) return;
+  // Records by id.
+  std::vector<std::pair<double, std::size_t>> order;
+  for (std::size_t at = 0; at < all.size();) {
+    order.emplace_back(all[at + 20], at);  // the id (ParticleData::pack)
+    at += ParticleData::kPackedValues;
+    at += 1 + static_cast<std::size_t>(all[at]);
+  }
+  std::sort(order.begin(), order.end());
+  bin::put(out, kPortableMagic);
+  bin::put(out, settings_.dt);
+  bin::put(out, time_);
+  bin::put(out, static_cast<std::uint64_t>(step_));
+  bin::put(out, static_cast<std::uint64_t>(last_sort_step_));
+  bin::put(out, initialised_);
+  bin::put(out, record_next_);
+  bin::put(out, stats_);
+  bin::put(out, static_cast<std::uint64_t>(walls_.size()));
+  for (const auto& w : walls_) w->save(out);
+  bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
+  for (const auto& b : bodies_) b->save(out);
+  bin::put(out, static_cast<std::uint64_t>(materials_.size()));
+  for (int i = 0; i < materials_.size(); ++i)
+    for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
+  bin::put(out, static_cast<std::uint64_t>(order.size()));
+  for (const auto& [id, at] : order) {
+    const std::size_t len = ParticleData::kPackedValues + 1 + static_cast<std::size_t>(all[at + ParticleData::kPackedValues]);
+    bin::put(out, static_cast<std::uint64_t>(len));
+    out.write(reinterpret_cast<const char*>(&all[at]), static_cast<std::streamsize>(len * sizeof(double)));
+  }
+  if (!out) throw InputError("simulation state: write failed");
+}
+
+void Simulation::load_state_portable(std::istream& in) {
+  double dt = 0;
+  bin::get(in, dt);
+  if (dt != settings_.dt) throw InputError("its time step differs from this run's");
+  std::uint64_t step = 0, sort = 0, n = 0;
+  bin::get(in, time_);
+  bin::get(in, step);
+  bin::get(in, sort);
+  step_ = static_cast<std::size_t>(step);
+  last_sort_step_ = static_cast<std::size_t>(sort);
+  bin::get(in, initialised_);
+  bin::get(in, record_next_);
+  bin::get(in, stats_);
+  bin::get(in, n);
+  if (n != walls_.size()) throw InputError("it holds " + std::to_string(n) + " walls, this run " + std::to_string(walls_.size()));
+  for (auto& w : walls_) w->load(in);
+  bin::get(in, n);
+  if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
+  for (auto& b : bodies_) b->load(in);
+  bin::get(in, n);
+  if (n != static_cast<std::uint64_t>(materials_.size()))
+    throw InputError("it holds " + std::to_string(n) + " materials, this run " + std::to_string(materials_.size()));
+  for (int i = 0; i < materials_.size(); ++i)
+    for (int j = 0; j < materials_.size(); ++j) {
+      double mu = 0;
+      bin::get(in, mu);
+      materials_.set_friction_now(i, j, mu);
+    }
+  bin::get(in, n);
+  if (n != n_global_)
+    throw InputError("it holds " + std::to_string(n) + " particles, this run " + std::to_string(n_global_));
+  ParticleData loaded;
+  ParticlePayload payload;
+  std::vector<double> record;
+  for (std::uint64_t k = 0; k < n; ++k) {
+    std::uint64_t len = 0;
+    bin::get(in, len);
+    if (!in || len < ParticleData::kPackedValues + 1 || len > (1u << 24))
+      throw InputError("it is truncated or corrupt (particle record " + std::to_string(k) + ")");
+    record.resize(static_cast<std::size_t>(len));
+    in.read(reinterpret_cast<char*>(record.data()), static_cast<std::streamsize>(len * sizeof(double)));
+    if (!in) throw InputError("it is truncated (particle record " + std::to_string(k) + ")");
+    loaded.append_packed(record.data(), false);
+    payload.data.insert(payload.data.end(), record.begin() + ParticleData::kPackedValues + 1, record.end());
+    payload.close_particle();
+  }
+  p_ = std::move(loaded);
+  domain_->partition(p_, &payload);
+  build_from_payload(payload);
 }
 
 void Simulation::save_state(std::ostream& out) const {
-  if (domain_->distributed())
-    throw InputError("checkpoints of a run on more than one process are not supported yet");
+  if (domain_->distributed()) {
+    save_state_portable(out);
+    return;
+  }
   bin::put(out, settings_.dt);
   bin::put(out, time_);
   bin::put(out, static_cast<std::uint64_t>(step_));
@@ -665,10 +783,16 @@ void Simulation::save_state(std::ostream& out) const {
 }
 
 void Simulation::load_state(std::istream& in) {
+  std::uint64_t first = 0;
+  bin::get(in, first);
+  if (first == kPortableMagic) {
+    load_state_portable(in);
+    return;
+  }
   if (domain_->distributed())
-    throw InputError("restarting a run on more than one process is not supported yet");
-  double dt = 0;
-  bin::get(in, dt);
+    throw InputError("it was written by a serial run, which restarts on one process only");
+  double dt = 0;  // a serial state starts with the time step
+  std::memcpy(&dt, &first, sizeof dt);
   if (dt != settings_.dt) throw InputError("its time step differs from this run's");
   std::uint64_t step = 0, sort = 0, n = 0;
   bin::get(in, time_);

@@ -104,10 +104,16 @@ class Simulation {
   // Throws InputError saying what differs if the state is truncated or does not match this
   // set-up (time step, particle count, walls, bodies, neighbour list, materials).
   void load_state(std::istream& in);
+  // The portable state (what save_state writes when distributed): restarts on any number of
+  // processes, one included, continuing to round-off (the lists are rebuilt at the restart).
+  // Collective; only rank 0 writes to out.
+  void save_state_portable(std::ostream& out) const;
 
  private:
   void rebuild_lists();
   void rebuild_lists_distributed();
+  void build_from_payload(ParticlePayload& payload);
+  void load_state_portable(std::istream& in);
   void pack_history(ParticlePayload& payload) const;
   void unpack_history(const ParticlePayload& payload);
   void reduce_loads(std::size_t local_pair_contacts, std::size_t ghost_pair_contacts,

@@ -543,10 +543,15 @@ endif()
 add_executable(dem_mpi_tests mpi/test_mpi.cc)
 target_compile_options(dem_mpi_tests PRIVATE ${GB_WARNINGS} -O2)
 target_link_libraries(dem_mpi_tests PRIVATE dem GTest::gtest MPI::MPI_CXX)
+# dem_mpi.np2 writes a checkpoint that dem_mpi.np3 restarts from on 3 ranks.
+set(GB_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+set(GB_MPI_CKPT ${GB_TEST_WORK}/mpi_box_2ranks.ckpt)
 foreach(np 2 3)
   add_test(NAME dem_mpi.np${np}
            COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe
                    ${MPIEXEC_PREFLAGS} $<TARGET_FILE:dem_mpi_tests> ${MPIEXEC_POSTFLAGS})
-  set_tests_properties(dem_mpi.np${np} PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
-    ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 endforeach()
+set_tests_properties(dem_mpi.np2 PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
+  FIXTURES_SETUP mpi_checkpoint ENVIRONMENT "${GB_MPI_ENV};GB_MPI_CHECKPOINT_OUT=${GB_MPI_CKPT}")
+set_tests_properties(dem_mpi.np3 PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
+  FIXTURES_REQUIRED mpi_checkpoint ENVIRONMENT "${GB_MPI_ENV};GB_MPI_CHECKPOINT_IN=${GB_MPI_CKPT}")

@@ -2,4 +2,4 @@
 # footprint that of the DEM core).
 add_executable(dem_benchmark throughput.cc)
 target_compile_options(dem_benchmark PRIVATE ${GB_WARNINGS} ${GB_FAST_FLAGS})
-target_link_libraries(dem_benchmark PRIVATE dem io)
+target_link_libraries(dem_benchmark PRIVATE dem io MPI::MPI_CXX)

@@ -15,6 +15,9 @@
 //       meshes (MeshWall) with square cells of H m, two triangles each: the same geometry,
 //       to measure the cost of mesh-wall contacts against the primitive planes.
 //
+// Under `mpirun -np N` the specimen is cut into N boxes (dem/mpi_domain.h); the loop time is
+// the slowest rank's, contact counts and energies are totals, memory is per rank.
+//
 // Prints particle-steps per second, the mean contact counts over the timed steps (sphere-
 // sphere and wall contacts, per particle), nanoseconds per contact per step, peak memory
 // and the translational kinetic energy (LIGGGHTS' compute ke) after the warm-up and at the end.
@@ -29,11 +32,13 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "io/data_file.h"
 #include "dem/errors.h"
+#include "dem/mpi_domain.h"
 #include "dem/simulation.h"
 #include "dem/time_step.h"
 
@@ -86,14 +91,24 @@ double cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-double translational_ke(const dem::ParticleData& p) {
+// Over all ranks.
+double translational_ke(dem::Simulation& sim) {
+  const dem::ParticleData& p = sim.particles();
   double e = 0.0;
   for (std::size_t i = 0; i < p.n_owned(); ++i)
     e += 0.5 * p.mass[i] * (p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i]);
+  sim.domain().sum(&e, 1);
   return e;
 }
 
-void run_case(const BenchCase& c, long sort, double max_overlap) {
+double kinetic_energy(dem::Simulation& sim) {
+  double e = sim.particles().kinetic_energy();
+  sim.domain().sum(&e, 1);
+  return e;
+}
+
+void run_case(const BenchCase& c, long sort, double max_overlap,
+              const std::shared_ptr<dem::Domain>& domain) {
   dem::MaterialTable materials;
   dem::Material steel{"steel", 5.46e10, 0.3, 7780, 0.6, 0.0963, 0.0};
   materials.add(steel);
@@ -103,7 +118,10 @@ void run_case(const BenchCase& c, long sort, double max_overlap) {
   s.dt = dem::choose_time_step(kTimeStep, 0.2, dem::rayleigh_time_step(contents.particles, materials));
   s.skin = kSkin;
   s.sort_interval = static_cast<int>(sort);
-  dem::Simulation sim(std::move(contents.particles), std::move(materials), s);
+  dem::Simulation sim(std::move(contents.particles), std::move(materials), s, domain);
+  const bool root = domain->rank() == 0;
+  std::ostringstream null_stream;
+  std::ostream& out = root ? std::cout : null_stream;  // rank 0 reports
   constexpr double kPlateHalf = 1.1 * kCylinderRadius;  // half width of a meshed plate (m)
   if (c.mesh_cell > 0.0)
     sim.add_wall(std::make_unique<dem::MeshWall>("zplane", 0, flat_plate(0.0, kPlateHalf, c.mesh_cell, true)));
@@ -124,31 +142,42 @@ void run_case(const BenchCase& c, long sort, double max_overlap) {
     wall_sum += static_cast<double>(m.statistics().wall_contacts);
   });
 
-  std::cout << std::setprecision(12);
-  std::cout << "case                 " << c.name << " (" << c.data << ")\n";
+  out << std::setprecision(12);
+  out << "case                 " << c.name << " (" << c.data << ")\n";
+  if (domain->distributed()) out << "ranks                " << domain->size() << "\n";
   const auto t0 = std::chrono::steady_clock::now();
-  std::cout << "translational KE at step 0: " << translational_ke(sim.particles()) << " J\n";
+  out << "translational KE at step 0: " << translational_ke(sim) << " J\n";
   sim.run(static_cast<std::size_t>(c.warmup));
-  std::cout << "translational KE at step " << c.warmup << ": " << translational_ke(sim.particles())
-            << " J\n";
+  out << "translational KE at step " << c.warmup << ": " << translational_ke(sim) << " J\n";
+  domain->max(0.0);  // every rank starts the timed loop together
   const auto t1 = std::chrono::steady_clock::now();
+  const double comm0 = domain->communication_seconds();
+  const std::size_t coll0 = domain->n_collectives();
   const double cpu1 = cpu_seconds();
   const std::size_t builds0 = sim.neighbor_list().n_builds();
   counting = true;
   sim.run(static_cast<std::size_t>(c.steps));
   counting = false;
   const auto t2 = std::chrono::steady_clock::now();
-  const double cpu = cpu_seconds() - cpu1;
+  const double comm = domain->communication_seconds() - comm0;
+  const double collectives = static_cast<double>(domain->n_collectives() - coll0);
+  const double cpu = domain->max(cpu_seconds() - cpu1);
   sim.check_state();
-  const double loop = std::chrono::duration<double>(t2 - t1).count();
-  const double warm = std::chrono::duration<double>(t1 - t0).count();
+  const double loop = domain->max(std::chrono::duration<double>(t2 - t1).count());
+  const double warm = domain->max(std::chrono::duration<double>(t1 - t0).count());
   const double steps = static_cast<double>(c.steps);
   const double pairs = pair_sum / steps, walls = wall_sum / steps;  // mean contacts per step
   const double per_contact = (pairs + walls) > 0.0 ? loop / (steps * (pairs + walls)) : 0.0;
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
-  const double peak = static_cast<double>(ru.ru_maxrss) * 1024.0;  // ru_maxrss is in KiB
-  std::cout << "particles            " << n << "\n"
+  // ru_maxrss is in KiB; the largest rank's, per particle of a rank's share.
+  const double peak = domain->max(static_cast<double>(ru.ru_maxrss) * 1024.0);
+  const double share = static_cast<double>(n) / domain->size();
+  const double builds = domain->max(static_cast<double>(sim.neighbor_list().n_builds() - builds0));
+  double pairs_listed = static_cast<double>(sim.neighbor_list().n_pairs());
+  domain->sum(&pairs_listed, 1);
+  const double ke = kinetic_energy(sim), tke = translational_ke(sim);
+  out << "particles            " << n << "\n"
             << "walls                " << sim.n_walls() << (c.has_top ? " (plane z = 0, cylinder, top plane)" : " (plane z = 0, cylinder)")
             << (c.mesh_cell > 0.0 ? ", planes as triangle meshes\n" : "\n")
             << "warm-up steps        " << c.warmup << " (" << warm << " s)\n"
@@ -156,9 +185,9 @@ void run_case(const BenchCase& c, long sort, double max_overlap) {
             << "loop time            " << loop << " s (CPU time " << cpu << " s)\n"
             << "particle-steps/s     " << n * steps / loop << "\n"
             << "peak memory          " << peak / (1024.0 * 1024.0) << " MiB\n"
-            << "peak memory/particle " << peak / n << " bytes\n"
-            << "neighbour pairs      " << sim.neighbor_list().n_pairs() << "\n"
-            << "list builds (timed)  " << sim.neighbor_list().n_builds() - builds0 << "\n"
+            << "peak memory/particle " << peak / share << " bytes" << (domain->distributed() ? " (per rank)\n" : "\n")
+            << "neighbour pairs      " << pairs_listed << (domain->distributed() ? " (pairs with ghosts counted by both ranks)\n" : "\n")
+            << "list builds (timed)  " << builds << "\n"
             << "contacts             " << sim.statistics().pair_contacts << " pair, "
             << sim.statistics().wall_contacts << " wall (last step)\n"
             << "contacts (mean)      " << pairs << " sphere-sphere, " << walls << " wall\n"
@@ -166,8 +195,19 @@ void run_case(const BenchCase& c, long sort, double max_overlap) {
             << 2.0 * pairs / n << "), " << walls / n << " wall\n"
             << "ns/contact/step      " << per_contact * 1e9 << "\n"
             << "ns/particle-step     " << loop / (steps * n) * 1e9 << "\n"
-            << "kinetic energy       " << sim.particles().kinetic_energy() << " J (translational "
-            << translational_ke(sim.particles()) << " J, as LIGGGHTS' compute ke)\n";
+            << "kinetic energy       " << ke << " J (translational " << tke
+            << " J, as LIGGGHTS' compute ke)\n";
+  if (domain->distributed()) {
+    const double ghosts = domain->max(static_cast<double>(sim.particles().n_ghost()));
+    const double owned_max = domain->max(static_cast<double>(sim.particles().n_owned()));
+    const double comm_max = domain->max(comm), comm_min = -domain->max(-comm);
+    out << "boxes re-cut         " << domain->n_recuts() << " times\n"
+        << "owned per rank (max) " << owned_max << " (mean " << share << ")\n"
+        << "ghosts per rank (max) " << ghosts << "\n"
+        << "communication        " << comm_min << " - " << comm_max
+        << " s of the loop per rank (waiting included), " << collectives / steps
+        << " collectives per step\n";
+  }
 }
 
 const char* kUsage =
@@ -179,6 +219,7 @@ const char* kUsage =
 }  // namespace
 
 int main(int argc, char** argv) {
+  dem::MpiSession mpi(argc, argv);
   std::string data, bench_dir, which = "both";
   long steps = -1, warmup = -1, sort = 1000;
   bool has_top = false;
@@ -259,9 +300,10 @@ int main(int argc, char** argv) {
     c.mesh_cell = mesh_cell;
   }
   try {
+    const std::shared_ptr<dem::Domain> domain = dem::make_domain();
     for (std::size_t k = 0; k < cases.size(); ++k) {
-      if (k > 0) std::cout << "\n";
-      run_case(cases[k], sort, max_overlap);
+      if (k > 0 && domain->rank() == 0) std::cout << "\n";
+      run_case(cases[k], sort, max_overlap, domain);
     }
   } catch (const dem::InputError& e) {
     std::cerr << "dem_benchmark: error: " << e.what() << std::endl;

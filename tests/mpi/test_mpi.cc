@@ -5,6 +5,10 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -241,6 +245,97 @@ TEST(Distributed, ContactHistoryCrossesTheCuts) {
   EXPECT_EQ(steps_growing, n_steps) << "the tangential force must grow at every step";
   EXPECT_LT(worst, 1e-12) << "largest relative difference of the tangential force from the serial run";
   EXPECT_GT(std::fabs(prev), 0.0);
+}
+
+namespace {
+
+// The portable state of sim (written by rank 0), on every rank.
+std::string portable_state(const Simulation& sim) {
+  std::ostringstream out;
+  sim.save_state(out);
+  std::string bytes = out.str();
+  long n = static_cast<long>(bytes.size());
+  MPI_Bcast(&n, 1, MPI_LONG, 0, MPI_COMM_WORLD);
+  bytes.resize(static_cast<std::size_t>(n));
+  MPI_Bcast(bytes.data(), static_cast<int>(n), MPI_CHAR, 0, MPI_COMM_WORLD);
+  return bytes;
+}
+
+double difference(const std::map<std::int64_t, Vec3>& a, const std::map<std::int64_t, Vec3>& b) {
+  if (a.size() != b.size()) return 1e300;
+  double d = 0.0;
+  for (const auto& [id, x] : a) {
+    const auto it = b.find(id);
+    if (it == b.end()) return 1e300;
+    d = std::max(d, norm(it->second - x));
+  }
+  return d;
+}
+
+constexpr int kBeforeSave = 300, kAfterSave = 60;
+
+}  // namespace
+
+// A checkpoint of the distributed run restarts on one process and on the same number, and
+// continues as the uninterrupted run to round-off (the restart rebuilds the lists). dem_mpi.np2
+// also writes it to $GB_MPI_CHECKPOINT_OUT with the uninterrupted positions, and dem_mpi.np3
+// restarts from that file on 3 ranks ($GB_MPI_CHECKPOINT_IN).
+TEST(Distributed, CheckpointRestartsOnOtherRankCounts) {
+  auto run = box_simulation(g_domain);
+  run->run(kBeforeSave);
+  const std::string state = portable_state(*run);
+  run->run(kAfterSave);
+  const auto reference = gather_positions(*run);
+
+  auto serial = box_simulation(nullptr);  // 1 process
+  std::istringstream in1(state);
+  serial->load_state(in1);
+  serial->run(kAfterSave);
+  std::map<std::int64_t, Vec3> serial_pos;
+  for (std::size_t i = 0; i < serial->particles().n_owned(); ++i)
+    serial_pos[serial->particles().id[i]] = serial->particles().position(i);
+  EXPECT_LT(difference(serial_pos, reference), 1e-15) << "restarted on 1 process (m)";
+  EXPECT_EQ(serial->step_count(), static_cast<std::size_t>(kBeforeSave + kAfterSave));
+
+  auto same = box_simulation(g_domain);
+  std::istringstream in2(state);
+  same->load_state(in2);
+  same->run(kAfterSave);
+  EXPECT_LT(difference(gather_positions(*same), reference), 1e-15) << "restarted on the same ranks (m)";
+  EXPECT_EQ(same->statistics().pair_contacts, run->statistics().pair_contacts);
+
+  // Across mpirun invocations: written by one rank count, restarted by another.
+  if (const char* path = std::getenv("GB_MPI_CHECKPOINT_OUT"); path && g_domain->rank() == 0) {
+    std::ofstream f(path, std::ios::binary);
+    const long n = static_cast<long>(state.size());
+    f.write(reinterpret_cast<const char*>(&n), sizeof n);
+    f.write(state.data(), n);
+    for (const auto& [id, x] : reference) {
+      f.write(reinterpret_cast<const char*>(&id), sizeof id);
+      f.write(reinterpret_cast<const char*>(&x), sizeof x);
+    }
+    ASSERT_TRUE(f.good()) << path;
+  }
+  if (const char* path = std::getenv("GB_MPI_CHECKPOINT_IN")) {
+    std::ifstream f(path, std::ios::binary);
+    ASSERT_TRUE(f.good()) << "cannot read " << path << " (written by dem_mpi.np2)";
+    long n = 0;
+    f.read(reinterpret_cast<char*>(&n), sizeof n);
+    std::string other(static_cast<std::size_t>(n), '\0');
+    f.read(other.data(), n);
+    std::map<std::int64_t, Vec3> other_reference;
+    std::int64_t id = 0;
+    Vec3 x;
+    while (f.read(reinterpret_cast<char*>(&id), sizeof id) && f.read(reinterpret_cast<char*>(&x), sizeof x))
+      other_reference[id] = x;
+    ASSERT_EQ(other_reference.size(), 500u);
+    auto restarted = box_simulation(g_domain);
+    std::istringstream in3(other);
+    restarted->load_state(in3);
+    restarted->run(kAfterSave);
+    EXPECT_LT(difference(gather_positions(*restarted), other_reference), 1e-15)
+        << "restarted on " << g_domain->size() << " ranks from the checkpoint of another count (m)";
+  }
 }
 
 int main(int argc, char** argv) {
