@@ -92,6 +92,13 @@ class Domain {
   virtual void build_ghosts(ParticleData& p, double width) { (void)p; (void)width; }
   // Refreshes the ghosts' positions, velocities and angular velocities from their owners.
   virtual void update_ghosts(ParticleData& p) { (void)p; }
+  // The same in one exchange with the neighbour-list decision: returns true when any process
+  // wants a rebuild (rebuild_here from this one); the ghosts are then left stale, to be
+  // rebuilt.
+  virtual bool update_ghosts_or_rebuild(ParticleData& p, bool rebuild_here) {
+    (void)p;
+    return rebuild_here;
+  }
   // This process's box and every process's.
   virtual DomainBox box() const { return DomainBox{}; }
   virtual std::vector<DomainBox> boxes() const { return {DomainBox{}}; }

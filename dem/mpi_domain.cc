@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -64,15 +65,28 @@ class CommTimer {
 
 struct MpiDomain::Impl {
   MPI_Comm comm = MPI_COMM_NULL;
-  // update_ghosts buffers (counts and displacements fixed between builds).
+  // update_ghosts buffers (counts and displacements fixed between builds), without and with
+  // the rebuild flag (one value more to and from every rank).
   std::vector<int> scount, sdispl, rcount, rdispl;
+  std::vector<int> scount_flag, sdispl_flag, rcount_flag, rdispl_flag;
   std::vector<double> sbuf, rbuf;
+  std::size_t sbuf_ghost_values = 0, rbuf_ghost_values = 0;
 };
+
+namespace {
+// True when a launcher (mpirun, mpiexec, srun) started this process: a program run on its
+// own stays serial and does not load the MPI runtime's buffers.
+bool launched_by_mpi() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+}  // namespace
 
 MpiSession::MpiSession(int& argc, char**& argv) {
   int done = 0;
   check(MPI_Initialized(&done), "Initialized");
-  if (!done) {
+  if (!done && launched_by_mpi()) {
     int provided = 0;
     check(MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided), "Init_thread");
     owner_ = true;
@@ -88,14 +102,16 @@ MpiSession::~MpiSession() {
 }
 
 int MpiSession::rank() const {
-  int r = 0;
-  MPI_Comm_rank(MPI_COMM_WORLD, &r);
+  int done = 0, r = 0;
+  MPI_Initialized(&done);
+  if (done) MPI_Comm_rank(MPI_COMM_WORLD, &r);
   return r;
 }
 
 int MpiSession::size() const {
-  int s = 1;
-  MPI_Comm_size(MPI_COMM_WORLD, &s);
+  int done = 0, s = 1;
+  MPI_Initialized(&done);
+  if (done) MPI_Comm_size(MPI_COMM_WORLD, &s);
   return s;
 }
 
@@ -307,32 +323,69 @@ void MpiDomain::build_ghosts(ParticleData& p, double width) {
     s += m.scount[ru];
     t += m.rcount[ru];
   }
-  m.sbuf.resize(static_cast<std::size_t>(s));
-  m.rbuf.resize(static_cast<std::size_t>(t));
+  m.sbuf_ghost_values = static_cast<std::size_t>(s);
+  m.rbuf_ghost_values = static_cast<std::size_t>(t);
+  m.scount_flag = m.scount;
+  m.rcount_flag = m.rcount;
+  m.sdispl_flag.assign(static_cast<std::size_t>(size_), 0);
+  m.rdispl_flag.assign(static_cast<std::size_t>(size_), 0);
+  for (int r = 0; r < size_; ++r) {
+    const auto ru = static_cast<std::size_t>(r);
+    ++m.scount_flag[ru];
+    ++m.rcount_flag[ru];
+    if (r > 0) {
+      m.sdispl_flag[ru] = m.sdispl_flag[ru - 1] + m.scount_flag[ru - 1];
+      m.rdispl_flag[ru] = m.rdispl_flag[ru - 1] + m.rcount_flag[ru - 1];
+    }
+  }
 }
 
-void MpiDomain::update_ghosts(ParticleData& p) {
+void MpiDomain::update_ghosts(ParticleData& p) { exchange_ghosts(p, false, -1.0); }
+
+bool MpiDomain::update_ghosts_or_rebuild(ParticleData& p, bool rebuild_here) {
+  return exchange_ghosts(p, true, rebuild_here ? 1.0 : 0.0);
+}
+
+// The ghost update; with_flag: one more value to every rank (flag), and the largest received
+// (own included) is returned as the decision.
+bool MpiDomain::exchange_ghosts(ParticleData& p, bool with_flag, double flag) {
   Impl& m = *impl_;
+  const int extra = with_flag ? 1 : 0;
+  m.sbuf.resize(m.sbuf_ghost_values + static_cast<std::size_t>(extra * size_));
+  m.rbuf.resize(m.rbuf_ghost_values + static_cast<std::size_t>(extra * size_));
+  std::vector<int>& sc = with_flag ? m.scount_flag : m.scount;
+  std::vector<int>& sd = with_flag ? m.sdispl_flag : m.sdispl;
+  std::vector<int>& rc = with_flag ? m.rcount_flag : m.rcount;
+  std::vector<int>& rd = with_flag ? m.rdispl_flag : m.rdispl;
   std::size_t k = 0;
-  for (const auto& list : ghost_send_)
-    for (std::uint32_t i : list) {
+  for (int r = 0; r < size_; ++r) {
+    for (std::uint32_t i : ghost_send_[static_cast<std::size_t>(r)]) {
       double* b = &m.sbuf[k];
       b[0] = p.x[i]; b[1] = p.y[i]; b[2] = p.z[i];
       b[3] = p.vx[i]; b[4] = p.vy[i]; b[5] = p.vz[i];
       b[6] = p.wx[i]; b[7] = p.wy[i]; b[8] = p.wz[i];
       k += kGhostUpdateValues;
     }
-  CommTimer timer(*this);
-  check(MPI_Alltoallv(m.sbuf.data(), m.scount.data(), m.sdispl.data(), MPI_DOUBLE, m.rbuf.data(),
-                      m.rcount.data(), m.rdispl.data(), MPI_DOUBLE, impl_->comm),
-        "Alltoallv");
-  std::size_t g = p.n_owned();
-  for (std::size_t at = 0; at < m.rbuf.size(); at += kGhostUpdateValues, ++g) {
-    const double* b = &m.rbuf[at];
-    p.x[g] = b[0]; p.y[g] = b[1]; p.z[g] = b[2];
-    p.vx[g] = b[3]; p.vy[g] = b[4]; p.vz[g] = b[5];
-    p.wx[g] = b[6]; p.wy[g] = b[7]; p.wz[g] = b[8];
+    if (with_flag) m.sbuf[k++] = flag;
   }
+  {
+    CommTimer timer(*this);
+    check(MPI_Alltoallv(m.sbuf.data(), sc.data(), sd.data(), MPI_DOUBLE, m.rbuf.data(), rc.data(),
+                        rd.data(), MPI_DOUBLE, impl_->comm),
+          "Alltoallv");
+  }
+  double decision = flag;
+  std::size_t g = p.n_owned(), at = 0;
+  for (int r = 0; r < size_; ++r) {
+    for (int c = 0; c < ghost_recv_count_[static_cast<std::size_t>(r)]; ++c, ++g, at += kGhostUpdateValues) {
+      const double* b = &m.rbuf[at];
+      p.x[g] = b[0]; p.y[g] = b[1]; p.z[g] = b[2];
+      p.vx[g] = b[3]; p.vy[g] = b[4]; p.vz[g] = b[5];
+      p.wx[g] = b[6]; p.wy[g] = b[7]; p.wz[g] = b[8];
+    }
+    if (with_flag) decision = std::max(decision, m.rbuf[at++]);
+  }
+  return decision > 0.0;
 }
 
 std::shared_ptr<Domain> make_domain(const MpiDomainSettings& s) {

@@ -10,8 +10,9 @@
 
 namespace dem {
 
-// Initialises MPI for the life of the object unless it already is (MPI_Init_thread with
-// MPI_THREAD_FUNNELED), and finalises it at the end if it initialised it.
+// Initialises MPI for the life of the object (MPI_Init_thread with MPI_THREAD_FUNNELED) when
+// the process was started by an MPI launcher and MPI is not initialised yet, and finalises it
+// at the end if it initialised it. Started on its own, the program stays serial.
 class MpiSession {
  public:
   MpiSession(int& argc, char**& argv);
@@ -47,6 +48,7 @@ class MpiDomain : public Domain {
   void migrate(ParticleData& p, ParticlePayload& payload) override;
   void build_ghosts(ParticleData& p, double width) override;
   void update_ghosts(ParticleData& p) override;
+  bool update_ghosts_or_rebuild(ParticleData& p, bool rebuild_here) override;
   DomainBox box() const override { return boxes_[static_cast<std::size_t>(rank_)]; }
   std::vector<DomainBox> boxes() const override { return boxes_; }
   std::size_t n_recuts() const override { return recuts_; }
@@ -55,6 +57,7 @@ class MpiDomain : public Domain {
 
  private:
   int owner_of(const Vec3& x) const;
+  bool exchange_ghosts(ParticleData& p, bool with_flag, double flag);
   void recut(const ParticleData& p);
 
   struct Impl;

@@ -601,10 +601,8 @@ void Simulation::finish_step(double max_displacement2) {
   time_ += dt;
   ++step_;
   bool rebuild = force_rebuild_ || nlist_.needs_rebuild(max_displacement2, p_.n_owned(), wall_motion);
-  if (domain_->distributed()) {
-    rebuild = domain_->max(rebuild ? 1.0 : 0.0) > 0.0;  // every process rebuilds together
-    if (!rebuild) domain_->update_ghosts(p_);
-  }
+  // Distributed: every process rebuilds together; the decision travels with the ghost update.
+  if (domain_->distributed()) rebuild = domain_->update_ghosts_or_rebuild(p_, rebuild);
   if (rebuild) rebuild_lists();
   compute_forces();
   for (auto& b : bodies_) b->update(*this, true);

@@ -23,17 +23,19 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 zcat "$bench/confined29k.data.gz" > "$work/confined29k.data"
 cd "$work"
-run_ours() {  # ranks
-  local out
-  out=$(mpirun -np "$1" "$ours" --bench "$bench" --case confined --steps "$steps")
+run_ours() {  # ranks (1: started on its own, as a serial run is)
+  local out launch=(mpirun -np "$1")
+  [ "$1" = 1 ] && launch=()
+  out=$("${launch[@]}" "$ours" --bench "$bench" --case confined --steps "$steps")
   echo "dem_benchmark ranks=$1 loop=$(sed -n 's/^loop time *\([0-9.]*\) s.*/\1/p' <<<"$out") s" \
        "comm=$(sed -n 's/^communication *\([0-9.]* - [0-9.]*\) s.*/\1/p' <<<"$out") s" \
        "load=$(cut -d' ' -f1 /proc/loadavg)"
 }
 run_peer() {  # name executable input ranks
   [ -n "$2" ] || return 0
-  local out
-  out=$(mpirun -np "$4" "$2" -var STEPS "$steps" -var TOP "$top" -var PX "$4" -in "$bench/$3" -log none)
+  local out launch=(mpirun -np "$4")
+  [ "$4" = 1 ] && launch=()
+  out=$("${launch[@]}" "$2" -var STEPS "$steps" -var TOP "$top" -var PX "$4" -in "$bench/$3" -log none)
   echo "$1 ranks=$4 loop=$(grep 'Loop time' <<<"$out" | tail -1 | awk '{print $4}') s load=$(cut -d' ' -f1 /proc/loadavg)"
 }
 for r in $(seq 1 "$rounds"); do

@@ -201,12 +201,18 @@ void run_case(const BenchCase& c, long sort, double max_overlap,
     const double ghosts = domain->max(static_cast<double>(sim.particles().n_ghost()));
     const double owned_max = domain->max(static_cast<double>(sim.particles().n_owned()));
     const double comm_max = domain->max(comm), comm_min = -domain->max(-comm);
+    const double own_loop = std::chrono::duration<double>(t2 - t1).count();
+    const double work_max = domain->max(own_loop - comm), work_min = -domain->max(comm - own_loop);
+    const double pairs_here = static_cast<double>(sim.neighbor_list().n_pairs());
+    const double pairs_max = domain->max(pairs_here), pairs_min = -domain->max(-pairs_here);
     out << "boxes re-cut         " << domain->n_recuts() << " times\n"
         << "owned per rank (max) " << owned_max << " (mean " << share << ")\n"
         << "ghosts per rank (max) " << ghosts << "\n"
         << "communication        " << comm_min << " - " << comm_max
         << " s of the loop per rank (waiting included), " << collectives / steps
-        << " collectives per step\n";
+        << " collectives per step\n"
+        << "computation          " << work_min << " - " << work_max << " s of the loop per rank\n"
+        << "listed pairs         " << pairs_min << " - " << pairs_max << " per rank\n";
   }
 }
 

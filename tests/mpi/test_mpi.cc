@@ -121,7 +121,7 @@ TEST(Distributed, EveryParticleOwnedOnceAndBoxesBalanced) {
   // what the particles moved since the last cut.
   const double largest = g_domain->max(mine);
   EXPECT_LE(largest, 1.25 * 500.0 / g_domain->size());
-  EXPECT_GT(sim->particles().n_ghost(), 0u);
+  if (g_domain->distributed()) EXPECT_GT(sim->particles().n_ghost(), 0u);
 }
 
 // The first steps reproduce the serial run to round-off (the sums over contacts run in
@@ -340,6 +340,10 @@ TEST(Distributed, CheckpointRestartsOnOtherRankCounts) {
 
 int main(int argc, char** argv) {
   MpiSession mpi(argc, argv);
+  // Started without mpirun: one rank (an MPI singleton), so that the helpers' MPI calls work.
+  int initialised = 0;
+  MPI_Initialized(&initialised);
+  if (!initialised) MPI_Init(&argc, &argv);
   ::testing::InitGoogleTest(&argc, argv);
   if (mpi.rank() != 0) {
     auto& listeners = ::testing::UnitTest::GetInstance()->listeners();
@@ -354,5 +358,6 @@ int main(int argc, char** argv) {
   // A failure on any rank fails the run.
   int worst = result;
   MPI_Allreduce(&result, &worst, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  if (!initialised) MPI_Finalize();
   return worst;
 }
