@@ -648,6 +648,37 @@ void Simulation::check_state() const {
   if (!problem.empty()) throw SimulationError(problem);
 }
 
+// Walls (geometry, motion, history), bodies and the friction table as changed during the
+// run: the part of the state that serial and portable checkpoints share.
+void Simulation::save_walls_bodies_materials(std::ostream& out) const {
+  bin::put(out, static_cast<std::uint64_t>(walls_.size()));
+  for (const auto& w : walls_) w->save(out);
+  bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
+  for (const auto& b : bodies_) b->save(out);
+  bin::put(out, static_cast<std::uint64_t>(materials_.size()));
+  for (int i = 0; i < materials_.size(); ++i)
+    for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
+}
+
+void Simulation::load_walls_bodies_materials(std::istream& in) {
+  std::uint64_t n = 0;
+  bin::get(in, n);
+  if (n != walls_.size()) throw InputError("it holds " + std::to_string(n) + " walls, this run " + std::to_string(walls_.size()));
+  for (auto& w : walls_) w->load(in);
+  bin::get(in, n);
+  if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
+  for (auto& b : bodies_) b->load(in);
+  bin::get(in, n);
+  if (n != static_cast<std::uint64_t>(materials_.size()))
+    throw InputError("it holds " + std::to_string(n) + " materials, this run " + std::to_string(materials_.size()));
+  for (int i = 0; i < materials_.size(); ++i)
+    for (int j = 0; j < materials_.size(); ++j) {
+      double mu = 0;
+      bin::get(in, mu);
+      materials_.set_friction_now(i, j, mu);
+    }
+}
+
 namespace {
 // First value of a portable checkpoint (a NaN pattern: a serial one starts with the time
 // step, a positive number).
@@ -687,13 +718,7 @@ void Simulation::save_state_portable(std::ostream& out) const {
   bin::put(out, initialised_);
   bin::put(out, record_next_);
   bin::put(out, stats_);
-  bin::put(out, static_cast<std::uint64_t>(walls_.size()));
-  for (const auto& w : walls_) w->save(out);
-  bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
-  for (const auto& b : bodies_) b->save(out);
-  bin::put(out, static_cast<std::uint64_t>(materials_.size()));
-  for (int i = 0; i < materials_.size(); ++i)
-    for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
+  save_walls_bodies_materials(out);
   bin::put(out, static_cast<std::uint64_t>(order.size()));
   for (const auto& [id, at] : order) {
     const std::size_t len = ParticleData::kPackedValues + 1 + static_cast<std::size_t>(all[at + ParticleData::kPackedValues]);
@@ -716,21 +741,7 @@ void Simulation::load_state_portable(std::istream& in) {
   bin::get(in, initialised_);
   bin::get(in, record_next_);
   bin::get(in, stats_);
-  bin::get(in, n);
-  if (n != walls_.size()) throw InputError("it holds " + std::to_string(n) + " walls, this run " + std::to_string(walls_.size()));
-  for (auto& w : walls_) w->load(in);
-  bin::get(in, n);
-  if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
-  for (auto& b : bodies_) b->load(in);
-  bin::get(in, n);
-  if (n != static_cast<std::uint64_t>(materials_.size()))
-    throw InputError("it holds " + std::to_string(n) + " materials, this run " + std::to_string(materials_.size()));
-  for (int i = 0; i < materials_.size(); ++i)
-    for (int j = 0; j < materials_.size(); ++j) {
-      double mu = 0;
-      bin::get(in, mu);
-      materials_.set_friction_now(i, j, mu);
-    }
+  load_walls_bodies_materials(in);
   bin::get(in, n);
   if (n != n_global_)
     throw InputError("it holds " + std::to_string(n) + " particles, this run " + std::to_string(n_global_));
@@ -769,14 +780,7 @@ void Simulation::save_state(std::ostream& out) const {
   bin::put(out, stats_);
   p_.save(out);
   nlist_.save(out);
-  bin::put(out, static_cast<std::uint64_t>(walls_.size()));
-  for (const auto& w : walls_) w->save(out);
-  bin::put(out, static_cast<std::uint64_t>(bodies_.size()));
-  for (const auto& b : bodies_) b->save(out);
-  // The materials' friction may have been changed during the run.
-  bin::put(out, static_cast<std::uint64_t>(materials_.size()));
-  for (int i = 0; i < materials_.size(); ++i)
-    for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
+  save_walls_bodies_materials(out);
   if (!out) throw InputError("simulation state: write failed");
 }
 
@@ -792,7 +796,7 @@ void Simulation::load_state(std::istream& in) {
   double dt = 0;  // a serial state starts with the time step
   std::memcpy(&dt, &first, sizeof dt);
   if (dt != settings_.dt) throw InputError("its time step differs from this run's");
-  std::uint64_t step = 0, sort = 0, n = 0;
+  std::uint64_t step = 0, sort = 0;
   bin::get(in, time_);
   bin::get(in, step);
   bin::get(in, sort);
@@ -807,21 +811,7 @@ void Simulation::load_state(std::istream& in) {
   if (p_.size() != n_particles || p_.n_owned() != n_owned)
     throw InputError("it holds " + std::to_string(p_.size()) + " particles, this run " + std::to_string(n_particles));
   nlist_.load(in);
-  bin::get(in, n);
-  if (n != walls_.size()) throw InputError("it holds " + std::to_string(n) + " walls, this run " + std::to_string(walls_.size()));
-  for (auto& w : walls_) w->load(in);
-  bin::get(in, n);
-  if (n != bodies_.size()) throw InputError("it holds " + std::to_string(n) + " rigid bodies, this run " + std::to_string(bodies_.size()));
-  for (auto& b : bodies_) b->load(in);
-  bin::get(in, n);
-  if (n != static_cast<std::uint64_t>(materials_.size()))
-    throw InputError("it holds " + std::to_string(n) + " materials, this run " + std::to_string(materials_.size()));
-  for (int i = 0; i < materials_.size(); ++i)
-    for (int j = 0; j < materials_.size(); ++j) {
-      double mu = 0;
-      bin::get(in, mu);
-      materials_.set_friction_now(i, j, mu);
-    }
+  load_walls_bodies_materials(in);
 }
 
 }  // namespace dem

@@ -272,6 +272,9 @@ void DirectShear::build_box() {
   const double dt_r = rayleigh_time_step(p, mt);
   s.dt = choose_time_step(cfg_.time_step, cfg_.safety_factor, dt_r, "Time/time step");
   s.contact.rolling = cfg_.rolling;
+  s.gravity = cfg_.gravity;
+  s.skin = cfg_.skin;
+  s.sort_interval = cfg_.sort_interval;
   sim_ = std::make_unique<Simulation>(std::move(p), std::move(mt), s);
 
   const double r_out = r_box + cfg_.ring_wall;
@@ -637,6 +640,15 @@ std::uint64_t DirectShear::compute_parameter_hash() const {
   put(c.n_particles);
   put(c.seed);
   put(static_cast<int>(c.rolling));
+  // Gravity, skin and sort interval only when changed: the hash of a run at the defaults is
+  // that of the versions before they were read.
+  const DirectShearConfig defaults;
+  if (norm(c.gravity - defaults.gravity) != 0.0 || c.skin != defaults.skin ||
+      c.sort_interval != defaults.sort_interval) {
+    put(c.gravity);
+    put(c.skin);
+    put(c.sort_interval);
+  }
   put_string(c.top_plate);
   put_string(c.bottom_plate);
   put_string(c.cap_tilt);

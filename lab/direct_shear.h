@@ -60,9 +60,13 @@ struct DirectShearConfig {
   Material particle{"particle", 54.6e9, 0.3, 7780, 0.6, 0.0963, 0.0};  // Table 4.2
   Material box{"box", 54.6e9, 0.3, 7780, 0.6, 0.0963, 0.0};            // rings
   Material plate{"plate", 54.6e9, 0.3, 7780, 0.6, 0.0, 0.0};           // cap and bottom plate
-  // Time integration.
+  // Time integration (Time/...; gravity in m/s2, the Verlet skin in m with 0 for 0.3 x the
+  // largest radius, the re-sort interval in steps with 0 for never).
   double time_step = 0.0, safety_factor = 0.2;
   RollingModel rolling = RollingModel::none;
+  Vec3 gravity{0.0, 0.0, -9.81};
+  double skin = 0.0;
+  int sort_interval = 1000;
   // Preparation.
   double preparation_friction = -1.0;  // inter-particle friction while pouring (<0: unchanged)
   double settle_time_max = 1.0;        // s

@@ -203,6 +203,9 @@ if(TARGET direct_shear)
                --exit 2 --no-folder ds_data_offset_out -- ${DS} ${GB_IN}/ds_data_offset.prm)
   gb_bad_input(ds_ring_segments "Line <2> of file <.*ds_ring_segments\\.prm>.*value 4 for the entry named ring segments.*Integer range 8\\.\\.\\.4096"
                --exit 2 --no-folder ds_ring_segments_out -- ${DS} ${GB_IN}/ds_ring_segments.prm)
+  # Time/end time does not end a direct shear run (Shear/displacement does): refused.
+  gb_bad_input(ds_end_time "ds_end_time\\.prm: Time/end time = 2 is not used by direct_shear.*Shear/displacement.*remove the entry"
+               --exit 2 --no-folder ds_end_time_out -- ${DS} ${GB_IN}/ds_end_time.prm)
 
   # A specimen prepared elsewhere, sheared here: 320 spheres cored out of the confined benchmark
   # specimen (tests/inputs/ds_core_specimen.data, LAMMPS data file), consolidated at 50 kPa and

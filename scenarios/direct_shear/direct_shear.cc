@@ -26,6 +26,7 @@
 #include "lab/compliant_boundary.h"
 #include "lab/direct_shear.h"
 #include "dem/errors.h"
+#include "io/number_format.h"
 #include "io/parameters.h"
 #include "io/resources.h"
 #include "io/vtk_writer.h"
@@ -220,6 +221,14 @@ dem::DirectShearConfig parse(dealii::ParameterHandler& prm, const std::string& p
   c.time_step = time.time_step;
   c.safety_factor = time.safety_factor;
   c.rolling = time.rolling;
+  c.gravity = time.gravity;
+  c.skin = time.skin;
+  c.sort_interval = time.sort_interval;
+  // The run ends with the shear (Shear/displacement), not at a simulated time.
+  if (time.end_time != dem::TimeParameters{}.end_time)
+    throw dem::InputError(file + ": Time/end time = " + dem::format_number(time.end_time, 6) +
+                          " is not used by direct_shear, whose run ends when Shear/displacement is "
+                          "reached: remove the entry (allowed: its default)");
   c.particle = dem::MaterialParameters::parse_parameters(prm, "particle");
   c.box = dem::MaterialParameters::parse_parameters(prm, "box");
   c.plate = dem::MaterialParameters::parse_parameters(prm, "plate");

@@ -53,7 +53,10 @@ TEST(RecursiveBisection, DistanceToBox) {
 
 TEST(ParticlePacking, RoundTripKeepAndGhosts) {
   ParticleData p;
-  for (int k = 0; k < 5; ++k) p.add(10 + k, {0.1 * k, 0.2, 0.3}, 1e-3 * (k + 1), 2500, k % 2, {k, 0, 1}, {0, k, 2});
+  for (int k = 0; k < 5; ++k) {
+    const double v = k;
+    p.add(10 + k, {0.1 * k, 0.2, 0.3}, 1e-3 * (k + 1), 2500, k % 2, {v, 0, 1}, {0, v, 2});
+  }
   p.fixed[3] = 2;
   p.fx[2] = 7.5;
   double buf[ParticleData::kPackedValues];

@@ -72,6 +72,21 @@ TEST(DirectShearSpecimen, LoadTakesTheNewBoundaryFriction) {
 // The pour ends only when the highest particle rests on the bed. On the full specimen poured
 // from a five-diameter cloud, a late rebound left one particle about 90 mm above a bed whose
 // mean kinetic energy was already below the threshold; the cap was then placed above it.
+// Time/gravity, neighbour skin and sort interval reach the simulation; at their defaults the
+// parameter hash is the one of a configuration that does not name them.
+TEST(DirectShearTime, GravitySkinAndSortIntervalReachTheSimulation) {
+  DirectShearConfig c = small_box();
+  const std::uint64_t default_hash = DirectShear(c).identity().parameter_hash;
+  c.gravity = {0.0, 0.0, -1.62};
+  c.skin = 0.25e-3;
+  c.sort_interval = 50;
+  DirectShear ds(c);
+  EXPECT_EQ(ds.simulation().settings().gravity.z, -1.62);
+  EXPECT_EQ(ds.simulation().neighbor_list().skin(), 0.25e-3);
+  EXPECT_EQ(ds.simulation().settings().sort_interval, 50);
+  EXPECT_NE(ds.identity().parameter_hash, default_hash);
+}
+
 TEST(DirectShearPour, TopParticleMustRestOnTheBed) {
   DirectShear ds(small_box());
   ParticleData& p = ds.simulation().particles();
