@@ -443,7 +443,8 @@ void Simulation::pair_forces() {
           }
         }
         if constexpr (kRecord)
-          records_.push_back({Vec3{x[ii], y[ii], z[ii]}, Vec3{x[j], y[j], z[j]}, fnv, ft, -1});
+          if (j < n || p_.id[ii] < p_.id[j])  // a pair with a ghost: recorded once over the ranks
+            records_.push_back({Vec3{x[ii], y[ii], z[ii]}, Vec3{x[j], y[j], z[j]}, fnv, ft, -1});
       }
     }
     n_batch = 0;
@@ -622,6 +623,57 @@ void Simulation::run(std::size_t n_steps) {
   for (std::size_t s = 1; s < n_steps; ++s)
     finish_step(integrate<2, true>(p_, p_.n_owned(), dt, nlist_));
   integrate<1, false>(p_, p_.n_owned(), dt, nlist_);
+}
+
+ParticleData Simulation::gather_particles() const {
+  if (!domain_->distributed()) {
+    ParticleData copy = p_;
+    copy.drop_ghosts();
+    return copy;
+  }
+  std::vector<double> mine(p_.n_owned() * ParticleData::kPackedValues);
+  for (std::size_t i = 0; i < p_.n_owned(); ++i) p_.pack(i, &mine[i * ParticleData::kPackedValues]);
+  const std::vector<double> all = domain_->gather(mine);
+  ParticleData out;
+  const std::size_t n = all.size() / ParticleData::kPackedValues;
+  std::vector<std::pair<double, std::size_t>> order(n);
+  for (std::size_t k = 0; k < n; ++k) order[k] = {all[k * ParticleData::kPackedValues + 20], k};  // by id
+  std::sort(order.begin(), order.end());
+  out.reserve(n);
+  for (const auto& [id, k] : order) out.append_packed(&all[k * ParticleData::kPackedValues], false);
+  return out;
+}
+
+std::vector<ContactForceRecord> Simulation::gather_contact_records() const {
+  if (!domain_->distributed()) return records_;
+  constexpr std::size_t kValues = 13;  // a, b, normal force, tangential force, wall
+  std::vector<double> mine;
+  mine.reserve(records_.size() * kValues);
+  for (const auto& r : records_)
+    for (double v : {r.a.x, r.a.y, r.a.z, r.b.x, r.b.y, r.b.z, r.normal_force.x, r.normal_force.y,
+                     r.normal_force.z, r.tangential_force.x, r.tangential_force.y,
+                     r.tangential_force.z, static_cast<double>(r.wall)})
+      mine.push_back(v);
+  const std::vector<double> all = domain_->gather(mine);
+  std::vector<ContactForceRecord> out(all.size() / kValues);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    const double* v = &all[k * kValues];
+    out[k] = {Vec3{v[0], v[1], v[2]}, Vec3{v[3], v[4], v[5]}, Vec3{v[6], v[7], v[8]},
+              Vec3{v[9], v[10], v[11]}, static_cast<int>(v[12])};
+  }
+  return out;
+}
+
+double Simulation::kinetic_energy() const {
+  double e = p_.kinetic_energy();
+  domain_->sum(&e, 1);
+  return e;
+}
+
+double Simulation::total_mass() const {
+  double m = p_.total_mass();
+  domain_->sum(&m, 1);
+  return m;
 }
 
 double Simulation::coordination_number() const {

@@ -87,8 +87,19 @@ class Simulation {
   double coordination_number() const;
 
   // Asks the next force computation to record every contact (for force-network output).
+  // Distributed, each process records the contacts of its own particles (a pair with a ghost
+  // by the process of the lower id).
   void request_contact_records() { record_next_ = true; }
   const std::vector<ContactForceRecord>& contact_records() const { return records_; }
+
+  // Distributed output. Collective: every process's owned particles (in the order of the
+  // ids) and contact records, on rank 0; elsewhere empty. Serial: a copy of the particles
+  // and the records.
+  ParticleData gather_particles() const;
+  std::vector<ContactForceRecord> gather_contact_records() const;
+  // Sums over the processes (serial: the local values).
+  double kinetic_energy() const;
+  double total_mass() const;
 
   // Forces the next step to rebuild the neighbour list (e.g. after particles were added).
   void invalidate_neighbor_list() { force_rebuild_ = true; }

@@ -243,7 +243,7 @@ void DemOutput::resume(const DemOutputState& s, double time, std::size_t step) {
 }
 
 void DemOutput::write_csv_row(const Simulation& sim) {
-  if (!csv_) {
+  if (!csv_ && sim.domain().rank() == 0) {
     std::vector<std::string> cols = {"step", "time_s", "kinetic_energy_J", "contacts",
                                      "wall_contacts", "coordination_number"};
     for (std::size_t k = 0; k < sim.n_walls(); ++k) {
@@ -252,8 +252,10 @@ void DemOutput::write_csv_row(const Simulation& sim) {
     }
     csv_ = std::make_unique<CsvWriter>(folder_ + "/" + prefix_ + "timeseries.csv", cols, append_csv_);
   }
-  std::vector<double> row = {static_cast<double>(sim.step_count()), sim.time(),
-                             sim.particles().kinetic_energy(),
+  // Distributed: the sums are collective; rank 0 writes.
+  const double kinetic_energy = sim.kinetic_energy();
+  if (sim.domain().rank() != 0) return;
+  std::vector<double> row = {static_cast<double>(sim.step_count()), sim.time(), kinetic_energy,
                              static_cast<double>(sim.statistics().pair_contacts),
                              static_cast<double>(sim.statistics().wall_contacts),
                              sim.coordination_number()};
@@ -266,7 +268,13 @@ void DemOutput::write_csv_row(const Simulation& sim) {
 }
 
 void DemOutput::write_frame(Simulation& sim) {
-  const ParticleData& p = sim.particles();
+  // Distributed: every rank's particles and contacts are gathered to rank 0, which writes.
+  const ParticleData p = sim.gather_particles();
+  const std::vector<ContactForceRecord> records = sim.gather_contact_records();
+  if (sim.domain().rank() != 0) {
+    ++frame_;
+    return;
+  }
   const double t = sim.time();
   if (!extent_set_) {
     // The picture of plane and cylinder walls covers the particles' initial extent.
@@ -287,7 +295,7 @@ void DemOutput::write_frame(Simulation& sim) {
   int part = 1;
   if (params_.write_contacts) {
     std::vector<ContactForceRecord> recs;
-    const auto& all = sim.contact_records();
+    const auto& all = records;
     double mean = 0.0;
     std::size_t n_pairs = 0;
     for (const auto& r : all)
@@ -307,13 +315,13 @@ void DemOutput::write_frame(Simulation& sim) {
     std::vector<Vec3> tf;
     if (const auto* m = dynamic_cast<const MeshWall*>(&w)) {
       tf = m->triangle_forces();
-    } else if (!sim.contact_records().empty()) {
+    } else if (!records.empty()) {
       // Primitive walls: each recorded contact's load goes to the nearest drawn triangle.
       tf.assign(surf.n_triangles(), Vec3{});
       std::vector<Vec3> centroid(surf.n_triangles());
       for (std::size_t t2 = 0; t2 < surf.n_triangles(); ++t2)
         centroid[t2] = (surf.vertex(t2, 0) + surf.vertex(t2, 1) + surf.vertex(t2, 2)) / 3.0;
-      for (const auto& r : sim.contact_records()) {
+      for (const auto& r : records) {
         if (r.wall != static_cast<int>(k)) continue;
         std::size_t best = 0;
         double bd = 1e300;

@@ -547,7 +547,8 @@ add_executable(dem_mpi_tests mpi/test_mpi.cc)
 target_compile_options(dem_mpi_tests PRIVATE ${GB_WARNINGS} -O2)
 target_link_libraries(dem_mpi_tests PRIVATE dem GTest::gtest MPI::MPI_CXX)
 # dem_mpi.np2 writes a checkpoint that dem_mpi.np3 restarts from on 3 ranks.
-set(GB_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+# A rank waiting in a collective yields its core (3 ranks share 2 cores here).
+set(GB_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1;OMPI_MCA_mpi_yield_when_idle=1")
 set(GB_MPI_CKPT ${GB_TEST_WORK}/mpi_box_2ranks.ckpt)
 foreach(np 2 3)
   add_test(NAME dem_mpi.np${np}
@@ -558,3 +559,32 @@ set_tests_properties(dem_mpi.np2 PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
   FIXTURES_SETUP mpi_checkpoint ENVIRONMENT "${GB_MPI_ENV};GB_MPI_CHECKPOINT_OUT=${GB_MPI_CKPT}")
 set_tests_properties(dem_mpi.np3 PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
   FIXTURES_REQUIRED mpi_checkpoint ENVIRONMENT "${GB_MPI_ENV};GB_MPI_CHECKPOINT_IN=${GB_MPI_CKPT}")
+
+# The settle executable on 1, 2 and 3 ranks (3 oversubscribed): the distributed runs write the
+# serial run's time series to round-off (every value within 1e-9 relative), and the 2-rank
+# series (gathered to rank 0) loads in VTK.
+foreach(np 1 2 3)
+  file(WRITE ${GB_TEST_WORK}/settle_dense_np${np}.prm
+       "include ${GB_IN}/settle_dense.prm\nsubsection Output\n  set folder = settle_dense_np${np}_out\n  set overwrite = true\nend\n")
+  if(np EQUAL 1)
+    add_test(NAME settle.mpi.np1 COMMAND settle settle_dense_np1.prm WORKING_DIRECTORY ${GB_TEST_WORK})
+  else()
+    add_test(NAME settle.mpi.np${np}
+             COMMAND ${MPIEXEC_EXECUTABLE} ${MPIEXEC_NUMPROC_FLAG} ${np} --oversubscribe ${MPIEXEC_PREFLAGS}
+                     $<TARGET_FILE:settle> ${MPIEXEC_POSTFLAGS} settle_dense_np${np}.prm
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    add_test(NAME settle.mpi.np${np}_matches_serial
+             COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/compare_csv.py
+                     ${GB_TEST_WORK}/settle_dense_np1_out/timeseries.csv
+                     ${GB_TEST_WORK}/settle_dense_np${np}_out/timeseries.csv 1e-9)
+    set_tests_properties(settle.mpi.np${np}_matches_serial PROPERTIES LABELS mpi
+                         FIXTURES_REQUIRED "settle_dense_np1;settle_dense_np${np}")
+  endif()
+  set_tests_properties(settle.mpi.np${np} PROPERTIES LABELS mpi TIMEOUT 300 PROCESSORS 2
+                       FIXTURES_SETUP settle_dense_np${np} ENVIRONMENT "${GB_MPI_ENV}")
+endforeach()
+foreach(series particles scene)
+  add_test(NAME settle.mpi.np2_vtk_loads.${series}
+           COMMAND check_vtk_series ${GB_TEST_WORK}/settle_dense_np2_out/${series}.pvd 5)
+  set_tests_properties(settle.mpi.np2_vtk_loads.${series} PROPERTIES LABELS mpi FIXTURES_REQUIRED settle_dense_np2)
+endforeach()

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "dem/errors.h"
+#include "dem/mpi_domain.h"
 #include "io/output.h"
 #include "io/parameters.h"
 #include "lab/pour.h"
@@ -59,6 +60,7 @@ std::vector<double> parse_list(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  dem::MpiSession mpi(argc, argv);  // under mpirun: the spheres are shared among the ranks
   dealii::ParameterHandler prm;
   declare(prm);
   const scenarios::CommandLine cl =
@@ -107,33 +109,43 @@ int main(int argc, char** argv) {
     dem::SimulationSettings settings;
     const double dt_r = dem::rayleigh_time_step(particles, materials);
     settings.dt = dem::choose_time_step(time.time_step, time.safety_factor, dt_r, "Time/time step");
-    // Everything is checked: only now is the output folder touched.
-    dem::prepare_output_folder(output.folder, output.overwrite);
-    dem::write_resolved_parameters(prm, output.folder + "/parameters.prm");
+    // Everything is checked: only now is the output folder touched (by rank 0, before any
+    // other rank writes).
+    const std::shared_ptr<dem::Domain> domain = dem::make_domain();
+    const bool root = domain->rank() == 0;
+    if (root) {
+      dem::prepare_output_folder(output.folder, output.overwrite);
+      dem::write_resolved_parameters(prm, output.folder + "/parameters.prm");
+    }
+    domain->max(0.0);
+    std::ostringstream quiet;
+    std::ostream& log = root ? std::cout : quiet;
     settings.gravity = time.gravity;
     settings.skin = time.skin;
     settings.sort_interval = time.sort_interval;
     settings.contact.rolling = time.rolling;
-    dem::Simulation sim(std::move(particles), std::move(materials), settings);
+    dem::Simulation sim(std::move(particles), std::move(materials), settings, domain);
     if (floor)
       sim.add_wall(std::make_unique<dem::MeshWall>("floor", m_wall, std::move(*floor)));
     else
       sim.add_wall(std::make_unique<dem::PlaneWall>("floor", m_wall, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
     sim.add_wall(std::make_unique<dem::CylinderWall>("cylinder", m_wall, 0.0, 0.0, cloud.cylinder_radius));
 
-    std::cout << "settle: " << sim.particles().n_owned() << " spheres, cloud height "
+    log << "settle: " << sim.n_particles_global() << " spheres"
+        << (domain->distributed() ? " on " + std::to_string(domain->size()) + " ranks" : std::string())
+        << ", cloud height "
               << cloud.z_max - cloud.z_min << " m, dt = " << settings.dt << " s (Rayleigh "
               << dt_r << " s), " << std::llround(time.end_time / settings.dt)
               << " steps, output in " << output.folder << std::endl;
     dem::DemOutput out(output.folder, output);
-    dem::ProgressReporter progress(std::cout, output.progress_interval, time.end_time);
+    dem::ProgressReporter progress(log, output.progress_interval, time.end_time);
     dem::run_until(sim, time.end_time, &out, &progress);
     progress.finish(sim.time(), sim.step_count());
-    const dem::Vec3 f = sim.wall(0).force();
-    std::cout << "floor force " << -f.z << " N against weight "
-              << sim.particles().total_mass() * -time.gravity.z << " N; kinetic energy "
-              << sim.particles().kinetic_energy() << " J; " << out.n_frames()
-              << " frames in " << output.folder << "/scene.pvd" << std::endl;
+    const dem::Vec3 f = sim.wall(0).force();  // a sum over the ranks
+    const double weight = sim.total_mass() * -time.gravity.z, energy = sim.kinetic_energy();
+    log << "floor force " << -f.z << " N against weight " << weight << " N; kinetic energy "
+        << energy << " J; " << out.n_frames() << " frames in " << output.folder << "/scene.pvd"
+        << std::endl;
     return dem::kExitSuccess;
   });
 }

@@ -121,7 +121,9 @@ TEST(Distributed, EveryParticleOwnedOnceAndBoxesBalanced) {
   // what the particles moved since the last cut.
   const double largest = g_domain->max(mine);
   EXPECT_LE(largest, 1.25 * 500.0 / g_domain->size());
-  if (g_domain->distributed()) EXPECT_GT(sim->particles().n_ghost(), 0u);
+  if (g_domain->distributed()) {
+    EXPECT_GT(sim->particles().n_ghost(), 0u);
+  }
 }
 
 // The first steps reproduce the serial run to round-off (the sums over contacts run in
