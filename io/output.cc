@@ -43,41 +43,71 @@ void prepare_output_folder(const std::string& folder, bool overwrite) {
 }
 
 namespace {
-bool is_run_output(const fs::path& p) {
-  static const char* const kExt[] = {".csv", ".pvd", ".vtu", ".vtp", ".ckpt", ".tmp", ".log"};
-  // The specimen data files of direct_shear (Specimen/write data) by name: other .data files
-  // in the folder may be inputs.
-  static const char* const kNames[] = {"parameters.prm", "mohr_coulomb.txt", "diagnosis.txt", "summary.txt",
-                                       "specimen.data",  "sheared.data"};
-  const std::string ext = p.extension().string(), name = p.filename().string();
-  for (const char* e : kExt)
-    if (ext == e) return true;
-  for (const char* n : kNames)
-    if (name == n) return true;
+// The names the executables give their outputs in the top of a folder (and of a per-stress
+// sigma_* sub-folder), each also with ".tmp" (the temporary of an atomic write).
+bool is_run_output_name(const std::string& name) {
+  static const char* const kNames[] = {
+      // every DEM run: the time series and the .pvd collections (io/output.cc)
+      "timeseries.csv", "particles.pvd", "contacts.pvd", "walls.pvd", "scene.pvd", "parameters.prm",
+      // direct_shear
+      "shear.csv", "checkpoint.ckpt", "specimen.ckpt", "geometry.vtp", "specimen.data", "sheared.data",
+      "mohr_coulomb.txt", "summary.txt", "diagnosis.txt",
+      // characterize
+      "curve.csv", "fit.csv", "fit_summary.csv", "shape.csv", "hertz_fit.png",
+      // diagnose
+      "gaps.csv", "report.md", "hidden.csv", "blind.md", "blind_cases.csv", "plot_manifest.csv", "plot.log"};
+  std::string n = name;
+  const std::string tmp = ".tmp";
+  if (n.size() > tmp.size() && n.compare(n.size() - tmp.size(), tmp.size(), tmp) == 0) n.resize(n.size() - tmp.size());
+  for (const char* k : kNames)
+    if (n == k) return true;
+  // diagnose's curves per normal stress: baseline_<stress>kPa.csv, best_<stress>kPa.csv
+  for (const char* prefix : {"baseline_", "best_"}) {
+    const std::string stem = prefix, tail = "kPa.csv";
+    if (n.size() > stem.size() + tail.size() && n.rfind(stem, 0) == 0 &&
+        n.compare(n.size() - tail.size(), tail.size(), tail) == 0 &&
+        n.find_first_not_of("0123456789.e+-", stem.size()) == n.size() - tail.size())
+      return true;
+  }
   return false;
 }
-}  // namespace
 
-std::size_t remove_run_outputs(const std::string& folder) {
+// A frame in vtk/: <stem>_<number>.vtu or .vtp (and its temporary).
+bool is_frame_name(const std::string& name) {
+  std::string n = name;
+  if (n.size() > 4 && n.compare(n.size() - 4, 4, ".tmp") == 0) n.resize(n.size() - 4);
+  if (n.size() < 5) return false;
+  const std::string ext = n.substr(n.size() - 4);
+  if (ext != ".vtu" && ext != ".vtp") return false;
+  const std::size_t us = n.rfind('_');
+  if (us == std::string::npos || us + 1 >= n.size() - 4) return false;
+  return n.find_first_not_of("0123456789", us + 1) == n.size() - 4;
+}
+
+std::size_t remove_outputs(const fs::path& folder, bool frames) {
   std::size_t removed = 0;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(folder, ec)) {
     const fs::path p = e.path();
     const std::string name = p.filename().string();
     if (e.is_directory(ec)) {
+      if (frames) continue;  // nothing of a run's below vtk/
       if (name == "vtk" || name.rfind("sigma_", 0) == 0) {
-        removed += remove_run_outputs(p.string());
+        removed += remove_outputs(p, name == "vtk");
         fs::remove(p, ec);  // only if nothing else is left in it
       }
-    } else if (is_run_output(p)) {
+    } else if (frames ? is_frame_name(name) : is_run_output_name(name)) {
       if (!fs::remove(p, ec) || ec)
-        throw InputError("Output/folder = '" + folder + "': cannot remove the earlier run's '" + name +
+        throw InputError("Output/folder = '" + folder.string() + "': cannot remove the earlier run's '" + name +
                          "' (overwrite = true): " + ec.message());
       ++removed;
     }
   }
   return removed;
 }
+}  // namespace
+
+std::size_t remove_run_outputs(const std::string& folder) { return remove_outputs(folder, false); }
 
 std::size_t cut_csv_back(const std::string& path, std::size_t max_step) {
   std::ifstream in(path, std::ios::binary);

@@ -21,10 +21,13 @@ namespace dem {
 // outputs of an earlier run in it are removed first (see remove_run_outputs), so that two
 // runs never mix.
 void prepare_output_folder(const std::string& folder, bool overwrite);
-// Removes what a run writes into folder: CSV tables, .pvd series, the vtk/ frames,
-// checkpoints (and their temporaries), parameters.prm, geometry and fit summaries, and the
-// same inside sub-folders of per-stress runs (sigma_*); other files are kept. Returns the
-// number of files removed.
+// Removes what a run writes into folder, by the names the executables give their outputs:
+// the time series and .pvd collections, shear.csv, the checkpoints, parameters.prm, the
+// specimen data files, fit, report and diagnosis files (each list in io/output.cc), their
+// .tmp temporaries, the numbered frames <stem>_<n>.vtu / .vtp in vtk/, and the same inside
+// the sub-folders of per-stress runs (sigma_*). Any other file is kept, whatever its
+// extension: a folder such as "." may hold a user's own tables. Returns the number of files
+// removed.
 std::size_t remove_run_outputs(const std::string& folder);
 
 // Cuts a CSV table whose first column is the step back to the header and the complete rows

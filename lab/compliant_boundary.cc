@@ -2,6 +2,7 @@
 #include "dem/constants.h"
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -246,6 +247,25 @@ std::vector<std::string> CompliantBoundary::write_frame(const std::string& folde
     files.push_back(rel);
   }
   return files;
+}
+
+std::vector<std::pair<std::string, std::string>> CompliantBoundary::parameters() const {
+  // The shortest text that reads back as the same double.
+  auto num = [](double v) {
+    char buf[64];
+    return std::string(buf, std::to_chars(buf, buf + sizeof buf, v).ptr);
+  };
+  return {{"Boundary/model", "compliant"},
+          {"Boundary/plates", s_.top && s_.bottom ? "both" : s_.top ? "top" : "bottom"},
+          {"Boundary/plate material", s_.material.name},
+          {"Boundary/Young's modulus", num(s_.material.youngs_modulus)},
+          {"Boundary/Poisson's ratio", num(s_.material.poisson_ratio)},
+          {"Boundary/thickness", num(s_.thickness)},
+          {"Boundary/cell size", num(s_.cell_size)},
+          {"Boundary/layers", std::to_string(s_.layers)},
+          {"Boundary/degree", std::to_string(s_.degree)},
+          {"Boundary/coupling interval", std::to_string(s_.interval)},
+          {"Boundary/mesh file", s_.mesh_file}};
 }
 
 std::string CompliantBoundary::save_state() const {

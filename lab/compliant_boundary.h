@@ -81,6 +81,11 @@ class CompliantBoundary : public dem::DirectShearAddOn {
                                        std::size_t frame) override;
   std::string save_state() const override;
   void load_state(const std::string& s) override;
+  // Every Boundary entry that shapes the trajectory (model, plates, plate material, E, nu,
+  // thickness, cell size, layers, degree, coupling interval, mesh file). The
+  // divergence fraction is left out: it only decides when a run is stopped, and a restart
+  // may tighten or relax it.
+  std::vector<std::pair<std::string, std::string>> parameters() const override;
 
  private:
   struct Plate;

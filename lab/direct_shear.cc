@@ -665,6 +665,13 @@ std::uint64_t DirectShear::compute_parameter_hash() const {
     for (const Vec3& v : g->ball_centres) put(v);
     put(g->ball_radius);
   }
+  // The add-on's entries (the compliant boundary's) only with an add-on: a rigid-boundary run
+  // keeps the hash of the versions before they were hashed.
+  if (add_on_)
+    for (const auto& [entry, value] : add_on_->parameters()) {
+      put_string(entry);
+      put_string(value);
+    }
   if (!c.specimen_data.empty()) {
     // A specimen from a data file: its spheres as placed (and how the run starts), so that a
     // checkpoint of another file's specimen is refused.
@@ -676,6 +683,84 @@ std::uint64_t DirectShear::compute_parameter_hash() const {
         put(v);
   }
   return fnv1a64(b);
+}
+
+void DirectShear::set_add_on(std::shared_ptr<DirectShearAddOn> a) {
+  add_on_ = std::move(a);
+  parameter_hash_ = compute_parameter_hash();
+}
+
+namespace {
+// The add-on's entries in a checkpoint: a text block behind its state, found again by its
+// first line when the parameter hash differs (the rest of the payload is then not read).
+constexpr char kEntriesBegin[] = "add-on entries of the run\n";
+constexpr char kEntriesEnd[] = "end of add-on entries\n";
+
+std::string entries_text(const std::vector<std::pair<std::string, std::string>>& entries) {
+  std::string t = kEntriesBegin;
+  for (const auto& [entry, value] : entries) t += entry + " = " + value + "\n";
+  return t + kEntriesEnd;
+}
+
+// The entries of the last block in payload; false when it holds none.
+bool find_entries(const std::string& payload, std::vector<std::pair<std::string, std::string>>& entries) {
+  const std::size_t begin = payload.rfind(kEntriesBegin);
+  if (begin == std::string::npos) return false;
+  const std::size_t end = payload.find(kEntriesEnd, begin);
+  if (end == std::string::npos) return false;
+  std::istringstream in(payload.substr(begin + sizeof kEntriesBegin - 1, end - begin - (sizeof kEntriesBegin - 1)));
+  std::string line;
+  while (std::getline(in, line)) {
+    const std::size_t eq = line.find(" = ");
+    if (eq == std::string::npos) return false;
+    entries.emplace_back(line.substr(0, eq), line.substr(eq + 3));
+  }
+  return true;
+}
+
+// "E = a here, b in the checkpoint" for each entry whose values differ, joined by "; ".
+std::string entry_differences(const std::vector<std::pair<std::string, std::string>>& here,
+                              const std::vector<std::pair<std::string, std::string>>& there) {
+  std::string out;
+  auto add = [&](const std::string& entry, const std::string& a, const std::string& b) {
+    out += (out.empty() ? "" : "; ") + entry + " = " + a + " here, " + b + " in the checkpoint";
+  };
+  auto value = [](const auto& list, const std::string& entry) -> const std::string* {
+    for (const auto& [e, v] : list)
+      if (e == entry) return &v;
+    return nullptr;
+  };
+  for (const auto& [entry, v] : here) {
+    const std::string* w = value(there, entry);
+    if (!w) add(entry, v, "not recorded");
+    else if (*w != v) add(entry, v, *w);
+  }
+  for (const auto& [entry, w] : there)
+    if (!value(here, entry)) add(entry, "not set", w);
+  return out;
+}
+}  // namespace
+
+std::string DirectShear::add_on_differences(const std::string& path) const {
+  std::string payload;
+  try {
+    payload = read_checkpoint(path, identity(), false);
+  } catch (const InputError&) {
+    return {};  // not a hash mismatch: the first message stands alone
+  }
+  std::vector<std::pair<std::string, std::string>> there;
+  const std::vector<std::pair<std::string, std::string>> here =
+      add_on_ ? add_on_->parameters() : std::vector<std::pair<std::string, std::string>>{};
+  const bool recorded = find_entries(payload, there);
+  if (!recorded && here.empty()) return {};
+  // The first entry names the add-on (Boundary/model = compliant).
+  if (!recorded)
+    return "it records no " + here.front().first + " (written with the rigid boundary or by an earlier version), this run has " +
+           here.front().first + " = " + here.front().second;
+  if (here.empty())
+    return "it was written with " + there.front().first + " = " + there.front().second +
+           ", this run has none (the rigid boundary)";
+  return entry_differences(here, there);
 }
 
 CheckpointIdentity DirectShear::identity() const { return {parameter_hash_, n_setup_particles_}; }
@@ -701,11 +786,20 @@ void DirectShear::save_checkpoint(const std::string& path, const DemOutputState*
   const std::uint8_t has_add_on = add_on_ != nullptr;
   bin::put(o, has_add_on);
   bin::put_string(o, add_on_ ? add_on_->save_state() : std::string());
+  if (add_on_) bin::put_string(o, entries_text(add_on_->parameters()));
   write_checkpoint(path, identity(), o.str());
 }
 
 void DirectShear::load_checkpoint(const std::string& path) {
-  std::istringstream in(read_checkpoint(path, identity()), std::ios::binary);
+  std::string payload;
+  try {
+    payload = read_checkpoint(path, identity());
+  } catch (const InputError& e) {
+    const std::string differs = add_on_differences(path);
+    if (differs.empty()) throw;
+    throw InputError(std::string(e.what()) + ": " + differs);
+  }
+  std::istringstream in(payload, std::ios::binary);
   try {
     sim_->load_state(in);
     std::string text;
@@ -722,7 +816,15 @@ void DirectShear::load_checkpoint(const std::string& path) {
     bin::get_string(in, add_on);
     if (add_on_ && !has_add_on) throw InputError("it was written without the compliant boundary this run uses");
     if (!add_on_ && has_add_on) throw InputError("it was written with a compliant boundary this run does not use");
-    if (add_on_) add_on_->load_state(add_on);
+    if (add_on_) {
+      add_on_->load_state(add_on);
+      std::string entries;
+      bin::get_string(in, entries);
+      std::vector<std::pair<std::string, std::string>> there;
+      if (!find_entries(entries, there)) throw InputError("its add-on entries are missing");
+      const std::string differs = entry_differences(add_on_->parameters(), there);
+      if (!differs.empty()) throw InputError("written with other entries: " + differs);
+    }
     if (in.peek() != std::char_traits<char>::eof()) throw InputError("unexpected data after the state");
     restore_frame();
   } catch (const InputError& e) {

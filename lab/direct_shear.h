@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lab/box_geometry.h"
@@ -111,6 +112,10 @@ class DirectShearAddOn {
                                                std::size_t frame) = 0;
   virtual std::string save_state() const = 0;
   virtual void load_state(const std::string& s) = 0;
+  // The add-on's entries that shape the trajectory, as (entry, value) pairs with the value
+  // in full precision. They enter the run's parameter hash and its checkpoints record them,
+  // so that a restart with another value is refused naming the entry. None by default.
+  virtual std::vector<std::pair<std::string, std::string>> parameters() const { return {}; }
 };
 
 // State of a run that a checkpoint must carry besides the simulation.
@@ -169,7 +174,9 @@ class DirectShear {
   // Polled by run() at each pause of the step loop (as `stop`): when it returns true a
   // checkpoint is written and the run goes on (besides Checkpoint/interval minutes).
   void set_checkpoint_hook(std::function<bool()> f) { checkpoint_hook_ = std::move(f); }
-  void set_add_on(std::shared_ptr<DirectShearAddOn> a) { add_on_ = std::move(a); }
+  // Registers the add-on; its parameters() join the parameter hash (a run without one keeps
+  // the hash of the configuration alone).
+  void set_add_on(std::shared_ptr<DirectShearAddOn> a);
 
   // Indices of the rigid bodies and plate walls in simulation(), for couplings.
   std::size_t cap_body() const { return b_cap_; }
@@ -223,6 +230,9 @@ class DirectShear {
   void start_shear(std::ostream& log);
   std::vector<double> csv_row() const;
   std::uint64_t compute_parameter_hash() const;
+  // After a parameter-hash mismatch of the checkpoint at path: the add-on entries that
+  // differ between it and this run (empty when they agree or the file does not say).
+  std::string add_on_differences(const std::string& path) const;
   void set_cap_tilt();
   void check_frame() const;
   void start_frame();

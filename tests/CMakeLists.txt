@@ -40,8 +40,11 @@ add_test(NAME architecture.install_and_example
                  ${PROJECT_SOURCE_DIR} ${GB_TEST_WORK}/install_check)
 set_tests_properties(architecture.install_and_example PROPERTIES LABELS scenario TIMEOUT 600)
 
-# End-to-end: the settle executable runs and leaves series that VTK loads.
-add_test(NAME settle.runs COMMAND settle ${CMAKE_CURRENT_SOURCE_DIR}/inputs/settle_smoke.prm
+# End-to-end: the settle executable runs and leaves series that VTK loads. The folder of an
+# earlier test run is removed first (the input does not set overwrite).
+add_test(NAME settle.runs
+         COMMAND sh -c "rm -rf settle_smoke_out && \"$0\" \"$1\"" $<TARGET_FILE:settle>
+                 ${CMAKE_CURRENT_SOURCE_DIR}/inputs/settle_smoke.prm
          WORKING_DIRECTORY ${GB_TEST_WORK})
 set_tests_properties(settle.runs PROPERTIES FIXTURES_SETUP settle_output LABELS scenario)
 foreach(series scene particles contacts walls)
@@ -394,6 +397,28 @@ if(TARGET direct_shear)
   set_tests_properties(direct_shear.compliant_restart.csv_identical PROPERTIES
                        FIXTURES_REQUIRED "ds_compliant;ds_compliant_split"
                        DEPENDS direct_shear.compliant_restart.resume LABELS "scenario;coupling")
+  # A restart with other Boundary entries than the checkpoint's is refused naming them (they
+  # are in the parameter hash and the checkpoint records them): a thinner plate, a longer
+  # coupling interval, and the rigid boundary instead of the compliant one.
+  file(WRITE ${GB_TEST_WORK}/ds_compliant_thinner.prm
+       "include ds_compliant_split.prm\nsubsection Boundary\n  set thickness = 0.0025\nend\n")
+  file(WRITE ${GB_TEST_WORK}/ds_compliant_interval.prm
+       "include ds_compliant_split.prm\nsubsection Boundary\n  set coupling interval = 5\nend\n")
+  file(WRITE ${GB_TEST_WORK}/ds_compliant_as_rigid.prm
+       "include ds_compliant_split.prm\nsubsection Boundary\n  set model = rigid\nend\n")
+  gb_bad_input(ds_restart_boundary_thickness
+               "checkpoint 'ds_compliant_split/checkpoint.ckpt': written with other parameters \\(parameter hash [0-9a-f]+, this run [0-9a-f]+\\): Boundary/thickness = 0.0025 here, 0.003 in the checkpoint$"
+               --exit 2 -- ${DS} ${GB_TEST_WORK}/ds_compliant_thinner.prm --restart)
+  gb_bad_input(ds_restart_boundary_interval
+               "written with other parameters .*: Boundary/coupling interval = 5 here, 10 in the checkpoint$"
+               --exit 2 -- ${DS} ${GB_TEST_WORK}/ds_compliant_interval.prm --restart)
+  gb_bad_input(ds_restart_boundary_model
+               "written with other parameters .*: it was written with Boundary/model = compliant, this run has none \\(the rigid boundary\\)$"
+               --exit 2 -- ${DS} ${GB_TEST_WORK}/ds_compliant_as_rigid.prm --restart)
+  foreach(t thickness interval model)
+    set_tests_properties(bad_input.ds_restart_boundary_${t} PROPERTIES FIXTURES_REQUIRED ds_compliant_split
+                         DEPENDS direct_shear.compliant_restart.stop LABELS "bad_input;coupling")
+  endforeach()
   # name | setting | expected error
   set(GB_COMPLIANT_BAD
       "zero_thickness|thickness = 0|Boundary/thickness = 0.000000 m is not allowed: the plate thickness must be > 0"

@@ -8,7 +8,10 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <unistd.h>
 
@@ -410,6 +413,86 @@ TEST(CheckpointArchive, OtherParticleCountIsRefused) {
   std::filesystem::remove(path);
 }
 
+// An add-on's entries (the compliant boundary's Boundary entries) join the parameter hash
+// and are recorded in the checkpoint: a restart with another value is refused naming the
+// entry and both values; a run without an add-on, or with one that has no entries, keeps
+// the hash of the configuration alone.
+namespace {
+class EntriesAddOn : public DirectShearAddOn {
+ public:
+  explicit EntriesAddOn(std::vector<std::pair<std::string, std::string>> e) : entries_(std::move(e)) {}
+  std::vector<std::string> csv_columns() const override { return {}; }
+  std::vector<double> csv_values() const override { return {}; }
+  std::vector<std::string> write_frame(const std::string&, const std::string&, std::size_t) override { return {}; }
+  std::string save_state() const override { return "state"; }
+  void load_state(const std::string& s) override { EXPECT_EQ(s, "state"); }
+  std::vector<std::pair<std::string, std::string>> parameters() const override { return entries_; }
+
+ private:
+  std::vector<std::pair<std::string, std::string>> entries_;
+};
+
+std::string add_on_load_error(const DirectShearConfig& c, const std::string& path,
+                              std::shared_ptr<DirectShearAddOn> add_on) {
+  DirectShear t(c);
+  if (add_on) t.set_add_on(std::move(add_on));
+  try {
+    t.load_checkpoint(path);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(CheckpointArchive, AddOnEntriesAreHashedAndNamed) {
+  const std::string path = (std::filesystem::temp_directory_path() / ("gb_entries_" + std::to_string(getpid()) + ".ckpt")).string();
+  const DirectShearConfig c = small_box();
+  using Entries = std::vector<std::pair<std::string, std::string>>;
+  const Entries written = {{"Boundary/model", "compliant"}, {"Boundary/thickness", "0.003"}, {"Boundary/degree", "1"}};
+  const std::uint64_t plain = DirectShear(c).identity().parameter_hash;
+  {
+    DirectShear t(c);
+    t.set_add_on(std::make_shared<EntriesAddOn>(Entries{}));
+    EXPECT_EQ(t.identity().parameter_hash, plain);
+    t.set_add_on(std::make_shared<EntriesAddOn>(written));
+    EXPECT_NE(t.identity().parameter_hash, plain);
+    t.save_checkpoint(path);
+  }
+  // The same entries load.
+  EXPECT_EQ(add_on_load_error(c, path, std::make_shared<EntriesAddOn>(written)), "");
+  // One entry changed: refused naming it (and only it).
+  Entries thinner = written;
+  thinner[1].second = "0.0025";
+  std::string e = add_on_load_error(c, path, std::make_shared<EntriesAddOn>(thinner));
+  EXPECT_NE(e.find("written with other parameters"), std::string::npos) << e;
+  EXPECT_NE(e.find("Boundary/thickness = 0.0025 here, 0.003 in the checkpoint"), std::string::npos) << e;
+  EXPECT_EQ(e.find("Boundary/degree"), std::string::npos) << e;
+  // Without the add-on (the rigid boundary) and with an entry the checkpoint lacks.
+  e = add_on_load_error(c, path, nullptr);
+  EXPECT_NE(e.find("it was written with Boundary/model = compliant, this run has none"), std::string::npos) << e;
+  Entries more = written;
+  more.emplace_back("Boundary/layers", "3");
+  e = add_on_load_error(c, path, std::make_shared<EntriesAddOn>(more));
+  EXPECT_NE(e.find("Boundary/layers = 3 here, not recorded in the checkpoint"), std::string::npos) << e;
+  // A checkpoint without entries (a rigid run's) into a run with them.
+  DirectShear(c).save_checkpoint(path);
+  e = add_on_load_error(c, path, std::make_shared<EntriesAddOn>(written));
+  EXPECT_NE(e.find("it records no Boundary/model"), std::string::npos) << e;
+  // Another parameter with the same entries: the plain refusal, no entry named.
+  DirectShearConfig other = c;
+  other.shear_velocity *= 2.0;
+  {
+    DirectShear t(other);
+    t.set_add_on(std::make_shared<EntriesAddOn>(written));
+    t.save_checkpoint(path);
+  }
+  e = add_on_load_error(c, path, std::make_shared<EntriesAddOn>(written));
+  EXPECT_NE(e.find("written with other parameters"), std::string::npos) << e;
+  EXPECT_EQ(e.find("Boundary/"), std::string::npos) << e;
+  std::filesystem::remove(path);
+}
+
 // Restart output: a table is cut back to the checkpoint's step (a partial last row and blank
 // lines dropped), a .pvd collection to its time; overwrite removes an earlier run's outputs.
 TEST(RestartOutput, CsvAndPvdAreCutBack) {
@@ -434,14 +517,17 @@ TEST(RestartOutput, CsvAndPvdAreCutBack) {
   ASSERT_EQ(kept.size(), 2u);
   EXPECT_EQ(kept[1].file, "vtk/b_1.vtp");
   EXPECT_EQ(kept[1].part, 1);
-  // overwrite = true: the earlier run's outputs go, other files stay.
+  // overwrite = true: the earlier run's outputs go, other files stay (t.csv and s.pvd are
+  // no names a run writes; tests/io/test_output_folder.cc has the full list).
   std::filesystem::create_directories(dir + "/vtk");
   write_bytes(dir + "/vtk/p_000001.vtu", "x");
   write_bytes(dir + "/checkpoint.ckpt", "x");
+  write_bytes(dir + "/shear.csv", "x");
   write_bytes(dir + "/notes.md", "mine");
   prepare_output_folder(dir, true);
-  EXPECT_FALSE(std::filesystem::exists(csv));
-  EXPECT_FALSE(std::filesystem::exists(pvd));
+  EXPECT_TRUE(std::filesystem::exists(csv));
+  EXPECT_TRUE(std::filesystem::exists(pvd));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/shear.csv"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/vtk"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/checkpoint.ckpt"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/notes.md"));
