@@ -20,6 +20,8 @@ list(APPEND GB_FUZZ_COMPILE -g -O2 -fno-omit-frame-pointer)
 
 set(S ${PROJECT_SOURCE_DIR})
 file(GLOB GB_FUZZ_DEM_SOURCES ${S}/dem/*.cc)
+# The readers use no MPI: the Open MPI domain stays out (its header is not on clang's path).
+list(FILTER GB_FUZZ_DEM_SOURCES EXCLUDE REGEX "mpi_domain\\.cc$")
 add_library(gb_fuzz_readers STATIC ${GB_FUZZ_DEM_SOURCES} ${S}/io/stl.cc ${S}/io/data_file.cc
             ${S}/io/checkpoint.cc ${S}/analysis/lab_data.cc ${S}/analysis/shear_curve.cc
             ${S}/analysis/csv_fields.cc)
