@@ -9,7 +9,8 @@
 //  - at a neighbour-list build: ghosts dropped, migrate() moves every owned particle that
 //    left this process's box to its owner, with its contact history as a payload; the
 //    boxes are re-cut first when the particle counts are out of balance; then build_ghosts();
-//  - at every other step: update_ghosts() copies positions and velocities from the owners;
+//  - at every other step: update_ghosts_or_rebuild() copies positions and velocities from
+//    the owners, and carries the rebuild decision;
 //  - a pair of an owned particle and a ghost is computed on both processes and each keeps
 //    the force on its own particle (no reverse communication), the contact history of such
 //    a pair is kept on both, keyed by global particle id;
@@ -88,13 +89,11 @@ class Domain {
   // ones in their order, then the received ones in rank order; payload matches.
   virtual void migrate(ParticleData& p, ParticlePayload& payload) { (void)p; (void)payload; }
   // Appends as ghosts the other processes' particles within `width` of this box, and keeps
-  // the lists for update_ghosts().
+  // the lists for update_ghosts_or_rebuild().
   virtual void build_ghosts(ParticleData& p, double width) { (void)p; (void)width; }
-  // Refreshes the ghosts' positions, velocities and angular velocities from their owners.
-  virtual void update_ghosts(ParticleData& p) { (void)p; }
-  // The same in one exchange with the neighbour-list decision: returns true when any process
-  // wants a rebuild (rebuild_here from this one); the ghosts are then left stale, to be
-  // rebuilt.
+  // Refreshes the ghosts' positions, velocities and angular velocities from their owners and,
+  // in the same exchange, takes the neighbour-list decision: returns true when any process
+  // wants a rebuild (rebuild_here from this one); the ghosts are then rebuilt.
   virtual bool update_ghosts_or_rebuild(ParticleData& p, bool rebuild_here) {
     (void)p;
     return rebuild_here;

@@ -65,12 +65,9 @@ class CommTimer {
 
 struct MpiDomain::Impl {
   MPI_Comm comm = MPI_COMM_NULL;
-  // update_ghosts buffers (counts and displacements fixed between builds), without and with
-  // the rebuild flag (one value more to and from every rank).
+  // update_ghosts_or_rebuild buffers (counts and displacements fixed between builds).
   std::vector<int> scount, sdispl, rcount, rdispl;
-  std::vector<int> scount_flag, sdispl_flag, rcount_flag, rdispl_flag;
   std::vector<double> sbuf, rbuf;
-  std::size_t sbuf_ghost_values = 0, rbuf_ghost_values = 0;
 };
 
 namespace {
@@ -306,7 +303,8 @@ void MpiDomain::build_ghosts(ParticleData& p, double width) {
   }
   for (std::size_t at = 0; at < recv.size(); at += ParticleData::kPackedValues)
     p.append_packed(&recv[at], true);
-  // Fixed counts and displacements for update_ghosts.
+  // Fixed counts and displacements for update_ghosts_or_rebuild: each rank's ghost values
+  // and one value more, the rebuild flag.
   Impl& m = *impl_;
   m.scount.assign(static_cast<std::size_t>(size_), 0);
   m.sdispl.assign(static_cast<std::size_t>(size_), 0);
@@ -316,47 +314,22 @@ void MpiDomain::build_ghosts(ParticleData& p, double width) {
   for (int r = 0; r < size_; ++r) {
     const auto ru = static_cast<std::size_t>(r);
     ghost_recv_count_[ru] = counts[ru] / static_cast<int>(ParticleData::kPackedValues);
-    m.scount[ru] = static_cast<int>(ghost_send_[ru].size() * kGhostUpdateValues);
-    m.rcount[ru] = ghost_recv_count_[ru] * static_cast<int>(kGhostUpdateValues);
+    m.scount[ru] = static_cast<int>(ghost_send_[ru].size() * kGhostUpdateValues) + 1;
+    m.rcount[ru] = ghost_recv_count_[ru] * static_cast<int>(kGhostUpdateValues) + 1;
     m.sdispl[ru] = s;
     m.rdispl[ru] = t;
     s += m.scount[ru];
     t += m.rcount[ru];
   }
-  m.sbuf_ghost_values = static_cast<std::size_t>(s);
-  m.rbuf_ghost_values = static_cast<std::size_t>(t);
-  m.scount_flag = m.scount;
-  m.rcount_flag = m.rcount;
-  m.sdispl_flag.assign(static_cast<std::size_t>(size_), 0);
-  m.rdispl_flag.assign(static_cast<std::size_t>(size_), 0);
-  for (int r = 0; r < size_; ++r) {
-    const auto ru = static_cast<std::size_t>(r);
-    ++m.scount_flag[ru];
-    ++m.rcount_flag[ru];
-    if (r > 0) {
-      m.sdispl_flag[ru] = m.sdispl_flag[ru - 1] + m.scount_flag[ru - 1];
-      m.rdispl_flag[ru] = m.rdispl_flag[ru - 1] + m.rcount_flag[ru - 1];
-    }
-  }
+  m.sbuf.resize(static_cast<std::size_t>(s));
+  m.rbuf.resize(static_cast<std::size_t>(t));
 }
 
-void MpiDomain::update_ghosts(ParticleData& p) { exchange_ghosts(p, false, -1.0); }
-
+// The ghost update, with the rebuild flag as one more value to every rank; the largest flag
+// received (own included) is the decision.
 bool MpiDomain::update_ghosts_or_rebuild(ParticleData& p, bool rebuild_here) {
-  return exchange_ghosts(p, true, rebuild_here ? 1.0 : 0.0);
-}
-
-// The ghost update; with_flag: one more value to every rank (flag), and the largest received
-// (own included) is returned as the decision.
-bool MpiDomain::exchange_ghosts(ParticleData& p, bool with_flag, double flag) {
   Impl& m = *impl_;
-  const int extra = with_flag ? 1 : 0;
-  m.sbuf.resize(m.sbuf_ghost_values + static_cast<std::size_t>(extra * size_));
-  m.rbuf.resize(m.rbuf_ghost_values + static_cast<std::size_t>(extra * size_));
-  std::vector<int>& sc = with_flag ? m.scount_flag : m.scount;
-  std::vector<int>& sd = with_flag ? m.sdispl_flag : m.sdispl;
-  std::vector<int>& rc = with_flag ? m.rcount_flag : m.rcount;
-  std::vector<int>& rd = with_flag ? m.rdispl_flag : m.rdispl;
+  const double flag = rebuild_here ? 1.0 : 0.0;
   std::size_t k = 0;
   for (int r = 0; r < size_; ++r) {
     for (std::uint32_t i : ghost_send_[static_cast<std::size_t>(r)]) {
@@ -366,12 +339,12 @@ bool MpiDomain::exchange_ghosts(ParticleData& p, bool with_flag, double flag) {
       b[6] = p.wx[i]; b[7] = p.wy[i]; b[8] = p.wz[i];
       k += kGhostUpdateValues;
     }
-    if (with_flag) m.sbuf[k++] = flag;
+    m.sbuf[k++] = flag;
   }
   {
     CommTimer timer(*this);
-    check(MPI_Alltoallv(m.sbuf.data(), sc.data(), sd.data(), MPI_DOUBLE, m.rbuf.data(), rc.data(),
-                        rd.data(), MPI_DOUBLE, impl_->comm),
+    check(MPI_Alltoallv(m.sbuf.data(), m.scount.data(), m.sdispl.data(), MPI_DOUBLE, m.rbuf.data(),
+                        m.rcount.data(), m.rdispl.data(), MPI_DOUBLE, impl_->comm),
           "Alltoallv");
   }
   double decision = flag;
@@ -383,7 +356,7 @@ bool MpiDomain::exchange_ghosts(ParticleData& p, bool with_flag, double flag) {
       p.vx[g] = b[3]; p.vy[g] = b[4]; p.vz[g] = b[5];
       p.wx[g] = b[6]; p.wy[g] = b[7]; p.wz[g] = b[8];
     }
-    if (with_flag) decision = std::max(decision, m.rbuf[at++]);
+    decision = std::max(decision, m.rbuf[at++]);
   }
   return decision > 0.0;
 }

@@ -47,7 +47,6 @@ class MpiDomain : public Domain {
   std::vector<double> gather(const std::vector<double>& mine) override;
   void migrate(ParticleData& p, ParticlePayload& payload) override;
   void build_ghosts(ParticleData& p, double width) override;
-  void update_ghosts(ParticleData& p) override;
   bool update_ghosts_or_rebuild(ParticleData& p, bool rebuild_here) override;
   DomainBox box() const override { return boxes_[static_cast<std::size_t>(rank_)]; }
   std::vector<DomainBox> boxes() const override { return boxes_; }
@@ -57,7 +56,6 @@ class MpiDomain : public Domain {
 
  private:
   int owner_of(const Vec3& x) const;
-  bool exchange_ghosts(ParticleData& p, bool with_flag, double flag);
   void recut(const ParticleData& p);
 
   struct Impl;

@@ -56,14 +56,19 @@ std::size_t Simulation::add_body(std::unique_ptr<RigidBody> b) {
   return bodies_.size() - 1;
 }
 
+// A build re-sorts the particles by cell at the first build and every sort interval.
+bool Simulation::sort_due() const {
+  return settings_.sort_interval > 0 &&
+         (nlist_.n_builds() == 0 ||
+          step_ - last_sort_step_ >= static_cast<std::size_t>(settings_.sort_interval));
+}
+
 void Simulation::rebuild_lists() {
   if (domain_->distributed()) {
     rebuild_lists_distributed();
     return;
   }
-  const bool sort = settings_.sort_interval > 0 &&
-                    (nlist_.n_builds() == 0 ||
-                     step_ - last_sort_step_ >= static_cast<std::size_t>(settings_.sort_interval));
+  const bool sort = sort_due();
   std::vector<std::uint32_t> order;
   if (sort && p_.n_ghost() == 0 && p_.n_owned() > 1) {
     order = nlist_.sort_order(p_);
@@ -170,9 +175,7 @@ void Simulation::rebuild_lists_distributed() {
 
 void Simulation::build_from_payload(ParticlePayload& payload) {
   n_global_ = static_cast<std::size_t>(domain_->sum(static_cast<std::uint64_t>(p_.n_owned())));
-  const bool sort = settings_.sort_interval > 0 &&
-                    (nlist_.n_builds() == 0 ||
-                     step_ - last_sort_step_ >= static_cast<std::size_t>(settings_.sort_interval));
+  const bool sort = sort_due();
   if (sort && p_.n_owned() > 1) {
     const std::vector<std::uint32_t> order = nlist_.sort_order(p_);
     p_.permute(order);
@@ -712,6 +715,16 @@ void Simulation::save_walls_bodies_materials(std::ostream& out) const {
     for (int j = 0; j < materials_.size(); ++j) bin::put(out, materials_.pair(i, j).friction);
 }
 
+// Time, step count and the step of the last re-sort (both checkpoint formats).
+void Simulation::load_clock(std::istream& in) {
+  std::uint64_t step = 0, sort = 0;
+  bin::get(in, time_);
+  bin::get(in, step);
+  bin::get(in, sort);
+  step_ = static_cast<std::size_t>(step);
+  last_sort_step_ = static_cast<std::size_t>(sort);
+}
+
 void Simulation::load_walls_bodies_materials(std::istream& in) {
   std::uint64_t n = 0;
   bin::get(in, n);
@@ -784,12 +797,8 @@ void Simulation::load_state_portable(std::istream& in) {
   double dt = 0;
   bin::get(in, dt);
   if (dt != settings_.dt) throw InputError("its time step differs from this run's");
-  std::uint64_t step = 0, sort = 0, n = 0;
-  bin::get(in, time_);
-  bin::get(in, step);
-  bin::get(in, sort);
-  step_ = static_cast<std::size_t>(step);
-  last_sort_step_ = static_cast<std::size_t>(sort);
+  load_clock(in);
+  std::uint64_t n = 0;
   bin::get(in, initialised_);
   bin::get(in, record_next_);
   bin::get(in, stats_);
@@ -848,12 +857,7 @@ void Simulation::load_state(std::istream& in) {
   double dt = 0;  // a serial state starts with the time step
   std::memcpy(&dt, &first, sizeof dt);
   if (dt != settings_.dt) throw InputError("its time step differs from this run's");
-  std::uint64_t step = 0, sort = 0;
-  bin::get(in, time_);
-  bin::get(in, step);
-  bin::get(in, sort);
-  step_ = static_cast<std::size_t>(step);
-  last_sort_step_ = static_cast<std::size_t>(sort);
+  load_clock(in);
   bin::get(in, initialised_);
   bin::get(in, force_rebuild_);
   bin::get(in, record_next_);

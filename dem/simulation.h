@@ -122,11 +122,13 @@ class Simulation {
 
  private:
   void rebuild_lists();
+  bool sort_due() const;
   void rebuild_lists_distributed();
   void build_from_payload(ParticlePayload& payload);
   void load_state_portable(std::istream& in);
   void save_walls_bodies_materials(std::ostream& out) const;
   void load_walls_bodies_materials(std::istream& in);
+  void load_clock(std::istream& in);
   void pack_history(ParticlePayload& payload) const;
   void unpack_history(const ParticlePayload& payload);
   void reduce_loads(std::size_t local_pair_contacts, std::size_t ghost_pair_contacts,

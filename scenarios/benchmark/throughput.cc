@@ -101,12 +101,6 @@ double translational_ke(dem::Simulation& sim) {
   return e;
 }
 
-double kinetic_energy(dem::Simulation& sim) {
-  double e = sim.particles().kinetic_energy();
-  sim.domain().sum(&e, 1);
-  return e;
-}
-
 void run_case(const BenchCase& c, long sort, double max_overlap,
               const std::shared_ptr<dem::Domain>& domain) {
   dem::MaterialTable materials;
@@ -176,7 +170,7 @@ void run_case(const BenchCase& c, long sort, double max_overlap,
   const double builds = domain->max(static_cast<double>(sim.neighbor_list().n_builds() - builds0));
   double pairs_listed = static_cast<double>(sim.neighbor_list().n_pairs());
   domain->sum(&pairs_listed, 1);
-  const double ke = kinetic_energy(sim), tke = translational_ke(sim);
+  const double ke = sim.kinetic_energy(), tke = translational_ke(sim);
   out << "particles            " << n << "\n"
             << "walls                " << sim.n_walls() << (c.has_top ? " (plane z = 0, cylinder, top plane)" : " (plane z = 0, cylinder)")
             << (c.mesh_cell > 0.0 ? ", planes as triangle meshes\n" : "\n")
