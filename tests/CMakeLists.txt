@@ -320,6 +320,45 @@ if(TARGET direct_shear)
                -- ${DS} ${GB_IN}/ds_restart.prm --restart --mohr-coulomb)
 endif()
 
+# Restart chains of the tilting cap on a rotational spring (tests/inputs/ds_restart_tilt.prm)
+# and of the loading-frame springs, lateral and vertical (ds_restart_frame.prm), both on the
+# soft restart specimen (ds_restart_soft.prm: 320 spheres, about 56000 steps in all, a few
+# seconds): each run taken to its end through 5 interruptions, each continued with --restart:
+# a stop in the pour (20000 steps into it), a SIGKILL in the consolidation (5000 steps into
+# it, 2000 after a checkpoint), a stop in the consolidation (7000), a stop in the shear before
+# the displacement profile (2500 steps into the shear; the profile is about 5080 steps into
+# it) and a SIGKILL after it (8000, 1500 after a checkpoint). The shear record, the time
+# series, the .pvd series and the profile must be the uninterrupted run's byte for byte.
+if(TARGET direct_shear)
+  foreach(kind tilt frame)
+    file(WRITE ${GB_TEST_WORK}/ds_restart_${kind}_whole.prm
+         "include ${GB_IN}/ds_restart_${kind}.prm\nsubsection Output\n  set folder = ds_restart_${kind}_whole\n"
+         "  set overwrite = true\nend\n")
+    file(WRITE ${GB_TEST_WORK}/ds_restart_${kind}_chain.prm
+         "include ${GB_IN}/ds_restart_${kind}.prm\nsubsection Output\n  set folder = ds_restart_${kind}_chain\nend\n"
+         "subsection Checkpoint\n  set stop at step = pour+20000, consolidation+7000, shear+2500\n"
+         "  set at steps = consolidation+3000, shear+6500\n  set kill at step = consolidation+5000, shear+8000\nend\n")
+    add_test(NAME direct_shear.restart_${kind}.whole COMMAND ${DS} ds_restart_${kind}_whole.prm
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    add_test(NAME direct_shear.restart_${kind}.chain
+             COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/restart_chain.sh $<TARGET_FILE:direct_shear>
+                     ds_restart_${kind}_chain.prm ds_restart_${kind}_chain - 3 2
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    set_tests_properties(direct_shear.restart_${kind}.whole direct_shear.restart_${kind}.chain PROPERTIES
+                         FIXTURES_SETUP ds_restart_${kind} LABELS scenario TIMEOUT 300)
+    foreach(f shear.csv timeseries.csv scene.pvd displacement_profile_00.csv)
+      string(REPLACE "." "_" fname ${f})
+      add_test(NAME direct_shear.restart_${kind}.identical.${fname}
+               COMMAND ${CMAKE_COMMAND} -E compare_files ds_restart_${kind}_whole/${f} ds_restart_${kind}_chain/${f}
+               WORKING_DIRECTORY ${GB_TEST_WORK})
+      set_tests_properties(direct_shear.restart_${kind}.identical.${fname} PROPERTIES
+                           FIXTURES_REQUIRED ds_restart_${kind}
+                           DEPENDS "direct_shear.restart_${kind}.whole;direct_shear.restart_${kind}.chain"
+                           LABELS scenario)
+    endforeach()
+  endforeach()
+endif()
+
 # One binary for the FE plates (deal.II + PETSc); the whole binary runs in well under a minute.
 file(GLOB FEM_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fem/test_*.cc)
 if(FEM_TEST_SOURCES AND TARGET fem)
