@@ -22,6 +22,8 @@
 #include <deal.II/lac/sparse_matrix.h>
 #include <deal.II/lac/sparsity_pattern.h>
 #include <deal.II/lac/vector.h>
+#include <deal.II/numerics/data_out.h>
+#include <deal.II/numerics/data_postprocessor.h>
 #include <deal.II/numerics/vector_tools.h>
 
 #include <gmsh.h>
@@ -439,7 +441,6 @@ struct ElasticPlate::Impl {
   void factorise();
   void extract_surface();
   const PlateSolveInfo& solve_loads();
-  void cell_vertex_stresses(std::vector<SymmetricTensor<2, 3>>& stress) const;
 };
 
 void ElasticPlate::Impl::make_mesh() {
@@ -735,26 +736,6 @@ const PlateSolveInfo& ElasticPlate::Impl::solve_loads() {
   return info;
 }
 
-// Stress sigma = lambda tr(eps) I + 2 mu eps at every vertex of every cell, in cell-vertex
-// order (cell by cell).
-void ElasticPlate::Impl::cell_vertex_stresses(std::vector<SymmetricTensor<2, 3>>& stress) const {
-  const auto& base = fe->base_element(0);
-  const unsigned int nv = tria.begin_active()->n_vertices();
-  std::vector<Point<3>> ref(base.get_unit_support_points().begin(),
-                            base.get_unit_support_points().begin() + nv);  // vertices first
-  const Quadrature<3> at_vertices(ref);
-  FEValues<3> fv(*mapping, *fe, at_vertices, update_gradients);
-  const FEValuesExtractors::Vector disp(0);
-  std::vector<SymmetricTensor<2, 3>> eps(nv);
-  stress.clear();
-  for (const auto& cell : dof_handler.active_cell_iterators()) {
-    fv.reinit(cell);
-    fv[disp].get_function_symmetric_gradients(u, eps);
-    for (unsigned int v = 0; v < nv; ++v)
-      stress.push_back(lambda * trace(eps[v]) * unit_symmetric_tensor<3>() + 2.0 * mu * eps[v]);
-  }
-}
-
 // Checks the input and initialises PETSc before any PETSc object (the matrix in Impl) exists.
 static void prepare(const PlateMeshSpec& spec, const ElasticMaterial& material,
                     const std::string& where) {
@@ -864,95 +845,99 @@ dem::Vec3 ElasticPlate::displacement_at(const dem::Vec3& point) const {
   return {value[0][0], value[0][1], value[0][2]};
 }
 
+namespace {
+
+// World-frame fields of the plate at DataOut's patch points: the displacement R u, the von
+// Mises stress and the world zz stress of R sigma R^T, sigma = lambda tr(eps) I + 2 mu eps.
+class WorldFields : public DataPostprocessor<3> {
+ public:
+  WorldFields(const std::array<double, 9>& R, double lambda, double mu) : R_(R), lambda_(lambda), mu_(mu) {}
+  void evaluate_vector_field(const DataPostprocessorInputs::Vector<3>& in,
+                             std::vector<Vector<double>>& out) const override {
+    for (std::size_t q = 0; q < in.solution_values.size(); ++q) {
+      const Vector<double>& u = in.solution_values[q];
+      SymmetricTensor<2, 3> eps;
+      for (unsigned int i = 0; i < 3; ++i)
+        for (unsigned int j = i; j < 3; ++j) eps[i][j] = 0.5 * (in.solution_gradients[q][i][j] + in.solution_gradients[q][j][i]);
+      const SymmetricTensor<2, 3> s = lambda_ * trace(eps) * unit_symmetric_tensor<3>() + 2.0 * mu_ * eps;
+      const SymmetricTensor<2, 3> dev = deviator(s);
+      double zz = 0.0;
+      for (unsigned int i = 0; i < 3; ++i)
+        for (unsigned int j = 0; j < 3; ++j) zz += R_[6 + i] * s[i][j] * R_[6 + j];
+      for (unsigned int r = 0; r < 3; ++r) out[q][r] = R_[3 * r] * u[0] + R_[3 * r + 1] * u[1] + R_[3 * r + 2] * u[2];
+      out[q][3] = std::sqrt(1.5 * (dev * dev));  // sqrt(3/2 s_dev : s_dev)
+      out[q][4] = zz;
+    }
+  }
+  std::vector<std::string> get_names() const override {
+    return {"displacement", "displacement", "displacement", "von_mises", "sigma_zz"};
+  }
+  std::vector<DataComponentInterpretation::DataComponentInterpretation> get_data_component_interpretation()
+      const override {
+    std::vector<DataComponentInterpretation::DataComponentInterpretation> k(
+        3, DataComponentInterpretation::component_is_part_of_vector);
+    k.push_back(DataComponentInterpretation::component_is_scalar);
+    k.push_back(DataComponentInterpretation::component_is_scalar);
+    return k;
+  }
+  UpdateFlags get_needed_update_flags() const override { return update_values | update_gradients; }
+
+ private:
+  std::array<double, 9> R_;
+  double lambda_, mu_;
+};
+
+// DataOut whose patches are carried into the world frame, x_w = R x + t.
+class WorldDataOut : public DataOut<3> {
+ public:
+  void carry(const std::array<double, 9>& R, const dem::Vec3& t) {
+    moved_ = DataOut<3>::get_patches();
+    auto map = [&](double* x) {
+      const double a = x[0], b = x[1], c = x[2];
+      x[0] = R[0] * a + R[1] * b + R[2] * c + t.x;
+      x[1] = R[3] * a + R[4] * b + R[5] * c + t.y;
+      x[2] = R[6] * a + R[7] * b + R[8] * c + t.z;
+    };
+    for (auto& patch : moved_) {
+      for (auto& v : patch.vertices) {
+        double x[3] = {v[0], v[1], v[2]};
+        map(x);
+        v = Point<3>(x[0], x[1], x[2]);
+      }
+      if (patch.points_are_available) {  // the last three rows hold the points' coordinates
+        const unsigned int r0 = patch.data.n_rows() - 3;
+        for (unsigned int k = 0; k < patch.data.n_cols(); ++k) {
+          double x[3] = {patch.data(r0, k), patch.data(r0 + 1, k), patch.data(r0 + 2, k)};
+          map(x);
+          for (unsigned int d = 0; d < 3; ++d) patch.data(r0 + d, k) = x[d];
+        }
+      }
+    }
+  }
+  const std::vector<DataOutBase::Patch<3, 3>>& get_patches() const override { return moved_; }
+
+ private:
+  std::vector<DataOutBase::Patch<3, 3>> moved_;
+};
+
+}  // namespace
+
 void ElasticPlate::write_vtu(const std::string& path, const std::array<double, 9>& R,
                              const dem::Vec3& t) const {
   const Impl& m = *impl_;
-  const unsigned int nv_cell = m.tria.begin_active()->n_vertices();
-  const std::size_t nv = m.tria.n_vertices();
-  // Nodal averages of the cell-vertex stresses.
-  std::vector<SymmetricTensor<2, 3>> cs;
-  m.cell_vertex_stresses(cs);
-  std::vector<SymmetricTensor<2, 3>> sigma(nv);
-  std::vector<int> count(nv, 0);
-  std::vector<Tensor<1, 3>> disp(nv);
-  std::size_t k = 0;
-  for (const auto& cell : m.dof_handler.active_cell_iterators())
-    for (unsigned int v = 0; v < nv_cell; ++v, ++k) {
-      const unsigned int g = cell->vertex_index(v);
-      sigma[g] += cs[k];
-      ++count[g];
-      for (unsigned int c = 0; c < 3; ++c) disp[g][c] = m.u[cell->vertex_dof_index(v, c)];
-    }
-  // Used vertices get compact VTK point numbers.
-  std::vector<long> vtk_id(nv, -1);
-  std::vector<unsigned int> order;
-  for (std::size_t g = 0; g < nv; ++g)
-    if (count[g] > 0) {
-      vtk_id[g] = static_cast<long>(order.size());
-      order.push_back(static_cast<unsigned int>(g));
-    }
-  auto rot = [&](const double* x) {
-    return std::array<double, 3>{R[0] * x[0] + R[1] * x[1] + R[2] * x[2],
-                                 R[3] * x[0] + R[4] * x[1] + R[5] * x[2],
-                                 R[6] * x[0] + R[7] * x[1] + R[8] * x[2]};
-  };
+  const WorldFields fields(R, m.lambda, m.mu);
+  WorldDataOut out;
+  out.attach_dof_handler(m.dof_handler);
+  out.add_data_vector(m.u, fields);
+  out.build_patches(*m.mapping, 1);
+  out.carry(R, t);
   const std::string tmp = path + ".tmp";
   {
-    std::ofstream out(tmp);
-    if (!out) throw std::runtime_error("cannot write '" + tmp + "'");
-    out.precision(10);
-    const std::size_t nc = m.tria.n_active_cells();
-    out << "<?xml version=\"1.0\"?>\n"
-        << "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
-           "header_type=\"UInt64\">\n<UnstructuredGrid>\n<Piece NumberOfPoints=\""
-        << order.size() << "\" NumberOfCells=\"" << nc << "\">\n";
-    out << "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-    for (const unsigned int g : order) {
-      const Point<3>& x = m.tria.get_vertices()[g];
-      const double xp[3] = {x[0], x[1], x[2]};
-      const auto w = rot(xp);
-      out << w[0] + t.x << ' ' << w[1] + t.y << ' ' << w[2] + t.z << '\n';
-    }
-    out << "</DataArray>\n</Points>\n<Cells>\n"
-        << "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
-    // deal.II hexahedron vertices are lexicographic; VTK_HEXAHEDRON goes round each face.
-    const unsigned int hex_to_vtk[8] = {0, 1, 3, 2, 4, 5, 7, 6};
-    for (const auto& cell : m.tria.active_cell_iterators()) {
-      for (unsigned int v = 0; v < nv_cell; ++v)
-        out << vtk_id[cell->vertex_index(nv_cell == 8 ? hex_to_vtk[v] : v)] << ' ';
-      out << '\n';
-    }
-    out << "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
-    for (std::size_t c = 1; c <= nc; ++c) out << c * nv_cell << '\n';
-    out << "</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
-    const int type = nv_cell == 8 ? 12 : 10;  // VTK_HEXAHEDRON, VTK_TETRA
-    for (std::size_t c = 0; c < nc; ++c) out << type << '\n';
-    out << "</DataArray>\n</Cells>\n<PointData Vectors=\"displacement\" Scalars=\"von_mises\">\n"
-        << "<DataArray type=\"Float64\" Name=\"displacement\" NumberOfComponents=\"3\" "
-           "format=\"ascii\">\n";
-    for (const unsigned int g : order) {
-      const double up[3] = {disp[g][0], disp[g][1], disp[g][2]};
-      const auto w = rot(up);
-      out << w[0] << ' ' << w[1] << ' ' << w[2] << '\n';
-    }
-    out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"von_mises\" format=\"ascii\">\n";
-    for (const unsigned int g : order) {
-      const SymmetricTensor<2, 3> s = sigma[g] / static_cast<double>(count[g]);
-      const SymmetricTensor<2, 3> dev = deviator(s);
-      out << std::sqrt(1.5 * (dev * dev)) << '\n';  // sqrt(3/2 s_dev : s_dev)
-    }
-    out << "</DataArray>\n<DataArray type=\"Float64\" Name=\"sigma_zz\" format=\"ascii\">\n";
-    for (const unsigned int g : order) {
-      const SymmetricTensor<2, 3> s = sigma[g] / static_cast<double>(count[g]);
-      // World zz of R sigma R^T: sum_ij R_zi sigma_ij R_zj.
-      double zz = 0.0;
-      for (unsigned int i = 0; i < 3; ++i)
-        for (unsigned int j = 0; j < 3; ++j) zz += R[6 + i] * s[i][j] * R[6 + j];
-      out << zz << '\n';
-    }
-    out << "</DataArray>\n</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
-    out.close();
-    if (!out) throw std::runtime_error("writing '" + tmp + "' failed");
+    std::ofstream file(tmp, std::ios::binary);
+    if (!file) throw std::runtime_error("cannot write '" + tmp + "'");
+    out.write_vtu(file);
+    file.close();
+    if (!file) throw std::runtime_error("writing '" + tmp + "' failed");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0)
     throw std::runtime_error("cannot rename '" + tmp + "' to '" + path + "'");

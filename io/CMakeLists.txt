@@ -4,7 +4,7 @@ list(REMOVE_ITEM IO_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/parameters.cc)
 add_library(io ${IO_SOURCES})
 gb_library_includes(io)
 target_compile_options(io PRIVATE ${GB_WARNINGS} ${GB_FAST_FLAGS})
-target_link_libraries(io PUBLIC dem ZLIB::ZLIB)
+target_link_libraries(io PUBLIC dem ZLIB::ZLIB PRIVATE VTK::IOXML VTK::CommonDataModel VTK::CommonCore)
 
 # .prm files: the parameter structs read with deal.II's ParameterHandler (io/parameters.h
 # forward-declares it, so only this library sees deal.II).

@@ -1,15 +1,31 @@
 #include "io/vtk_writer.h"
 
-#include <algorithm>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
-#include <type_traits>
+#include <initializer_list>
 #include <utility>
+#include <vector>
+
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
+#include <vtkCellType.h>
+#include <vtkCommand.h>
+#include <vtkDoubleArray.h>
+#include <vtkIdTypeArray.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkSmartPointer.h>
+#include <vtkTypeInt32Array.h>
+#include <vtkTypeInt64Array.h>
+#include <vtkUnstructuredGrid.h>
+#include <vtkXMLPolyDataWriter.h>
+#include <vtkXMLUnstructuredGridWriter.h>
 
 #include "dem/errors.h"
 #include "io/number_format.h"
@@ -17,28 +33,6 @@
 namespace dem {
 
 namespace {
-
-bool host_is_little_endian() {
-  const std::uint32_t one = 1;
-  unsigned char first = 0;
-  std::memcpy(&first, &one, 1);
-  return first == 1;
-}
-
-// Appends n values as little-endian bytes.
-template <typename T>
-void append_le(std::string& out, const T* values, std::size_t n) {
-  static_assert(std::is_arithmetic_v<T>, "only arithmetic values are written");
-  if (n == 0) return;
-  const std::size_t start = out.size();
-  out.resize(start + n * sizeof(T));
-  char* dst = &out[start];
-  std::memcpy(dst, values, n * sizeof(T));
-  if (!host_is_little_endian()) {
-    for (std::size_t i = 0; i < n; ++i)
-      std::reverse(dst + i * sizeof(T), dst + (i + 1) * sizeof(T));
-  }
-}
 
 // Round-trip-safe text of a double (%.17g).
 std::string format_double(double v) { return format_number(v, 17); }
@@ -70,49 +64,6 @@ std::string xml_escape(const std::string& s) {
   return out;
 }
 
-template <typename T>
-struct VtkType;
-template <>
-struct VtkType<double> {
-  static constexpr const char* name = "Float64";
-};
-template <>
-struct VtkType<std::int64_t> {
-  static constexpr const char* name = "Int64";
-};
-template <>
-struct VtkType<std::int32_t> {
-  static constexpr const char* name = "Int32";
-};
-template <>
-struct VtkType<std::uint8_t> {
-  static constexpr const char* name = "UInt8";
-};
-
-// Collects the appended-data section: each array is a UInt64 byte count followed by the raw
-// little-endian values; the offset in the DataArray tag is relative to the byte after '_'.
-class AppendedData {
- public:
-  // Stores the values and returns the DataArray element that refers to them.
-  template <typename T>
-  std::string array(const std::string& indent, const char* name, int n_components,
-                    const std::vector<T>& values) {
-    const std::uint64_t offset = bytes_.size();
-    const std::uint64_t n_bytes = values.size() * sizeof(T);
-    append_le(bytes_, &n_bytes, 1);
-    append_le(bytes_, values.data(), values.size());
-    std::string tag = indent + "<DataArray type=\"" + VtkType<T>::name + "\"";
-    if (name != nullptr) tag += std::string(" Name=\"") + name + "\"";
-    tag += " NumberOfComponents=\"" + std::to_string(n_components) +
-           "\" format=\"appended\" offset=\"" + std::to_string(offset) + "\"/>\n";
-    return tag;
-  }
-  const std::string& bytes() const { return bytes_; }
-
- private:
-  std::string bytes_;
-};
-
 // Writes `content` to path + ".tmp" and renames it onto path.
 void write_atomically(const std::string& path, const std::string& content, const char* what) {
   const std::string tmp = path + ".tmp";
@@ -138,91 +89,126 @@ void write_atomically(const std::string& path, const std::string& content, const
   if (std::rename(tmp.c_str(), path.c_str()) != 0) fail("renaming '" + tmp + "'", errno);
 }
 
-const char* const kHeaderUnstructured =
-    "<?xml version=\"1.0\"?>\n"
-    "<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
-    "header_type=\"UInt64\">\n"
-    "  <UnstructuredGrid>\n";
-const char* const kHeaderPoly =
-    "<?xml version=\"1.0\"?>\n"
-    "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
-    "header_type=\"UInt64\">\n"
-    "  <PolyData>\n";
+// Collects the messages of a VTK writer's errors (instead of VTK's own printing to stderr).
+class ErrorCollector : public vtkCommand {
+ public:
+  static ErrorCollector* New() { return new ErrorCollector; }
+  void Execute(vtkObject*, unsigned long, void* data) override {
+    if (data != nullptr) message_ = static_cast<const char*>(data);
+  }
+  const std::string& message() const { return message_; }
 
-// Closes the piece and the grid element and appends the binary section.
-std::string finish(std::string xml, const char* grid, const AppendedData& data) {
-  xml += "    </Piece>\n  </";
-  xml += grid;
-  xml += ">\n  <AppendedData encoding=\"raw\">\n_";
-  xml += data.bytes();
-  xml += "\n  </AppendedData>\n</VTKFile>\n";
-  return xml;
+ private:
+  std::string message_;
+};
+
+// Hands `values` to VTK without a copy (VTK only reads them; the vector must outlive the write).
+template <typename Array, typename T>
+vtkSmartPointer<Array> wrap(const char* name, int components, std::vector<T>& values) {
+  auto a = vtkSmartPointer<Array>::New();
+  if (name != nullptr) a->SetName(name);
+  a->SetNumberOfComponents(components);
+  if (!values.empty()) a->SetArray(values.data(), static_cast<vtkIdType>(values.size()), 1);
+  return a;
 }
 
-constexpr const char* kArrayIndent = "        ";
+// Interleaved x, y, z of three arrays' first n values.
+std::vector<double> interleave(const SoaArray<double>& a, const SoaArray<double>& b, const SoaArray<double>& c,
+                               std::size_t n) {
+  std::vector<double> v(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    v[3 * i] = a[i];
+    v[3 * i + 1] = b[i];
+    v[3 * i + 2] = c[i];
+  }
+  return v;
+}
 
+// The cells' offsets (n + 1 values, the last the connectivity's length) and connectivity, kept
+// alive beside the cell array that refers to them.
+struct Cells {
+  std::vector<vtkIdType> offsets{0}, connectivity;
+  vtkNew<vtkCellArray> array;
+  void add(std::initializer_list<vtkIdType> points) {
+    connectivity.insert(connectivity.end(), points);
+    offsets.push_back(static_cast<vtkIdType>(connectivity.size()));
+  }
+  vtkCellArray* finish() {
+    array->SetData(wrap<vtkIdTypeArray>(nullptr, 1, offsets), wrap<vtkIdTypeArray>(nullptr, 1, connectivity));
+    return array;
+  }
+};
+
+vtkSmartPointer<vtkPoints> make_points(std::vector<double>& xyz) {
+  auto points = vtkSmartPointer<vtkPoints>::New();
+  points->SetData(wrap<vtkDoubleArray>(nullptr, 3, xyz));
+  return points;
+}
+
+// Writes `data` with VTK's XML writer (appended raw binary, UInt64 headers, 64-bit ids, little
+// endian) to path + ".tmp", then renames it onto path.
+template <typename Writer>
+void write_vtk_atomically(const std::string& path, vtkDataObject* data, const char* what) {
+  const std::string tmp = path + ".tmp";
+  vtkNew<Writer> w;
+  vtkNew<ErrorCollector> errors;
+  w->AddObserver(vtkCommand::ErrorEvent, errors);
+  w->SetFileName(tmp.c_str());
+  w->SetInputData(data);
+  w->SetDataModeToAppended();
+  w->EncodeAppendedDataOff();
+  w->SetHeaderTypeToUInt64();
+  w->SetIdTypeToInt64();
+  w->SetByteOrderToLittleEndian();
+  w->SetCompressorTypeToNone();
+  if (w->Write() != 1 || w->GetErrorCode() != 0) {
+    std::remove(tmp.c_str());
+    std::string why = "writing '" + tmp + "'";
+    if (!errors->message().empty()) why += ": " + errors->message();
+    else if (w->GetErrorCode() != 0) why += ": VTK error code " + std::to_string(w->GetErrorCode());
+    throw InputError(std::string("cannot write ") + what + " '" + path + "' (" + why + ")");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int e = errno;
+    std::remove(tmp.c_str());
+    throw InputError(std::string("cannot write ") + what + " '" + path + "' (renaming '" + tmp + "': " +
+                     std::strerror(e) + ")");
+  }
+}
 }  // namespace
 
 void write_particles_vtu(const std::string& path, const ParticleData& p) {
   const std::size_t n = p.n_owned();
-  AppendedData data;
-  std::string xml = kHeaderUnstructured;
-  xml += "    <Piece NumberOfPoints=\"" + std::to_string(n) + "\" NumberOfCells=\"" +
-         std::to_string(n) + "\">\n";
-
-  auto interleave = [n](const SoaArray<double>& a, const SoaArray<double>& b,
-                        const SoaArray<double>& c) {
-    std::vector<double> v(3 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-      v[3 * i] = a[i];
-      v[3 * i + 1] = b[i];
-      v[3 * i + 2] = c[i];
-    }
-    return v;
-  };
-
-  xml += "      <PointData>\n";
-  xml +=
-      data.array(kArrayIndent, "id", 1, std::vector<std::int64_t>(p.id.begin(), p.id.begin() + n));
-  xml += data.array(kArrayIndent, "radius", 1,
-                    std::vector<double>(p.radius.begin(), p.radius.begin() + n));
-  xml += data.array(kArrayIndent, "velocity", 3, interleave(p.vx, p.vy, p.vz));
-  xml += data.array(kArrayIndent, "angular_velocity", 3, interleave(p.wx, p.wy, p.wz));
-  xml += data.array(kArrayIndent, "force", 3, interleave(p.fx, p.fy, p.fz));
+  std::vector<double> xyz = interleave(p.x, p.y, p.z, n), v = interleave(p.vx, p.vy, p.vz, n),
+                      w = interleave(p.wx, p.wy, p.wz, n), f = interleave(p.fx, p.fy, p.fz, n),
+                      radius(p.radius.begin(), p.radius.begin() + n);
+  std::vector<vtkTypeInt64> id(p.id.begin(), p.id.begin() + n);
   std::vector<std::int32_t> material(n);
   for (std::size_t i = 0; i < n; ++i) material[i] = static_cast<std::int32_t>(p.material[i]);
-  xml += data.array(kArrayIndent, "material", 1, material);
-  xml += "      </PointData>\n";
+  Cells cells;
+  cells.connectivity.reserve(n);
+  cells.offsets.reserve(n + 1);
+  for (std::size_t i = 0; i < n; ++i) cells.add({static_cast<vtkIdType>(i)});
 
-  xml += "      <Points>\n";
-  xml += data.array(kArrayIndent, "Points", 3, interleave(p.x, p.y, p.z));
-  xml += "      </Points>\n";
-
-  std::vector<std::int64_t> connectivity(n), offsets(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    connectivity[i] = static_cast<std::int64_t>(i);
-    offsets[i] = static_cast<std::int64_t>(i + 1);
-  }
-  const std::vector<std::uint8_t> types(n, 1);  // VTK_VERTEX
-  xml += "      <Cells>\n";
-  xml += data.array(kArrayIndent, "connectivity", 1, connectivity);
-  xml += data.array(kArrayIndent, "offsets", 1, offsets);
-  xml += data.array(kArrayIndent, "types", 1, types);
-  xml += "      </Cells>\n";
-
-  write_atomically(path, finish(std::move(xml), "UnstructuredGrid", data), "VTK particle file");
+  vtkNew<vtkUnstructuredGrid> grid;
+  grid->SetPoints(make_points(xyz));
+  grid->SetCells(VTK_VERTEX, cells.finish());
+  vtkPointData* pd = grid->GetPointData();
+  pd->AddArray(wrap<vtkTypeInt64Array>("id", 1, id));
+  pd->AddArray(wrap<vtkDoubleArray>("radius", 1, radius));
+  pd->AddArray(wrap<vtkDoubleArray>("velocity", 3, v));
+  pd->AddArray(wrap<vtkDoubleArray>("angular_velocity", 3, w));
+  pd->AddArray(wrap<vtkDoubleArray>("force", 3, f));
+  pd->AddArray(wrap<vtkTypeInt32Array>("material", 1, material));
+  write_vtk_atomically<vtkXMLUnstructuredGridWriter>(path, grid, "VTK particle file");
 }
 
 void write_contacts_vtp(const std::string& path, const std::vector<ContactForceRecord>& c) {
   const std::size_t n = c.size();
-  AppendedData data;
-  std::string xml = kHeaderPoly;
-  xml += "    <Piece NumberOfPoints=\"" + std::to_string(2 * n) +
-         "\" NumberOfVerts=\"0\" NumberOfLines=\"" + std::to_string(n) +
-         "\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
-
   std::vector<double> points(6 * n), fn(3 * n), ft(3 * n), fn_mag(n), ft_mag(n);
-  std::vector<std::int64_t> connectivity(2 * n), offsets(n);
+  Cells lines;
+  lines.connectivity.reserve(2 * n);
+  lines.offsets.reserve(n + 1);
   for (std::size_t i = 0; i < n; ++i) {
     const ContactForceRecord& r = c[i];
     for (int k = 0; k < 3; ++k) {
@@ -233,26 +219,17 @@ void write_contacts_vtp(const std::string& path, const std::vector<ContactForceR
     }
     fn_mag[i] = norm(r.normal_force);
     ft_mag[i] = norm(r.tangential_force);
-    connectivity[2 * i] = static_cast<std::int64_t>(2 * i);
-    connectivity[2 * i + 1] = static_cast<std::int64_t>(2 * i + 1);
-    offsets[i] = static_cast<std::int64_t>(2 * i + 2);
+    lines.add({static_cast<vtkIdType>(2 * i), static_cast<vtkIdType>(2 * i + 1)});
   }
-
-  xml += "      <CellData>\n";
-  xml += data.array(kArrayIndent, "normal_force", 3, fn);
-  xml += data.array(kArrayIndent, "tangential_force", 3, ft);
-  xml += data.array(kArrayIndent, "normal_force_magnitude", 1, fn_mag);
-  xml += data.array(kArrayIndent, "tangential_force_magnitude", 1, ft_mag);
-  xml += "      </CellData>\n";
-  xml += "      <Points>\n";
-  xml += data.array(kArrayIndent, "Points", 3, points);
-  xml += "      </Points>\n";
-  xml += "      <Lines>\n";
-  xml += data.array(kArrayIndent, "connectivity", 1, connectivity);
-  xml += data.array(kArrayIndent, "offsets", 1, offsets);
-  xml += "      </Lines>\n";
-
-  write_atomically(path, finish(std::move(xml), "PolyData", data), "VTK contact file");
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(make_points(points));
+  poly->SetLines(lines.finish());
+  vtkCellData* cd = poly->GetCellData();
+  cd->AddArray(wrap<vtkDoubleArray>("normal_force", 3, fn));
+  cd->AddArray(wrap<vtkDoubleArray>("tangential_force", 3, ft));
+  cd->AddArray(wrap<vtkDoubleArray>("normal_force_magnitude", 1, fn_mag));
+  cd->AddArray(wrap<vtkDoubleArray>("tangential_force_magnitude", 1, ft_mag));
+  write_vtk_atomically<vtkXMLPolyDataWriter>(path, poly, "VTK contact file");
 }
 
 void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh,
@@ -264,12 +241,6 @@ void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh,
                                 " forces for " + std::to_string(nt) + " triangles ('" + path +
                                 "')");
   }
-  AppendedData data;
-  std::string xml = kHeaderPoly;
-  xml += "    <Piece NumberOfPoints=\"" + std::to_string(nv) +
-         "\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"" +
-         std::to_string(nt) + "\">\n";
-
   std::vector<double> points(3 * nv);
   for (std::size_t i = 0; i < nv; ++i) {
     points[3 * i] = mesh.vertices[i].x;
@@ -277,7 +248,7 @@ void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh,
     points[3 * i + 2] = mesh.vertices[i].z;
   }
   std::vector<double> force(3 * nt, 0.0), pressure(nt, 0.0);
-  std::vector<std::int64_t> connectivity(3 * nt), offsets(nt);
+  Cells polys;
   for (std::size_t t = 0; t < nt; ++t) {
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t v = mesh.triangles[t][k];
@@ -286,9 +257,8 @@ void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh,
                                     " refers to vertex " + std::to_string(v) + " of " +
                                     std::to_string(nv) + " ('" + path + "')");
       }
-      connectivity[3 * t + k] = static_cast<std::int64_t>(v);
     }
-    offsets[t] = static_cast<std::int64_t>(3 * t + 3);
+    polys.add({mesh.triangles[t][0], mesh.triangles[t][1], mesh.triangles[t][2]});
     if (!force_per_triangle.empty()) {
       const Vec3& f = force_per_triangle[t];
       force[3 * t] = f.x;
@@ -298,22 +268,14 @@ void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh,
       if (area > 0.0) pressure[t] = dot(f, mesh.normal(t)) / area;
     }
   }
-
-  xml += "      <CellData>\n";
-  xml += data.array(kArrayIndent, "force", 3, force);
-  xml += data.array(kArrayIndent, "pressure", 1, pressure);
-  xml += "      </CellData>\n";
-  xml += "      <Points>\n";
-  xml += data.array(kArrayIndent, "Points", 3, points);
-  xml += "      </Points>\n";
-  xml += "      <Polys>\n";
-  xml += data.array(kArrayIndent, "connectivity", 1, connectivity);
-  xml += data.array(kArrayIndent, "offsets", 1, offsets);
-  xml += "      </Polys>\n";
-
-  write_atomically(path, finish(std::move(xml), "PolyData", data), "VTK mesh file");
+  vtkNew<vtkPolyData> poly;
+  poly->SetPoints(make_points(points));
+  poly->SetPolys(polys.finish());
+  vtkCellData* cd = poly->GetCellData();
+  cd->AddArray(wrap<vtkDoubleArray>("force", 3, force));
+  cd->AddArray(wrap<vtkDoubleArray>("pressure", 1, pressure));
+  write_vtk_atomically<vtkXMLPolyDataWriter>(path, poly, "VTK mesh file");
 }
-
 PvdSeries::PvdSeries(std::string pvd_path) : path_(std::move(pvd_path)) {}
 
 void PvdSeries::add(double time, const std::string& file_relative_to_pvd, int part) {

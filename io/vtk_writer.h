@@ -1,6 +1,7 @@
 #pragma once
-// VTK XML writers (binary "appended raw" encoding, UInt64 headers, little endian) for
-// particles, contact forces and triangle meshes, and a ParaView .pvd time series. Every file is
+// VTK XML files of particles, contact forces and triangle meshes, written with VTK's own XML
+// writers (binary "appended raw" encoding, UInt64 headers, 64-bit ids, little endian), and a
+// ParaView .pvd time series. Every file is
 // written to `path + ".tmp"` and then renamed onto `path`, so readers never see a partial file.
 // Throw InputError naming the path when a file cannot be written.
 #include <string>

@@ -165,13 +165,25 @@ TEST(Surface, VtuLoadsInVtk) {
   ASSERT_NE(grid->GetPointData()->GetArray("sigma_zz"), nullptr);
   double b[6];
   grid->GetBounds(b);
-  EXPECT_NEAR(b[4], 20e-3, 1e-12);  // base face at z = 20 mm, body above it (facing down)
-  EXPECT_NEAR(b[5], 25e-3, 1e-12);
+  // deal.II's DataOut writes Float32 points: 20 mm within 1e-9 m (float rounding 4.5e-10 m).
+  EXPECT_NEAR(b[4], 20e-3, 1e-9);  // base face at z = 20 mm, body above it (facing down)
+  EXPECT_NEAR(b[5], 25e-3, 1e-9);
   // Pressure pushes the base face into the body: +z in the world frame of the flipped cap.
   double dmax = 0.0;
   auto* d = grid->GetPointData()->GetArray("displacement");
   for (vtkIdType k = 0; k < d->GetNumberOfTuples(); ++k)
     dmax = std::max(dmax, d->GetComponent(k, 2));
   EXPECT_GT(dmax, 0.0);
+  // Under a uniform 100 kPa on the back-fixed plate the stress near the centre is nearly
+  // uniaxial: world sigma_zz = -100 kPa (R flips z twice), within 3 % at the centre point.
+  auto* szz = grid->GetPointData()->GetArray("sigma_zz");
+  double best = 1e30, at_centre = 0.0;
+  for (vtkIdType k = 0; k < grid->GetNumberOfPoints(); ++k) {
+    double x[3];
+    grid->GetPoint(k, x);
+    const double r2 = x[0] * x[0] + x[1] * x[1] + (x[2] - 22.5e-3) * (x[2] - 22.5e-3);
+    if (r2 < best) best = r2, at_centre = szz->GetComponent(k, 0);
+  }
+  EXPECT_NEAR(at_centre, -100e3, 3e3);
   std::remove(path.c_str());
 }
