@@ -14,6 +14,7 @@
 #include "analysis/lab_data.h"
 #include "analysis/mohr_coulomb.h"
 #include "analysis/shear_curve.h"
+#include "tests/support/temp_dir.h"
 
 namespace fs = std::filesystem;
 
@@ -53,22 +54,9 @@ analysis::ShearCurve piecewise_curve() {
   return c;
 }
 
-class TempDir : public ::testing::Test {
+class TempDir : public gb_test::TempDirTest {
  protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "analysis_tests_XXXXXX").string();
-    ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string write(const std::string& name, const std::string& text) const {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path) << text;
-    return path;
-  }
+  TempDir() : TempDirTest("analysis_tests") {}
   // Expects InputError whose message names the file and "line N".
   template <class F>
   void expect_line_error(F&& f, const std::string& path, int line, const std::string& word) {
@@ -83,7 +71,6 @@ class TempDir : public ::testing::Test {
       EXPECT_EQ(what.find('\n'), std::string::npos) << what;
     }
   }
-  fs::path dir_;
 };
 
 // ---------------------------------------------------------------------------------------------

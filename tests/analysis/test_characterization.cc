@@ -16,6 +16,7 @@
 
 #include "analysis/characterization.h"
 #include "analysis/csv_fields.h"
+#include "tests/support/temp_dir.h"
 
 namespace fs = std::filesystem;
 using namespace analysis;
@@ -83,20 +84,9 @@ CompressionSetup specimen1_setup() {
   return s;
 }
 
-class CharTempDir : public ::testing::Test {
+class CharTempDir : public gb_test::TempDirTest {
  protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "characterization_tests_XXXXXX").string();
-    ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string write(const std::string& name, const std::string& text) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path) << text;
-    return path;
-  }
-  fs::path dir_;
+  CharTempDir() : TempDirTest("characterization_tests") {}
 };
 
 }  // namespace

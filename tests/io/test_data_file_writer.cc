@@ -18,6 +18,7 @@
 #include "dem/errors.h"
 #include "dem/particles.h"
 #include "io/data_file.h"
+#include "tests/support/temp_dir.h"
 
 namespace fs = std::filesystem;
 
@@ -28,19 +29,9 @@ std::string slurp(const std::string& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-class DataFileWriter : public ::testing::Test {
+class DataFileWriter : public gb_test::TempDirTest {
  protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "gb_data_writer_XXXXXX").string();
-    ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  std::string file(const std::string& name) const { return dir_ + "/" + name; }
-  std::string dir_;
+  DataFileWriter() : TempDirTest("gb_data_writer") {}
 };
 
 // Spheres with values no short decimal represents: random positions, radii, densities and

@@ -21,6 +21,7 @@
 #include "dem/errors.h"
 #include "dem/triangle_mesh.h"
 #include "io/stl.h"
+#include "tests/support/temp_dir.h"
 
 namespace fs = std::filesystem;
 
@@ -28,28 +29,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-class StlAndDataReaders : public ::testing::Test {
+class StlAndDataReaders : public gb_test::TempDirTest {
  protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "dem_readers_XXXXXX").string();
-    ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-
-  std::string file(const std::string& name) const { return (dir_ / name).string(); }
-
-  std::string write(const std::string& name, const std::string& content) const {
-    const std::string p = file(name);
-    std::ofstream f(p, std::ios::binary);
-    f << content;
-    return p;
-  }
-
-  fs::path dir_;
+  StlAndDataReaders() : TempDirTest("dem_readers") {}
 };
 
 // Expects an InputError with a one-line message containing every part.

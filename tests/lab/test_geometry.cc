@@ -19,6 +19,7 @@
 #include "dem/errors.h"
 #include "dem/triangle_mesh.h"
 #include "io/stl.h"
+#include "tests/support/temp_dir.h"
 
 using namespace dem;
 namespace fs = std::filesystem;
@@ -484,18 +485,9 @@ TEST(PlacePlate, RibsStillRunAlongYWhenFacingDown) {
 
 // ---------------------------------------------------------------- bad input
 
-class PlateInput : public ::testing::Test {
+class PlateInput : public gb_test::TempDirTest {
  protected:
-  void SetUp() override {
-    std::string tmpl = (fs::temp_directory_path() / "dem_geometry_XXXXXX").string();
-    ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  // Flat square plate of the given width (mm), centred on the axis, written in mm.
+  PlateInput() : TempDirTest("dem_geometry") {}
   std::string square_stl(const std::string& name, double width_mm) const {
     const double h = 0.5 * width_mm;
     const std::vector<std::array<Vec3, 3>> soup{{Vec3{-h, -h, 0}, Vec3{h, -h, 0}, Vec3{h, h, 0}},
