@@ -195,34 +195,41 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
   return ok;
 }
 
-std::vector<std::optional<SimCurve>> ProcessRunner::run(const std::vector<RunSpec>& runs) {
-  // One job list: the shared specimens (the baseline prepared per seed and normal stress and
-  // stopped at once) first, then the runs that prepare their own specimen (the longest, and
-  // free to start at once), then the runs that shear a shared specimen once it exists.
+std::vector<ProcessRunner::Job> ProcessRunner::plan(const std::vector<RunSpec>& runs, std::vector<std::size_t>& job_of) const {
+  // One job list: the specimens first (every specimen through one preparation path: the
+  // baseline with the run's preparation-stage settings, stopped just after preparation), then
+  // the runs that shear them once they exist. A shear-stage run shears the shared specimen of
+  // its (seed, normal stress); a preparation-stage run the specimen prepared with its own
+  // settings. With the settings at the baseline's values the preparation is the baseline's
+  // entry for entry, so magnitude 0 of a preparation-stage effect is the baseline run.
   std::vector<Job> jobs;
   std::map<std::string, std::size_t> prep_of;
-  std::vector<std::size_t> job_of(runs.size(), SIZE_MAX), specimen_job(runs.size(), SIZE_MAX);
+  std::vector<std::size_t> specimen_job(runs.size(), SIZE_MAX);
+  job_of.assign(runs.size(), SIZE_MAX);
   for (std::size_t k = 0; k < runs.size(); ++k) {
-    if (runs[k].own_preparation) continue;
     RunSpec p;
     p.seed = runs[k].seed;
     p.normal_stress_kPa = runs[k].normal_stress_kPa;
     p.settings = {{"Shear/displacement", "1e-5"}, {"Shear/record interval", "5e-6"}};
+    if (runs[k].own_preparation) p.settings.insert(p.settings.end(), runs[k].settings.begin(), runs[k].settings.end());
     const std::string text = parameter_text(p, "");
     const std::string hash = cache_key(text);
     const auto [it, fresh] = prep_of.emplace(hash, jobs.size());
     if (fresh) jobs.push_back({hash, text, "specimen.ckpt"});
     specimen_job[k] = it->second;
   }
-  for (const bool own : {true, false})
-    for (std::size_t k = 0; k < runs.size(); ++k) {
-      if (runs[k].own_preparation != own) continue;
-      const std::size_t dep = specimen_job[k];
-      const std::string text =
-          parameter_text(runs[k], dep == SIZE_MAX ? "" : cache_ + "/" + jobs[dep].hash + "/specimen.ckpt");
-      job_of[k] = jobs.size();
-      jobs.push_back({cache_key(text), text, "shear.csv", dep});
-    }
+  for (std::size_t k = 0; k < runs.size(); ++k) {
+    const std::size_t dep = specimen_job[k];
+    const std::string text = parameter_text(runs[k], cache_ + "/" + jobs[dep].hash + "/specimen.ckpt");
+    job_of[k] = jobs.size();
+    jobs.push_back({cache_key(text), text, "shear.csv", dep});
+  }
+  return jobs;
+}
+
+std::vector<std::optional<SimCurve>> ProcessRunner::run(const std::vector<RunSpec>& runs) {
+  std::vector<std::size_t> job_of;
+  const std::vector<Job> jobs = plan(runs, job_of);
   const auto ok = execute(jobs);
   std::vector<std::optional<SimCurve>> out(runs.size());
   for (std::size_t k = 0; k < runs.size(); ++k) {

@@ -19,7 +19,9 @@ namespace analysis {
 // One simulation: the baseline with extra settings.
 struct RunSpec {
   std::vector<std::pair<std::string, std::string>> settings;  // "Subsection/entry" = value
-  bool own_preparation = false;  // false: shear a shared specimen of (seed, normal stress)
+  // false: shear the shared specimen of (seed, normal stress); true: shear a specimen prepared
+  // with these settings (by the same preparation job as the baseline's)
+  bool own_preparation = false;
   std::uint64_t seed = 1;        // Particles/seed: the specimen realisation
   double normal_stress_kPa = 50.0;
 };
@@ -39,8 +41,9 @@ class SimulationRunner {
 };
 
 // Runs `executable run.prm` per simulation, up to `jobs` at a time, in cache_dir/<hash>/. A run
-// whose cache_dir/<hash>.done exists is not repeated. Shared specimens are prepared first
-// (the same baseline run, stopped just after preparation) and loaded with Checkpoint/specimen.
+// whose cache_dir/<hash>.done exists is not repeated. Every specimen is prepared first by one
+// preparation path (the baseline run, with a preparation-stage run's settings, stopped just
+// after preparation) and loaded with Checkpoint/specimen by the shear run.
 class ProcessRunner : public SimulationRunner {
  public:
   ProcessRunner(std::string executable, std::string baseline_prm, std::string cache_dir, int jobs,
@@ -53,12 +56,20 @@ class ProcessRunner : public SimulationRunner {
   std::size_t runs_started() const { return started_; }
   std::size_t runs_cached() const { return cached_; }
 
- private:
+  // One process: a specimen preparation (product specimen.ckpt) or a shear run (shear.csv).
   struct Job {
     std::string hash, text;
     std::string product;  // the file that marks success: shear.csv, or specimen.ckpt of a preparation
-    std::size_t after = SIZE_MAX;  // a job (the shared specimen) that must succeed first
+    std::size_t after = SIZE_MAX;  // a job (the specimen) that must succeed first
   };
+  // The jobs of runs: every run shears a specimen prepared by the same preparation job (the
+  // baseline stopped after preparation, with the run's settings where it is a preparation-stage
+  // run, else shared per seed and normal stress); job_of[k] is the shear job of run k.
+  std::vector<Job> plan(const std::vector<RunSpec>& runs, std::vector<std::size_t>& job_of) const;
+  // The folder of a job's outputs (shear.csv, specimen.ckpt).
+  std::string folder_of(const Job& j) const { return cache_ + "/" + j.hash; }
+
+ private:
   // Runs the jobs not yet done, `jobs_` at a time, each once its `after` job has succeeded,
   // in list order otherwise; returns, per job, whether it succeeded.
   std::vector<bool> execute(const std::vector<Job>& jobs);

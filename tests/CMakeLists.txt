@@ -586,6 +586,17 @@ if(TARGET diagnose)
            COMMAND ${DG} ${GB_TEST_WORK}/diagnose_blind_small.prm --blind --require-top1 0.1
            WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(diagnose.blind_small PROPERTIES LABELS "scenario;slow" TIMEOUT 1200 RUN_SERIAL TRUE)
+  # One preparation path (issue 13, item 2): magnitude 0 of each preparation-stage effect
+  # (void_ratio_offset, ring_gap) is the baseline's run, shear.csv byte for byte.
+  file(WRITE ${GB_TEST_WORK}/diagnose_check_preparation.prm
+       "include ${DGS}/blind_ensemble_small.prm\n"
+       "subsection Diagnosis\n  set baseline = ${DGS}/blind_tiny.prm\n  set effect library = ${DGS}/effects.lib\n"
+       "  set effects = void_ratio_offset, ring_gap\n"
+       "  set cache folder = ${GB_TEST_WORK}/diagnose_cache\nend\n")
+  add_test(NAME diagnose.one_preparation_path
+           COMMAND ${DG} ${GB_TEST_WORK}/diagnose_check_preparation.prm --check-preparation
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(diagnose.one_preparation_path PROPERTIES LABELS scenario TIMEOUT 600 RUN_SERIAL TRUE)
   # The shipped example (its baseline and effect runs are the blind set's, from the cache).
   set(DGX ${PROJECT_SOURCE_DIR}/data/diagnosis_example)
   file(WRITE ${GB_TEST_WORK}/diagnose_example.prm

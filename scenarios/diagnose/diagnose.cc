@@ -3,6 +3,7 @@
 // the check of the diagnosis itself on synthetic lab data with a hidden effect.
 //   diagnose file.prm                   diagnose the lab data of the file
 //   diagnose file.prm --blind [--require-top1 F] [--require-false-rate F]
+//   diagnose file.prm --check-preparation   magnitude 0 of each preparation-stage effect is the baseline
 //   diagnose --print-parameters
 // The methods live in analysis/diagnosis*.h, the modes and reports in diagnose_app.h and
 // diagnose_report.h; this file parses the command line and runs.
@@ -17,13 +18,13 @@
 
 namespace {
 constexpr const char* kUsage =
-    "diagnose file.prm [--blind [--require-top1 F] [--require-false-rate F]] | --print-parameters";
+    "diagnose file.prm [--blind [--require-top1 F] [--require-false-rate F] | --check-preparation] | --print-parameters";
 }  // namespace
 
 int main(int argc, char** argv) {
   dealii::ParameterHandler prm;
   diagnose::declare_parameters(prm);
-  const auto cl = scenarios::parse_command_line(argc, argv, "diagnose", kUsage, {"--blind"}, prm,
+  const auto cl = scenarios::parse_command_line(argc, argv, "diagnose", kUsage, {"--blind", "--check-preparation"}, prm,
                                                 {"--require-top1", "--require-false-rate"});
   if (cl.exit_now) return *cl.exit_now;
   if (cl.prm_file.empty()) {
@@ -36,6 +37,7 @@ int main(int argc, char** argv) {
   return scenarios::run_main("diagnose", [&]() -> int {
     dem::read_parameter_file(prm, cl.prm_file);
     diagnose::Inputs in = diagnose::read_inputs(prm, cl.prm_file);
+    if (cl.has("--check-preparation")) return diagnose::check_preparation(prm, in);
     return cl.has("--blind") ? diagnose::run_blind(prm, in, limits) : diagnose::run_lab(prm, in);
   });
 }

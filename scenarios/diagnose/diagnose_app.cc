@@ -10,6 +10,7 @@
 
 #include "analysis/lab_data.h"
 #include "dem/errors.h"
+#include "io/number_format.h"
 #include "io/output.h"
 #include "io/resources.h"
 #include "scenarios/diagnose/diagnose_report.h"
@@ -168,6 +169,15 @@ int run_ensemble_blind(const std::vector<BlindListCase>& truth, const Inputs& in
   std::cout << "\n" << table << "\n" << detectability_markdown(lib) << "\nblind: " << runner.runs_started()
             << " simulations run, " << runner.runs_cached() << " taken from the cache; table in " << out << "/blind.md"
             << std::endl;
+  const std::size_t scored = s.detectable + s.undetectable + s.pairs + s.none;
+  if (scored < cases.size()) {
+    std::cerr << "blind: error: " << cases.size() - scored << " case(s) were not diagnosed (see blind_cases.csv)" << std::endl;
+    return 1;
+  }
+  if (limits.top1 >= 0 && s.detectable == 0) {
+    std::cerr << "blind: error: no case is above detectability, so --require-top1 cannot be scored" << std::endl;
+    return 1;
+  }
   const double top1 = s.detectable ? double(s.detectable_right) / s.detectable : 1.0;
   const double false_rate = s.none ? double(s.false_attributions) / s.none : 0.0;
   return check_marks(top1, "detectable cases named ", ", below the required ", false_rate, limits);
@@ -348,6 +358,56 @@ int run_blind(dealii::ParameterHandler& prm, Inputs& in, const BlindLimits& limi
   for (const auto& c : truth) in.es.replicates = std::min(in.es.replicates, c.replicate_seeds.size());
   check_ensemble_settings(in.es, in.where + ": Ensemble");
   return run_ensemble_blind(truth, in, stresses, limits);
+}
+
+int check_preparation(dealii::ParameterHandler& prm, Inputs& in) {
+  prm.enter_subsection("Blind");
+  const double stress = prm.get_double("normal stress");
+  prm.leave_subsection();
+  RunSpec base;
+  base.seed = in.setup.seed;
+  base.normal_stress_kPa = stress;
+  std::vector<RunSpec> specs{base};
+  std::vector<const Effect*> checked;
+  for (const Effect& e : in.setup.effects) {
+    if (!e.preparation) continue;
+    if (!e.baseline_value) {
+      std::cout << "preparation check: " << e.name << ": the library declares no baseline value; not checked" << std::endl;
+      continue;
+    }
+    RunSpec r = base;
+    r.settings = e.settings;
+    r.settings.emplace_back(e.parameter, dem::format_number(*e.baseline_value, 9));
+    r.own_preparation = true;
+    specs.push_back(r);
+    checked.push_back(&e);
+  }
+  if (checked.empty())
+    throw InputError(in.where + ": Diagnosis/effects: no preparation-stage effect with a baseline value to check");
+  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout);
+  const auto curves = runner.run(specs);
+  std::vector<std::size_t> job_of;
+  const auto jobs = runner.plan(specs, job_of);
+  auto bytes = [](const std::string& f) {
+    std::ifstream i(f, std::ios::binary);
+    std::ostringstream o;
+    o << i.rdbuf();
+    return o.str();
+  };
+  const std::string ref_file = runner.folder_of(jobs[job_of[0]]) + "/shear.csv";
+  if (!curves[0]) throw InputError("preparation check: the baseline run failed (" + runner.folder_of(jobs[job_of[0]]) + ".log)");
+  const std::string ref = bytes(ref_file);
+  int status = 0;
+  for (std::size_t k = 0; k < checked.size(); ++k) {
+    const std::string f = runner.folder_of(jobs[job_of[k + 1]]) + "/shear.csv";
+    const bool same = curves[k + 1] && bytes(f) == ref;
+    std::cout << "preparation check: " << checked[k]->name << " at its baseline value "
+              << checked[k]->format(*checked[k]->baseline_value) << ", seed " << base.seed << ", " << stress << " kPa: "
+              << (same ? "shear.csv equals the baseline's byte for byte" : "shear.csv differs from the baseline's") << " ("
+              << f << " against " << ref_file << ")" << std::endl;
+    if (!same) status = 1;
+  }
+  return status;
 }
 
 int run_lab(dealii::ParameterHandler& prm, Inputs& in) {

@@ -46,4 +46,10 @@ int run_lab(dealii::ParameterHandler& prm, Inputs& in);
 // The blind check of section Blind; 1 when a case did not run or a pass mark is missed.
 int run_blind(dealii::ParameterHandler& prm, Inputs& in, const BlindLimits& limits);
 
+// One preparation path (issue 13, item 2): the baseline at seed Diagnosis/seed and
+// Blind/normal stress, and every preparation-stage effect of Diagnosis/effects at the baseline
+// value its library block declares; 1 unless each run's shear.csv equals the baseline's byte
+// for byte.
+int check_preparation(dealii::ParameterHandler& prm, Inputs& in);
+
 }  // namespace diagnose

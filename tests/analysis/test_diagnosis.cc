@@ -479,4 +479,51 @@ TEST(DiagnosisRunner, ReturnsTheTiltInTheShearPlaneFromShearCsv) {
   EXPECT_EQ(out[0]->cap_tilt_rad, (std::vector<double>{0.001, 0.002, 0.003}));
 }
 
+// One preparation path (issue 13, item 2): a preparation-stage run is prepared by the same job
+// as the baseline's specimen, with its settings added, and sheared from that specimen like a
+// shear-stage run; its preparation text is the baseline's plus exactly those settings, so at
+// the baseline's values it is the baseline's specimen entry for entry.
+TEST(DiagnosisRunner, PreparationStageRunsGoThroughTheBaselinePreparationJob) {
+  const std::string d = temp_dir("runner_prep");
+  const std::string base = write(d, "base.prm", "subsection Preparation\n  set preparation friction = 0.0\nend\n");
+  std::ostringstream log;
+  ProcessRunner runner("/bin/true", base, d + "/cache", 1, log);
+  RunSpec b;  // baseline, seed 3
+  b.seed = 3;
+  RunSpec shear = b;  // a shear-stage effect on the same seed
+  shear.settings = {{"Material plate/friction", "0.2"}};
+  RunSpec prep = b;  // a preparation-stage effect at the baseline's value
+  prep.settings = {{"Preparation/preparation friction", "0"}};
+  prep.own_preparation = true;
+  std::vector<std::size_t> job_of;
+  const auto jobs = runner.plan({b, shear, prep}, job_of);
+  ASSERT_EQ(jobs.size(), 5u) << "two specimens (shared baseline, preparation-stage) and three shear runs";
+  ASSERT_EQ(job_of.size(), 3u);
+  const auto& jb = jobs[job_of[0]];
+  const auto& js = jobs[job_of[1]];
+  const auto& jp = jobs[job_of[2]];
+  for (const auto* j : {&jb, &js, &jp}) {
+    EXPECT_EQ(j->product, "shear.csv");
+    ASSERT_LT(j->after, jobs.size());
+    EXPECT_EQ(jobs[j->after].product, "specimen.ckpt");
+    EXPECT_NE(j->text.find("set specimen = " + runner.folder_of(jobs[j->after]) + "/specimen.ckpt"), std::string::npos)
+        << j->text;
+  }
+  EXPECT_EQ(jb.after, js.after) << "shear-stage runs shear the shared specimen";
+  EXPECT_NE(jb.after, jp.after) << "a preparation-stage run prepares its own specimen";
+  const std::string& tb = jobs[jb.after].text;
+  const std::string& tp = jobs[jp.after].text;
+  EXPECT_EQ(tp, tb + "subsection Preparation\n  set preparation friction = 0\nend\n")
+      << "the preparation is the baseline's, plus the effect's settings";
+  EXPECT_NE(tb.find("set displacement = 1e-5"), std::string::npos) << "stopped just after preparation";
+  // The shear run of the preparation-stage effect differs from the baseline's shear run only by
+  // the specimen it loads and the effect's settings.
+  std::string sb = jb.text, sp = jp.text;
+  const std::string spec_b = runner.folder_of(jobs[jb.after]), spec_p = runner.folder_of(jobs[jp.after]);
+  sp.replace(sp.find(spec_p), spec_p.size(), spec_b);
+  const std::string extra = "subsection Preparation\n  set preparation friction = 0\nend\n";
+  sp.erase(sp.find(extra), extra.size());
+  EXPECT_EQ(sp, sb);
+}
+
 }  // namespace
