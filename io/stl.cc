@@ -215,15 +215,19 @@ Soup parse_ascii(const std::string& path, const std::string& data, std::vector<i
   return soup;
 }
 
-}  // namespace
-
-TriangleMesh read_stl(const std::string& path, double scale, double weld_tolerance_relative) {
+void check_options(const std::string& path, double scale, double weld_tolerance_relative) {
   if (!(scale > 0.0) || !std::isfinite(scale))
     throw InputError(path + ": STL scale must be positive and finite, got " +
                      std::to_string(scale));
   if (!(weld_tolerance_relative >= 0.0) || !std::isfinite(weld_tolerance_relative))
     throw InputError(path + ": STL weld tolerance must be finite and >= 0, got " +
                      std::to_string(weld_tolerance_relative));
+}
+
+}  // namespace
+
+TriangleMesh read_stl(const std::string& path, double scale, double weld_tolerance_relative) {
+  check_options(path, scale, weld_tolerance_relative);
 
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open STL file");
@@ -234,12 +238,7 @@ TriangleMesh read_stl(const std::string& path, double scale, double weld_toleran
 
 TriangleMesh parse_stl(const std::string& data, const std::string& path, double scale,
                        double weld_tolerance_relative) {
-  if (!(scale > 0.0) || !std::isfinite(scale))
-    throw InputError(path + ": STL scale must be positive and finite, got " +
-                     std::to_string(scale));
-  if (!(weld_tolerance_relative >= 0.0) || !std::isfinite(weld_tolerance_relative))
-    throw InputError(path + ": STL weld tolerance must be finite and >= 0, got " +
-                     std::to_string(weld_tolerance_relative));
+  check_options(path, scale, weld_tolerance_relative);
   Soup soup;
   std::vector<int> facet_lines;  // ASCII: line of each facet keyword
   bool binary = false;

@@ -1,5 +1,5 @@
-"""Shared pieces of the plotting scripts: matplotlib without a display, and saving a figure
-with a one-line error naming the file."""
+"""Shared pieces of the plotting scripts: matplotlib without a display, reading CSV lines and
+input files with one-line errors naming the file, and saving a figure."""
 
 import sys
 
@@ -35,3 +35,24 @@ def labels(parser, text, names, what):
     if len(result) != len(names):
         parser.error(f"--labels gives {len(result)} label(s) for {len(names)} {what}")
     return result
+
+
+def data_lines(path, error):
+    """(line number, text) of every line of a CSV file that is neither blank nor a # comment;
+    raises error (an exception type) naming the file when it cannot be opened."""
+    try:
+        handle = open(path, newline="", encoding="utf-8-sig")
+    except OSError as err:
+        raise error(f"{path}: cannot open: {err.strerror}") from None
+    with handle:
+        return [(n, line) for n, line in enumerate(handle, start=1)
+                if line.strip() and not line.lstrip().startswith("#")]
+
+
+def read_each(prog, reader, paths, error):
+    """[reader(path) for path in paths], or None after printing the first one-line `error`."""
+    try:
+        return [reader(path) for path in paths]
+    except error as err:
+        print(f"{prog}: {err}", file=sys.stderr)
+        return None

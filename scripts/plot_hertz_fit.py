@@ -16,6 +16,8 @@ import csv
 import math
 import sys
 
+import plot_common
+
 COLUMNS = ("displacement_mm", "load_N", "load_fit_N", "fitted")
 
 
@@ -23,18 +25,8 @@ class PlotError(Exception):
     """A one-line problem with an input file."""
 
 
-def data_lines(path):
-    try:
-        handle = open(path, newline="", encoding="utf-8-sig")
-    except OSError as err:
-        raise PlotError(f"{path}: cannot open: {err.strerror}") from None
-    with handle:
-        return [(n, line) for n, line in enumerate(handle, start=1)
-                if line.strip() and not line.lstrip().startswith("#")]
-
-
 def read_fit(path):
-    lines = data_lines(path)
+    lines = plot_common.data_lines(path, PlotError)
     if not lines:
         raise PlotError(f"{path}: no header line (file is empty)")
     header_no, header_line = lines[0]
@@ -60,7 +52,7 @@ def read_fit(path):
 
 
 def read_summary(path):
-    lines = data_lines(path)
+    lines = plot_common.data_lines(path, PlotError)
     if not lines:
         raise PlotError(f"{path}: no header line (file is empty)")
     header = [h.strip() for h in next(csv.reader([lines[0][1]]))]

@@ -28,13 +28,7 @@ class CurveError(Exception):
 
 def read_curve(path):
     """Returns {column: [values]} for COLUMNS; raises CurveError naming the file and line."""
-    try:
-        handle = open(path, newline="", encoding="utf-8-sig")
-    except OSError as err:
-        raise CurveError(f"{path}: cannot open: {err.strerror}") from None
-    with handle:
-        lines = [(number, line) for number, line in enumerate(handle, start=1)
-                 if line.strip() and not line.lstrip().startswith("#")]
+    lines = plot_common.data_lines(path, CurveError)
     if not lines:
         raise CurveError(f"{path}: no header line (file is empty)")
     header_no, header_line = lines[0]
@@ -89,10 +83,8 @@ def main(argv=None):
 
     labels = plot_common.labels(parser, args.labels, args.csv, "CSV file(s)")
 
-    try:
-        curves = [read_curve(path) for path in args.csv]
-    except CurveError as err:
-        print(f"plot_shear.py: {err}", file=sys.stderr)
+    curves = plot_common.read_each("plot_shear.py", read_curve, args.csv, CurveError)
+    if curves is None:
         return 1
 
     plt = plot_common.pyplot("plot_shear.py")

@@ -92,10 +92,8 @@ def main(argv=None):
     parser.add_argument("--labels", help="comma-separated titles, one per folder")
     args = parser.parse_args(argv)
     labels = plot_common.labels(parser, args.labels, args.folder, "folder(s)")
-    try:
-        runs = [read_run(folder) for folder in args.folder]
-    except RunError as err:
-        print(f"plot_specimen.py: {err}", file=sys.stderr)
+    runs = plot_common.read_each("plot_specimen.py", read_run, args.folder, RunError)
+    if runs is None:
         return 1
     plt = plot_common.pyplot("plot_specimen.py")
     if plt is None:
