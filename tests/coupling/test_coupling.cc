@@ -18,27 +18,9 @@ using namespace dem;
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 
-Material grain_material() {
-  Material m;
-  m.name = "grain";
-  m.youngs_modulus = 1e9;
-  m.poisson_ratio = 0.3;
-  m.density = 2500;
-  m.restitution = 0.5;
-  m.friction = 0.3;
-  return m;
-}
-
-Material plate_contact_material(double e) {
-  Material m;
-  m.name = "plate";
-  m.youngs_modulus = e;
-  m.poisson_ratio = 0.3;
-  m.density = 2500;
-  m.restitution = 0.5;
-  m.friction = 0.3;
-  return m;
-}
+// name, E (Pa), nu, density (kg/m3), restitution, friction
+Material grain_material() { return {"grain", 1e9, 0.3, 2500, 0.5, 0.3}; }
+Material plate_contact_material(double e) { return {"plate", e, 0.3, 2500, 0.5, 0.3}; }
 
 fem::PlateMeshSpec plate_spec(double diameter, double thickness, double cell) {
   fem::PlateMeshSpec s;
