@@ -31,6 +31,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "io/csv_writer.h"
@@ -67,27 +68,24 @@ void watch(Reader* reader, ErrorObserver* obs) {
   reader->SetParserErrorObserver(obs);
 }
 
-vtkSmartPointer<vtkUnstructuredGrid> read_vtu(const fs::path& path) {
-  vtkNew<vtkXMLUnstructuredGridReader> reader;
+// Reads a file with a VTK XML reader; any reader or parser error fails the test.
+template <typename Reader>
+auto read_vtk(const fs::path& path) {
+  vtkNew<Reader> reader;
   vtkNew<ErrorObserver> obs;
   watch(reader.Get(), obs.Get());
   EXPECT_TRUE(reader->CanReadFile(path.string().c_str())) << path;
   reader->SetFileName(path.string().c_str());
   reader->Update();
   EXPECT_EQ(obs->count, 0) << path << "\n" << obs->message;
-  return vtkSmartPointer<vtkUnstructuredGrid>(reader->GetOutput());
+  return vtkSmartPointer<std::remove_pointer_t<decltype(reader->GetOutput())>>(reader->GetOutput());
 }
 
-vtkSmartPointer<vtkPolyData> read_vtp(const fs::path& path) {
-  vtkNew<vtkXMLPolyDataReader> reader;
-  vtkNew<ErrorObserver> obs;
-  watch(reader.Get(), obs.Get());
-  EXPECT_TRUE(reader->CanReadFile(path.string().c_str())) << path;
-  reader->SetFileName(path.string().c_str());
-  reader->Update();
-  EXPECT_EQ(obs->count, 0) << path << "\n" << obs->message;
-  return vtkSmartPointer<vtkPolyData>(reader->GetOutput());
+vtkSmartPointer<vtkUnstructuredGrid> read_vtu(const fs::path& path) {
+  return read_vtk<vtkXMLUnstructuredGridReader>(path);
 }
+
+vtkSmartPointer<vtkPolyData> read_vtp(const fs::path& path) { return read_vtk<vtkXMLPolyDataReader>(path); }
 
 void expect_close(double actual, double expected, const std::string& what) {
   const double tol = 1e-15 * std::max(std::abs(expected), 1e-300);
