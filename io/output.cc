@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iomanip>
 #include <iterator>
+#include <sstream>
 
 #include "dem/errors.h"
 #include "io/checkpoint.h"
@@ -392,13 +393,57 @@ void ProgressReporter::update(double sim_time, std::size_t step) {
   const double rate = (step - start_step_) / std::max(wall, 1e-9);
   const double frac = end_time_ > 0.0 ? std::min(1.0, sim_time / end_time_) : 1.0;
   const double eta = frac > 0.0 ? wall * (1.0 - frac) / frac : 0.0;
-  const long s = std::lround(eta);
   out_ << std::fixed << std::setprecision(1) << std::setw(6) << 100.0 * frac << " %  t = "
        << std::setprecision(5) << sim_time << " s  step " << step << "  "
-       << std::setprecision(0) << rate << " steps/s  ETA " << s / 3600 << ":" << std::setw(2)
-       << std::setfill('0') << (s / 60) % 60 << ":" << std::setw(2) << s % 60
-       << std::setfill(' ') << std::endl;
+       << std::setprecision(0) << rate << " steps/s  ETA " << clock(eta) << std::endl;
   out_.unsetf(std::ios::floatfield);
+}
+
+std::string ProgressReporter::clock(double seconds) {
+  const long s = std::lround(seconds);
+  std::ostringstream o;
+  o << s / 3600 << ":" << std::setw(2) << std::setfill('0') << (s / 60) % 60 << ":" << std::setw(2) << s % 60;
+  return o.str();
+}
+
+void ProgressReporter::begin_phase(std::size_t phase, std::size_t step) {
+  const auto now = std::chrono::steady_clock::now();
+  if (in_phase_) {
+    if (phase_wall_.size() <= phase_) {
+      phase_wall_.resize(phase_ + 1, 0.0);
+      phase_steps_.resize(phase_ + 1, 0);
+    }
+    phase_wall_[phase_] += std::chrono::duration<double>(now - phase_start_).count();
+    phase_steps_[phase_] += step - phase_step_;
+  } else {
+    last_ = now;  // the first line comes one interval after the run's start
+    in_phase_ = true;
+  }
+  phase_ = phase;
+  phase_step_ = step;
+  phase_start_ = now;
+}
+
+void ProgressReporter::phase_line(const std::string& label, double sim_time, std::size_t step,
+                                  const std::function<std::string(double rate)>& detail) {
+  const auto now = std::chrono::steady_clock::now();
+  if (interval_ <= 0.0 || std::chrono::duration<double>(now - last_).count() <= interval_) return;
+  last_ = now;
+  const double wall = std::chrono::duration<double>(now - phase_start_).count();
+  const double rate = (step - phase_step_) / std::max(wall, 1e-9);
+  out_ << std::fixed << std::setprecision(4) << "  " << label << "  t = " << sim_time << " s  step " << step
+       << "  " << std::setprecision(0) << rate << " steps/s" << std::defaultfloat << std::setprecision(6)
+       << (detail ? detail(rate) : std::string()) << std::endl;
+}
+
+std::string ProgressReporter::phase_times(const std::vector<std::string>& names) const {
+  std::ostringstream o;
+  o << std::fixed;
+  for (std::size_t k = 0; k < names.size() && k < phase_steps_.size(); ++k)
+    if (phase_steps_[k] > 0)
+      o << std::setprecision(1) << "  " << names[k] << " " << phase_wall_[k] << " s (" << phase_steps_[k]
+        << " steps, " << std::setprecision(0) << phase_steps_[k] / std::max(phase_wall_[k], 1e-9) << " steps/s)";
+  return o.str();
 }
 
 void ProgressReporter::finish(double sim_time, std::size_t step) {

@@ -105,11 +105,26 @@ class DemOutput {
 
 // Prints "  37.5 %  t = 0.1875 s  step 750000  152340 steps/s  ETA 0:00:27" at most every
 // `interval` wall-clock seconds.
+//
+// A run of phases (the direct shear test's pour, consolidation and shear) reports through
+// the same reporter: begin_phase starts a phase, whose rate is measured from there;
+// phase_line writes "  <label>  t = 0.1234 s  step 5000  141 steps/s<detail>" at most every
+// interval; phase_times sums each phase's wall time and steps for the run's summary.
 class ProgressReporter {
  public:
   ProgressReporter(std::ostream& out, double interval_s, double end_time);
   void update(double sim_time, std::size_t step);
   void finish(double sim_time, std::size_t step);
+
+  // Ends the present phase (if any) at `step` and begins phase number `phase` there.
+  void begin_phase(std::size_t phase, std::size_t step);
+  // detail(rate) is appended to the line, rate being the steps per second of the phase.
+  void phase_line(const std::string& label, double sim_time, std::size_t step,
+                  const std::function<std::string(double rate)>& detail);
+  // "  <names[k]> 12.3 s (4567 steps, 371 steps/s)" for each phase k that ran steps.
+  std::string phase_times(const std::vector<std::string>& names) const;
+  // A duration as h:mm:ss (rounded to the second).
+  static std::string clock(double seconds);
 
  private:
   std::ostream& out_;
@@ -117,6 +132,12 @@ class ProgressReporter {
   std::chrono::steady_clock::time_point start_, last_;
   std::size_t start_step_ = 0;
   bool started_ = false;
+  // Phases.
+  bool in_phase_ = false;
+  std::size_t phase_ = 0, phase_step_ = 0;
+  std::chrono::steady_clock::time_point phase_start_;
+  std::vector<double> phase_wall_;
+  std::vector<std::size_t> phase_steps_;
 };
 
 // Steps until end_time, writing output and progress, and checking the state for NaN every

@@ -95,8 +95,14 @@ struct DirectShearConfig {
   double shear_displacement = 8e-3;    // m, stop
   double record_interval = 0.05e-3;    // m of shear displacement between CSV rows
   double frame_interval = 0.5e-3;      // m of shear displacement between VTK frames
-  std::vector<double> profile_at;      // shear displacements (m) for displacement profiles
+  std::vector<double> profile_at{1e-3, 2e-3, 4e-3};  // shear displacements (m) for displacement profiles
   double measurement_radius = 12e-3;   // measurement spheres (0: none)
+
+  // Members added after the layout of the parameter hash was fixed: each that shapes the
+  // trajectory is listed here as (entry, value), and enters the hash only where it differs
+  // from its default, so that runs at the defaults keep their hash and their checkpoints
+  // load (lab/direct_shear_checkpoint.cc). None yet.
+  std::vector<std::pair<std::string, double>> hashed_additions() const { return {}; }
 };
 
 // An optional part of a direct shear run (the compliant boundary coupling): it adds CSV
@@ -221,24 +227,55 @@ class DirectShear {
            const std::function<bool()>& stop, std::ostream& log, bool restarted);
 
   static const std::vector<std::string>& csv_columns();
+  // The row of csv_columns() for the present state.
+  std::vector<double> csv_row() const;
+  // Positions by particle id when the shear began (the displacement profiles' reference).
+  const std::vector<Vec3>& profile_reference() const { return profile_reference_; }
+  double bottom_face() const { return z_bottom_face_; }  // height of the bottom plate's base face (m)
 
  private:
+  // The phases of run() (lab/direct_shear_phases.cc); Run holds the run's collaborators.
+  struct Run;
+  static constexpr std::uint8_t kLowerTag = 1, kCapTag = 2;  // fixed-particle tags of glued balls
+  static constexpr int kPhasePour = 0, kPhaseConsolidate = 1, kPhaseShear = 2, kPhaseDone = 3;
+
+  // Set-up (lab/direct_shear_build.cc): the grain sizes, plates, particles, materials,
+  // simulation, walls and bodies, in this order.
   void build_box();
+  void size_grains(const ParticleData& from_file);
+  double make_plates(const ParticleData& from_file);
+  ParticleData make_particles(ParticleData from_file) const;
+  MaterialTable make_materials();
+  void add_glued_balls(ParticleData& p);
+  void make_simulation(ParticleData p, MaterialTable mt);
+  void add_walls();
+  void add_bodies(double cap_park);
   ParticleData read_specimen() const;
   void check_specimen_in_box() const;
+
+  // The phases (lab/direct_shear_phases.cc).
+  void begin_run(Run& r, bool restarted);
+  std::size_t plan_steps(Run& r) const;
+  void advance(Run& r, std::size_t n);
+  void pour_step(Run& r);
+  void consolidation_step(Run& r);
+  void spin_layers();
+  void end_consolidation(Run& r);
+  void shear_step(Run& r);
+  void report_progress(Run& r) const;
   void start_consolidation(std::ostream& log);
   void start_shear(std::ostream& log);
-  std::vector<double> csv_row() const;
-  std::uint64_t compute_parameter_hash() const;
-  // After a parameter-hash mismatch of the checkpoint at path: the add-on entries that
-  // differ between it and this run (empty when they agree or the file does not say).
-  std::string add_on_differences(const std::string& path) const;
   void set_cap_tilt();
   void check_frame() const;
   void start_frame();
   void restore_frame();
   void step_upper_box(Simulation& sim);
-  void write_profile(const std::string& folder, std::size_t k) const;
+
+  // Checkpoints (lab/direct_shear_checkpoint.cc).
+  std::uint64_t compute_parameter_hash() const;
+  // After a parameter-hash mismatch of the checkpoint at path: the add-on entries that
+  // differ between it and this run (empty when they agree or the file does not say).
+  std::string add_on_differences(const std::string& path) const;
 
   DirectShearConfig cfg_;
   DirectShearState state_;
@@ -250,7 +287,7 @@ class DirectShear {
   std::unique_ptr<RigidBody> upper_;  // upper box: driven by a step hook, outside the simulation
   int m_particle_ = 0, m_box_ = 0, m_plate_ = 0;
   std::size_t n_mobile_ = 0;
-  double d50_ = 0.0, d_max_ = 0.0;
+  double d50_ = 0.0, d_max_ = 0.0, d_min_ = 0.0;
   std::vector<Vec3> profile_reference_;
   std::uint64_t parameter_hash_ = 0;
   std::uint64_t n_setup_particles_ = 0;

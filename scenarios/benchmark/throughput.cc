@@ -31,6 +31,7 @@
 #include <cstring>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -41,6 +42,8 @@
 #include "dem/mpi_domain.h"
 #include "dem/simulation.h"
 #include "dem/time_step.h"
+#include "io/number_format.h"
+#include "scenarios/common/run_main.h"
 
 namespace {
 
@@ -210,107 +213,78 @@ void run_case(const BenchCase& c, long sort, double max_overlap,
   }
 }
 
-const char* kUsage =
-    "usage: dem_benchmark --data FILE [--top Z] [--steps N>0] [--warmup N>=0] [--sort N>=0] "
-    "[--max-overlap F] [--mesh-plates H]\n"
-    "       dem_benchmark --bench DIR [--case sparse|confined|both] [--steps N>0] [--warmup N>=0] "
-    "[--sort N>=0] [--max-overlap F] [--mesh-plates H]\n";
+constexpr const char* kUsage =
+    "dem_benchmark (--data FILE [--top Z] | --bench DIR [--case sparse|confined|both]) [--steps N>0] "
+    "[--warmup N>=0] [--sort N>=0] [--max-overlap F] [--mesh-plates H]";
+
+// A number option's text as a number in [lo, hi]; InputError naming the option otherwise.
+double option_value(const scenarios::CommandLine& cl, const std::string& option, double fallback, double lo,
+                    double hi, const std::string& allowed) {
+  if (!cl.given(option)) return fallback;
+  const std::string v = cl.text(option);
+  char* end = nullptr;
+  const double x = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !(x >= lo && x <= hi))
+    throw dem::InputError(option + " = '" + v + "': allowed: " + allowed);
+  return x;
+}
+
+// A whole number of steps >= lo (fallback when not given).
+long step_count(const scenarios::CommandLine& cl, const std::string& option, long fallback, long lo) {
+  const double v = cl.number(option, static_cast<double>(fallback));
+  if (!(v >= static_cast<double>(lo)) || v != std::floor(v))
+    throw dem::InputError(option + " = " + dem::format_number(v, 12) + ": allowed: a whole number >= " +
+                          std::to_string(lo));
+  return static_cast<long>(v);
+}
+
+// The cases the command line asks for.
+std::vector<BenchCase> cases_of(const scenarios::CommandLine& cl) {
+  const std::string data = cl.text("--data"), bench_dir = cl.text("--bench"), which = cl.text("--case", "both");
+  if (data.empty() == bench_dir.empty()) throw dem::InputError("give one of --data FILE and --bench DIR");
+  if (!bench_dir.empty() && which != "sparse" && which != "confined" && which != "both")
+    throw dem::InputError("--case = '" + which + "': allowed: sparse, confined, both");
+  if (!bench_dir.empty() && cl.given("--top")) throw dem::InputError("--top goes with --data, not --bench");
+  const double top = option_value(cl, "--top", 0.0, std::numeric_limits<double>::min(),
+                                  std::numeric_limits<double>::max(), "the height of the top plane in m, > 0");
+  std::vector<BenchCase> cases;
+  if (!data.empty()) {
+    cases.push_back({cl.given("--top") ? "confined" : "sparse", data, cl.given("--top"), top, kSparseSteps, kWarmupSteps});
+  } else {
+    if (which != "confined")
+      cases.push_back({"sparse", bench_dir + "/packing29k.data.gz", false, 0.0, kSparseSteps, kWarmupSteps});
+    if (which != "sparse")
+      cases.push_back({"confined", bench_dir + "/confined29k.data.gz", true, kConfinedTop, kConfinedSteps, kWarmupSteps});
+  }
+  const double mesh_cell = option_value(cl, "--mesh-plates", 0.0, 1e-4, 0.1, "a cell size in m in [1e-4, 0.1]");
+  for (BenchCase& c : cases) {
+    c.steps = step_count(cl, "--steps", c.steps, 1);
+    c.warmup = step_count(cl, "--warmup", c.warmup, 0);
+    c.mesh_cell = mesh_cell;
+  }
+  return cases;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   dem::MpiSession mpi(argc, argv);
-  std::string data, bench_dir, which = "both";
-  long steps = -1, warmup = -1, sort = 1000;
-  bool has_top = false;
-  double top = 0.0;
-  double max_overlap = dem::kDefaultMaxOverlapFraction;
-  double mesh_cell = 0.0;
-  for (int a = 1; a < argc; ++a) {
-    const std::string arg = argv[a];
-    auto next = [&]() -> const char* {
-      if (a + 1 >= argc) {
-        std::cerr << "dem_benchmark: " << arg << " needs a value\n";
-        std::exit(2);
-      }
-      return argv[++a];
-    };
-    if (arg == "--data") data = next();
-    else if (arg == "--bench") bench_dir = next();
-    else if (arg == "--case") which = next();
-    else if (arg == "--steps") steps = std::atol(next());
-    else if (arg == "--warmup") warmup = std::atol(next());
-    else if (arg == "--sort") sort = std::atol(next());
-    else if (arg == "--top") {
-      const std::string v = next();
-      char* end = nullptr;
-      top = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(top > 0.0)) {
-        std::cerr << "dem_benchmark: error: --top = '" << v
-                  << "': allowed: the height of the top plane in m, > 0" << std::endl;
-        return 2;
-      }
-      has_top = true;
-    }
-    else if (arg == "--mesh-plates") {
-      const std::string v = next();
-      char* end = nullptr;
-      mesh_cell = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(mesh_cell >= 1e-4 && mesh_cell <= 0.1)) {
-        std::cerr << "dem_benchmark: error: --mesh-plates = '" << v
-                  << "': allowed: a cell size in m in [1e-4, 0.1]" << std::endl;
-        return 2;
-      }
-    }
-    else if (arg == "--max-overlap") {
-      const std::string v = next();
-      char* end = nullptr;
-      max_overlap = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end != '\0' || !(max_overlap >= 0.0 && max_overlap <= 1.0)) {
-        std::cerr << "dem_benchmark: error: --max-overlap = '" << v
-                  << "': allowed: a fraction of the smaller radius in [0, 1]" << std::endl;
-        return 2;
-      }
-    }
-    else {
-      std::cerr << kUsage;
-      return 2;
-    }
-  }
-  const bool one = !data.empty(), shared = !bench_dir.empty();
-  if (one == shared || steps == 0 || steps < -1 || warmup < -1 || sort < 0 ||
-      (shared && which != "sparse" && which != "confined" && which != "both") ||
-      (shared && has_top)) {
-    std::cerr << kUsage;
-    return 2;
-  }
-  std::vector<BenchCase> cases;
-  if (one) {
-    cases.push_back({has_top ? "confined" : "sparse", data, has_top, top, kSparseSteps, kWarmupSteps});
-  } else {
-    if (which != "confined")
-      cases.push_back({"sparse", bench_dir + "/packing29k.data.gz", false, 0.0, kSparseSteps, kWarmupSteps});
-    if (which != "sparse")
-      cases.push_back({"confined", bench_dir + "/confined29k.data.gz", true, kConfinedTop,
-                       kConfinedSteps, kWarmupSteps});
-  }
-  for (BenchCase& c : cases) {
-    if (steps > 0) c.steps = steps;
-    if (warmup >= 0) c.warmup = warmup;
-    c.mesh_cell = mesh_cell;
-  }
-  try {
+  scenarios::CommandLineOptions options;
+  options.numbers = {"--steps", "--warmup", "--sort"};
+  options.texts = {"--data", "--bench", "--case", "--top", "--max-overlap", "--mesh-plates"};
+  options.takes_file = false;
+  const scenarios::CommandLine cl = scenarios::parse_options(argc, argv, "dem_benchmark", kUsage, options);
+  if (cl.exit_now) return *cl.exit_now;
+  return scenarios::run_main("dem_benchmark", [&]() -> int {
+    const std::vector<BenchCase> cases = cases_of(cl);
+    const long sort = step_count(cl, "--sort", 1000, 0);
+    const double max_overlap = option_value(cl, "--max-overlap", dem::kDefaultMaxOverlapFraction, 0.0, 1.0,
+                                            "a fraction of the smaller radius in [0, 1]");
     const std::shared_ptr<dem::Domain> domain = dem::make_domain();
     for (std::size_t k = 0; k < cases.size(); ++k) {
       if (k > 0 && domain->rank() == 0) std::cout << "\n";
       run_case(cases[k], sort, max_overlap, domain);
     }
-  } catch (const dem::InputError& e) {
-    std::cerr << "dem_benchmark: error: " << e.what() << std::endl;
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "dem_benchmark: error: " << e.what() << std::endl;
-    return 1;
-  }
-  return 0;
+    return dem::kExitSuccess;
+  });
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <exception>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -40,62 +41,91 @@ int run_main(const char* program, Body&& body) {
 }
 
 // The command line shared by the scenarios: an optional .prm file, the flags a scenario
-// allows and the options it allows that take a number (`--option VALUE`). --help prints
-// `usage`, --print-parameters the parameter reference; both set exit_now to success. An
-// unknown option, an option without its number or a second file sets exit_now to
-// kExitBadInput after a one-line error.
+// allows, the options it allows that take a number (`--option VALUE`) and those that take a
+// text (`--option TEXT`). --help prints `usage`, --print-parameters (where offered) the
+// parameter reference; both set exit_now to success. An unknown option, an option without
+// its value, a number option whose value is no number, or a second file (or any file where
+// none is taken) sets exit_now to kExitBadInput after a one-line error.
 struct CommandLine {
   std::string prm_file;
   std::set<std::string> flags;
   std::map<std::string, double> numbers;
+  std::map<std::string, std::string> texts;
   std::optional<int> exit_now;
   bool has(const std::string& flag) const { return flags.count(flag) > 0; }
+  bool given(const std::string& option) const { return numbers.count(option) > 0 || texts.count(option) > 0; }
   double number(const std::string& option, double fallback) const {
     const auto it = numbers.find(option);
     return it == numbers.end() ? fallback : it->second;
   }
+  std::string text(const std::string& option, const std::string& fallback = "") const {
+    const auto it = texts.find(option);
+    return it == texts.end() ? fallback : it->second;
+  }
 };
 
-inline CommandLine parse_command_line(int argc, char** argv, const char* program, const std::string& usage,
-                                      const std::vector<std::string>& allowed_flags,
-                                      const dealii::ParameterHandler& prm,
-                                      const std::vector<std::string>& number_options = {}) {
+// What a scenario's command line may hold.
+struct CommandLineOptions {
+  std::vector<std::string> flags, numbers, texts;
+  bool takes_file = true;                                 // an optional parameter file
+  std::function<void(std::ostream&)> print_parameters;   // --print-parameters (empty: not offered)
+};
+
+inline CommandLine parse_options(int argc, char** argv, const char* program, const std::string& usage,
+                                 const CommandLineOptions& options) {
   CommandLine cl;
   auto listed = [](const std::vector<std::string>& list, const std::string& arg) {
     return std::find(list.begin(), list.end(), arg) != list.end();
   };
+  auto refuse = [&](const std::string& what) {
+    std::cerr << program << ": error: " << what << " (usage: " << usage << ")\n";
+    cl.exit_now = dem::kExitBadInput;
+  };
   for (int a = 1; a < argc && !cl.exit_now; ++a) {
     const std::string arg = argv[a];
-    if (arg == "--print-parameters") {
-      dem::print_parameter_reference(prm, std::cout);
+    const bool number = listed(options.numbers, arg), text = listed(options.texts, arg);
+    if (arg == "--print-parameters" && options.print_parameters) {
+      options.print_parameters(std::cout);
       cl.exit_now = dem::kExitSuccess;
     } else if (arg == "--help" || arg == "-h") {
       std::cout << "usage: " << usage << "\n";
       cl.exit_now = dem::kExitSuccess;
-    } else if (listed(allowed_flags, arg)) {
+    } else if (listed(options.flags, arg)) {
       cl.flags.insert(arg);
-    } else if (listed(number_options, arg)) {
-      const char* text = a + 1 < argc ? argv[++a] : "";
+    } else if ((number || text) && a + 1 >= argc) {
+      refuse(arg + " needs a value");
+    } else if (number) {
+      const char* value = argv[++a];
       char* end = nullptr;
-      const double v = std::strtod(text, &end);
-      if (!*text || *end || !std::isfinite(v)) {
-        std::cerr << program << ": error: " << arg << " takes a number, not '" << text << "' (usage: " << usage
-                  << ")\n";
-        cl.exit_now = dem::kExitBadInput;
-      }
+      const double v = std::strtod(value, &end);
+      if (!*value || *end || !std::isfinite(v)) refuse(arg + " takes a number, not '" + value + "'");
       cl.numbers[arg] = v;
+    } else if (text) {
+      cl.texts[arg] = argv[++a];
     } else if (!arg.empty() && arg[0] == '-') {
-      std::cerr << program << ": error: unknown option '" << arg << "' (usage: " << usage << ")\n";
-      cl.exit_now = dem::kExitBadInput;
+      refuse("unknown option '" + arg + "'");
+    } else if (!options.takes_file) {
+      refuse("unexpected argument '" + arg + "'");
     } else if (!cl.prm_file.empty()) {
-      std::cerr << program << ": error: a second parameter file '" << arg << "' after '" << cl.prm_file
-                << "' (usage: " << usage << ")\n";
-      cl.exit_now = dem::kExitBadInput;
+      refuse("a second parameter file '" + arg + "' after '" + cl.prm_file + "'");
     } else {
       cl.prm_file = arg;
     }
   }
   return cl;
+}
+
+// The command line of a scenario with a parameter file prm (--print-parameters prints its
+// reference).
+inline CommandLine parse_command_line(int argc, char** argv, const char* program, const std::string& usage,
+                                      const std::vector<std::string>& allowed_flags,
+                                      const dealii::ParameterHandler& prm,
+                                      const std::vector<std::string>& number_options = {}) {
+  CommandLineOptions o;
+  o.flags = allowed_flags;
+  o.numbers = number_options;
+  o.print_parameters = [&prm](std::ostream& out) { dem::print_parameter_reference(prm, out); };
+  return parse_options(argc, argv, program, usage, o);
 }
 
 }  // namespace scenarios
