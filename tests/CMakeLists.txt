@@ -663,3 +663,8 @@ foreach(series particles scene)
            COMMAND check_vtk_series ${GB_TEST_WORK}/settle_dense_np2_out/${series}.pvd 5)
   set_tests_properties(settle.mpi.np2_vtk_loads.${series} PROPERTIES LABELS mpi FIXTURES_REQUIRED settle_dense_np2)
 endforeach()
+
+# The direct shear procedure has no function over 80 lines and each scenario main is under 80
+# (docs/architecture.md).
+add_test(NAME architecture.function_length
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_function_length.py ${PROJECT_SOURCE_DIR})
