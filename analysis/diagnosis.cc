@@ -156,7 +156,9 @@ std::vector<double> tilt_feature_values(const ShearCurve& c, const std::vector<d
 
 std::vector<double> resampled_curve(const ShearCurve& c, double span, std::size_t points, double smoothing) {
   const auto& x = c.displacement_mm;
-  if (x.size() < 2 || x.back() < span - 1e-9)
+  // A curve written to a file with fewer digits than the ensemble's own records (the blind
+  // harness writes 9) may end short of the span by its rounding: 1 part in 10^6 is allowed.
+  if (x.size() < 2 || x.back() < span * (1.0 - 1e-6))
     throw InputError("a curve ending at " + fmt(x.empty() ? 0.0 : x.back()) + " mm is shorter than the " + fmt(span) +
                      " mm of the principal-component grid (the baseline ensemble's common span)");
   if (c.vertical_mm.size() != x.size())

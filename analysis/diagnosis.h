@@ -77,7 +77,8 @@ constexpr std::size_t kDefaultPrincipalComponents = 3;
 constexpr std::size_t kCurveGridPoints = 40;
 // The smoothed stress and vertical displacement of a curve at x_g = span g / points,
 // g = 1 .. points (stress values first, then vertical). Throws InputError when the curve ends
-// before span or has no vertical column.
+// before span (by more than 1 part in 10^6, the rounding of a written file) or has no vertical
+// column.
 std::vector<double> resampled_curve(const ShearCurve& curve, double span_mm, std::size_t points, double smoothing_mm);
 
 // Features of one curve, in the order of curve_feature_names(). Vertical features are NaN when

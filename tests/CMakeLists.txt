@@ -581,11 +581,28 @@ if(TARGET diagnose)
        "subsection Output\n  set folder = diagnose_blind_small\n  set overwrite = true\nend\n")
   # The grid method's answers follow the realisation: since the engine changes of 2026-12-15 it
   # attributes the no-effect case (docs/diagnosis.md, "Small blind set"). The test requires
-  # every case to run and top-1 at the first measured level (1 of 10).
+  # every case to run and top-1 at the first measured level (1 of 10); the requirement that no
+  # no-effect case is attributed is on the ensemble method's set, diagnose.blind_ensemble_small.
   add_test(NAME diagnose.blind_small
            COMMAND ${DG} ${GB_TEST_WORK}/diagnose_blind_small.prm --blind --require-top1 0.1
            WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(diagnose.blind_small PROPERTIES LABELS "scenario;slow" TIMEOUT 1200 RUN_SERIAL TRUE)
+  # The ensemble method's blind set (docs/diagnosis.md, "Ensemble blind set of the test
+  # suite"): 2 no-effect and 3 single-effect cases of a fixed list on the reduced-size model.
+  # It fails if a no-effect case is attributed to an effect (--require-false-rate 0), if fewer
+  # than 60 % of the detectable cases are named (--require-top1 0.6: 2 of 3), if no case is
+  # detectable, or if a case is not diagnosed. Runs one simulation at a time; its cache is
+  # shared with the other diagnose tests (the baseline specimens of seed 1).
+  file(WRITE ${GB_TEST_WORK}/diagnose_blind_ensemble_small.prm
+       "include ${DGS}/blind_ensemble_small.prm\n"
+       "subsection Diagnosis\n  set baseline = ${DGS}/blind_tiny.prm\n  set effect library = ${DGS}/effects.lib\n"
+       "  set cache folder = ${GB_TEST_WORK}/diagnose_cache\nend\n"
+       "subsection Blind\n  set case list = ${DGS}/blind_ensemble_small_cases.csv\nend\n"
+       "subsection Output\n  set folder = diagnose_blind_ensemble_small\n  set overwrite = true\nend\n")
+  add_test(NAME diagnose.blind_ensemble_small
+           COMMAND ${DG} ${GB_TEST_WORK}/diagnose_blind_ensemble_small.prm --blind --require-top1 0.6 --require-false-rate 0
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(diagnose.blind_ensemble_small PROPERTIES LABELS "scenario;slow" TIMEOUT 1200 RUN_SERIAL TRUE)
   # One preparation path (issue 13, item 2): magnitude 0 of each preparation-stage effect
   # (void_ratio_offset, ring_gap) is the baseline's run, shear.csv byte for byte.
   file(WRITE ${GB_TEST_WORK}/diagnose_check_preparation.prm

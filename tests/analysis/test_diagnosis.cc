@@ -526,4 +526,23 @@ TEST(DiagnosisRunner, PreparationStageRunsGoThroughTheBaselinePreparationJob) {
   EXPECT_EQ(sp, sb);
 }
 
+// The principal-component grid takes a lab curve whose last displacement is the ensemble's span
+// rounded to the 9 digits a written file holds (2.00001551 against 2.000015515), and refuses
+// one that ends short of it.
+TEST(DiagnosisFeatures, ResampledCurveAcceptsTheSpanRoundedToNineDigits) {
+  ShearCurve c;
+  for (int i = 0; i <= 80; ++i) {
+    c.displacement_mm.push_back(2.000015515 * i / 80.0);
+    c.shear_stress_kPa.push_back(10.0 * i / 80.0);
+    c.vertical_mm.push_back(0.0);
+  }
+  c.displacement_mm.back() = 2.00001551;
+  const auto r = resampled_curve(c, 2.000015515, 40, 0.0);
+  ASSERT_EQ(r.size(), 80u);
+  EXPECT_NEAR(r[39], 10.0, 1e-6);
+  EXPECT_NEAR(r[19], 5.0, 1e-6);
+  c.displacement_mm.back() = 1.99;
+  EXPECT_THROW(resampled_curve(c, 2.000015515, 40, 0.0), InputError);
+}
+
 }  // namespace
