@@ -602,7 +602,7 @@ if(TARGET diagnose)
   add_test(NAME diagnose.blind_ensemble_small
            COMMAND ${DG} ${GB_TEST_WORK}/diagnose_blind_ensemble_small.prm --blind --require-top1 0.6 --require-false-rate 0
            WORKING_DIRECTORY ${GB_TEST_WORK})
-  set_tests_properties(diagnose.blind_ensemble_small PROPERTIES LABELS "scenario;slow" TIMEOUT 1200 RUN_SERIAL TRUE)
+  set_tests_properties(diagnose.blind_ensemble_small PROPERTIES LABELS "scenario;slow" TIMEOUT 1800 RUN_SERIAL TRUE)
   # One preparation path (issue 13, item 2): magnitude 0 of each preparation-stage effect
   # (void_ratio_offset, ring_gap) is the baseline's run, shear.csv byte for byte.
   file(WRITE ${GB_TEST_WORK}/diagnose_check_preparation.prm

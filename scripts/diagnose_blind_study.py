@@ -1,0 +1,266 @@
+#!/usr/bin/env python3
+"""Resumable, chunked blind study of the ensemble diagnosis (issue 13, "Must show").
+
+    diagnose_blind_study.py draw  STUDY.prm --folder F --seed N [--effect-cases 60 --none-cases 60 ...]
+    diagnose_blind_study.py run   STUDY.prm --folder F [--chunk 10] [--max-chunks K]
+    diagnose_blind_study.py score STUDY.prm --folder F
+
+draw writes F/cases.csv, the fixed case list, once (it refuses to overwrite one): effect cases
+cycle through the effects of STUDY.prm's Diagnosis/effects (each magnitude uniform on the
+effect's prior scale, from Python's random.Random(seed)), interleaved with no-effect cases;
+every case gets replicate seeds of its own. Draw after the method is frozen and record the
+seed; the header of cases.csv states it, the study file and the git commit.
+
+run splits the list into chunks of --chunk cases and runs `diagnose CHUNK.prm --blind` for each
+chunk that has no F/chunk_NNN/blind_cases.csv yet, at most --max-chunks of them, then stops. A
+chunk's .prm includes STUDY.prm and sets its case list, output folder and the shared cache
+(--cache, else STUDY.prm's, else F/cache), so the ensemble is built once and every later chunk, in
+this run or a later one, only runs its cases. An interrupted chunk is rerun from the cache.
+
+score reads every finished chunk's blind_cases.csv and prints the study's scores so far (the
+counts of docs/diagnosis.md, "Blind harness").
+"""
+import argparse
+import csv
+import math
+import os
+import random
+import re
+import subprocess
+import sys
+
+
+def prm_entries(path):
+    """Entries 'Subsection/entry' -> value of a deal.II .prm file (includes followed)."""
+    out, stack = {}, []
+    base = os.path.dirname(os.path.abspath(path))
+    with open(path) as f:
+        for raw in f:
+            line = raw.split('#', 1)[0].strip()
+            if not line:
+                continue
+            if line.startswith('include '):
+                inc = line.split(None, 1)[1].strip()
+                out.update(prm_entries(inc if os.path.isabs(inc) else os.path.join(base, inc)))
+            elif line.startswith('subsection '):
+                stack.append(line.split(None, 1)[1].strip())
+            elif line == 'end':
+                stack.pop()
+            elif line.startswith('set '):
+                k, v = line[4:].split('=', 1)
+                out['/'.join(stack + [k.strip()])] = v.strip()
+    return out, base
+
+
+def read_library(path):
+    """Effect blocks of an effect library: name -> dict(prior_low, prior_high, scale)."""
+    effects, cur = {}, None
+    with open(path) as f:
+        for raw in f:
+            line = raw.split('#', 1)[0].strip()
+            if line.startswith('effect '):
+                cur = {'name': line.split()[1], 'scale': 'linear'}
+            elif line == 'end' and cur:
+                effects[cur['name']] = cur
+                cur = None
+            elif cur is not None and '=' in line and not line.startswith('set '):
+                k, v = (x.strip() for x in line.split('=', 1))
+                if k == 'prior':
+                    cur['prior_low'], cur['prior_high'] = (float(x) for x in v.split(','))
+                elif k == 'scale':
+                    cur['scale'] = v
+    return effects
+
+
+def from_unit(e, u):
+    lo, hi = e['prior_low'], e['prior_high']
+    return lo * (hi / lo) ** u if e['scale'] == 'log' else lo + u * (hi - lo)
+
+
+def to_unit(e, m):
+    lo, hi = e['prior_low'], e['prior_high']
+    return math.log(m / lo) / math.log(hi / lo) if e['scale'] == 'log' else (m - lo) / (hi - lo)
+
+
+def study_setup(study):
+    entries, base = prm_entries(study)
+    lib_path = entries.get('Diagnosis/effect library', 'effects.lib')
+    lib = read_library(lib_path if os.path.isabs(lib_path) else os.path.join(base, lib_path))
+    names = [x.strip() for x in entries.get('Diagnosis/effects', '').split(',') if x.strip()] or list(lib)
+    stresses = [x.strip() for x in (entries.get('Blind/normal stresses') or entries.get('Blind/normal stress', '50')).split(',')]
+    return entries, base, lib, names, stresses
+
+
+def cmd_draw(a):
+    out = os.path.join(a.folder, 'cases.csv')
+    if os.path.exists(out):
+        sys.exit(f'{out}: a case list exists; a study is drawn once (delete it only to start another study)')
+    entries, _, lib, names, stresses = study_setup(a.study)
+    rng = random.Random(a.seed)
+    try:
+        commit = subprocess.run(['git', 'rev-parse', 'HEAD'], capture_output=True, text=True, check=True,
+                                cwd=os.path.dirname(os.path.abspath(a.study))).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        commit = 'unknown'
+    noise = f"{entries.get('Noise/stress', '0.5')}, {entries.get('Noise/vertical', '0.005')}"
+    cases = []
+    n_eff, n_none = a.effect_cases, a.none_cases
+    total = n_eff + n_none
+    # Interleave no-effect cases evenly among the effect cases (a chunk then holds both kinds).
+    kinds = sorted(['e'] * n_eff + ['n'] * n_none,
+                   key=lambda k, c={'e': 0, 'n': 0}: (c.__setitem__(k, c[k] + 1) or c[k]) / (n_eff if k == 'e' else n_none))
+    k_eff = 0
+    for i, kind in enumerate(kinds):
+        seeds = ' '.join(str(a.first_replicate_seed + a.replicates * i + r) for r in range(a.replicates))
+        if kind == 'n':
+            cases.append(f"none, -, {seeds}, {' '.join(stresses)}, {noise}")
+            continue
+        e = lib[names[k_eff % len(names)]]
+        k_eff += 1
+        m = from_unit(e, rng.random())
+        cases.append(f"{e['name']}, {m:.6g}, {seeds}, {' '.join(stresses)}, {noise}")
+    os.makedirs(a.folder, exist_ok=True)
+    with open(out, 'w') as f:
+        f.write(f"# Blind study case list: {n_eff} effect cases and {n_none} no-effect cases of {total},\n"
+                f"# drawn by scripts/diagnose_blind_study.py with seed {a.seed} (Python random.Random) after the\n"
+                f"# method was frozen at commit {commit}; study file {os.path.abspath(a.study)}.\n"
+                f"# effect, magnitude, replicate seeds, stresses (kPa), noise kPa, noise mm\n")
+        f.write('\n'.join(cases) + '\n')
+    print(f'{out}: {total} cases ({n_eff} effect, {n_none} no-effect), seed {a.seed}')
+
+
+def case_lines(folder):
+    with open(os.path.join(folder, 'cases.csv')) as f:
+        return [l for l in f if l.split('#', 1)[0].strip()]
+
+
+def chunk_size(a):
+    """The chunk size of the study: fixed by its first run (F/chunk_size), so chunks never shift."""
+    f = os.path.join(a.folder, 'chunk_size')
+    if os.path.exists(f):
+        n = int(open(f).read())
+        if a.chunk is not None and a.chunk != n:
+            sys.exit(f'{f}: the study runs in chunks of {n} cases; --chunk {a.chunk} would shift them')
+        return n
+    n = a.chunk or 10
+    open(f, 'w').write(f'{n}\n')
+    return n
+
+
+def cmd_run(a):
+    entries, _, _, _, _ = study_setup(a.study)
+    lines = case_lines(a.folder)
+    a.chunk = chunk_size(a)
+    chunks = [lines[i:i + a.chunk] for i in range(0, len(lines), a.chunk)]
+    exe = os.path.abspath(a.diagnose)
+    cache = os.path.abspath(a.cache) if a.cache else (entries.get('Diagnosis/cache folder') or os.path.abspath(os.path.join(a.folder, 'cache')))
+    ran = 0
+    for k, chunk in enumerate(chunks, 1):
+        d = os.path.abspath(os.path.join(a.folder, f'chunk_{k:03d}'))
+        if os.path.exists(os.path.join(d, 'blind_cases.csv')):
+            print(f'chunk {k}/{len(chunks)}: done ({d}/blind_cases.csv); skipped')
+            continue
+        if a.max_chunks is not None and ran >= a.max_chunks:
+            print(f'chunk {k}/{len(chunks)}: not run (--max-chunks {a.max_chunks}); run again to continue')
+            break
+        work = os.path.abspath(os.path.join(a.folder, f'work_{k:03d}'))
+        os.makedirs(work, exist_ok=True)
+        with open(os.path.join(work, 'cases.csv'), 'w') as f:
+            f.write(f'# chunk {k} of {len(chunks)}: cases {a.chunk * (k - 1) + 1}-{a.chunk * (k - 1) + len(chunk)} of the study\n')
+            f.writelines(chunk)
+        base_dir = os.path.dirname(os.path.abspath(a.study))
+        def absolute(key, default):
+            v = entries.get(key, default)
+            return v if os.path.isabs(v) else os.path.join(base_dir, v)
+        prm = os.path.join(work, 'chunk.prm')
+        with open(prm, 'w') as f:
+            f.write(f"include {os.path.abspath(a.study)}\n"
+                    f"subsection Diagnosis\n  set baseline = {absolute('Diagnosis/baseline', '')}\n"
+                    f"  set effect library = {absolute('Diagnosis/effect library', 'effects.lib')}\n"
+                    f"  set cache folder = {cache}\nend\n"
+                    f"subsection Blind\n  set case list = {os.path.join(work, 'cases.csv')}\nend\n"
+                    f"subsection Output\n  set folder = {os.path.join(work, 'out')}\n  set overwrite = true\nend\n")
+        print(f'chunk {k}/{len(chunks)}: {len(chunk)} cases; diagnose {prm} --blind', flush=True)
+        r = subprocess.run([exe, prm, '--blind'], cwd=work)
+        res = os.path.join(work, 'out', 'blind_cases.csv')
+        if r.returncode not in (0, 1) or not os.path.exists(res):
+            sys.exit(f'chunk {k}: diagnose exited {r.returncode}; rerun to continue from the cache')
+        os.makedirs(d, exist_ok=True)
+        for name in ('blind_cases.csv', 'blind.md', 'hidden.csv'):
+            src = os.path.join(work, 'out', name)
+            if os.path.exists(src):
+                with open(src) as i, open(os.path.join(d, name + '.tmp'), 'w') as o:
+                    o.write(i.read())
+        # blind_cases.csv last: its presence marks the chunk done.
+        for name in ('blind.md', 'hidden.csv', 'blind_cases.csv'):
+            if os.path.exists(os.path.join(d, name + '.tmp')):
+                os.replace(os.path.join(d, name + '.tmp'), os.path.join(d, name))
+        ran += 1
+        print(f'chunk {k}/{len(chunks)}: recorded in {d}')
+
+
+def cmd_score(a):
+    _, _, lib, _, _ = study_setup(a.study)
+    lines = case_lines(a.folder)
+    a.chunk = chunk_size(a)
+    n_chunks = (len(lines) + a.chunk - 1) // a.chunk
+    c = dict(det=0, det_right=0, undet=0, undet_right=0, pairs=0, pairs_right=0, none=0, false=0, intervals=0, covered=0)
+    done = 0
+    for k in range(1, n_chunks + 1):
+        f = os.path.join(a.folder, f'chunk_{k:03d}', 'blind_cases.csv')
+        if not os.path.exists(f):
+            continue
+        done += 1
+        for row in csv.DictReader(open(f)):
+            hidden, right = row['hidden'], row['right'] == '1'
+            attributed = row['answer'] in ('one effect', 'set')
+            if hidden == 'none':
+                c['none'] += 1
+                c['false'] += not right
+            elif '+' in hidden:
+                c['pairs'] += 1
+                c['pairs_right'] += right
+            else:
+                det = row['detectable'] == '1'
+                c['det' if det else 'undet'] += 1
+                c['det_right' if det else 'undet_right'] += right
+                if attributed and hidden in row['named'].split():
+                    u = to_unit(lib[hidden], float(row['magnitude']))
+                    c['intervals'] += 1
+                    c['covered'] += float(row['interval_low']) <= u <= float(row['interval_high'])
+    pct = lambda x, y: f'{x} / {y}' + (f' = {100.0 * x / y:.1f} %' if y else '')
+    print(f'chunks recorded: {done} of {n_chunks}')
+    print(f"detectable single-effect cases named: {pct(c['det_right'], c['det'])} (target >= 90 %)")
+    print(f"below detectability, answered right: {pct(c['undet_right'], c['undet'])}")
+    print(f"pairs with both members in the top 2: {pct(c['pairs_right'], c['pairs'])} (target >= 70 %)")
+    print(f"false attributions on no-effect cases: {pct(c['false'], c['none'])} (target <= 5 %)")
+    print(f"true magnitude inside the 90 % interval: {pct(c['covered'], c['intervals'])} (target >= 80 %)")
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument('command', choices=['draw', 'run', 'score'])
+    p.add_argument('study', help='the frozen study .prm (method = ensemble)')
+    p.add_argument('--folder', required=True, help='study folder (e.g. data/diagnosis_study)')
+    p.add_argument('--seed', type=int, help='draw: the seed of the draws (state it in the docs)')
+    p.add_argument('--effect-cases', type=int, default=60)
+    p.add_argument('--none-cases', type=int, default=60)
+    p.add_argument('--replicates', type=int, default=3)
+    p.add_argument('--first-replicate-seed', type=int, default=100001)
+    p.add_argument('--chunk', type=int, default=None, help='cases per chunk (default 10; fixed by the first run)')
+    p.add_argument('--max-chunks', type=int, default=None, help='run: stop after this many new chunks')
+    p.add_argument('--cache', help='run: the simulation cache (default: the study file\'s, else FOLDER/cache)')
+    p.add_argument('--diagnose', default=os.path.join('build', 'scenarios', 'diagnose', 'diagnose'))
+    a = p.parse_args()
+    if a.command == 'draw':
+        if a.seed is None:
+            p.error('draw needs --seed')
+        cmd_draw(a)
+    elif a.command == 'run':
+        cmd_run(a)
+    else:
+        cmd_score(a)
+
+
+if __name__ == '__main__':
+    main()
