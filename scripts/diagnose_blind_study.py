@@ -213,7 +213,7 @@ def cmd_score(a):
         done += 1
         for row in csv.DictReader(open(f)):
             hidden, right = row['hidden'], row['right'] == '1'
-            attributed = row['answer'] in ('one effect', 'set')
+            attributed = row['answer'] in ('one effect', 'a set')
             if hidden == 'none':
                 c['none'] += 1
                 c['false'] += not right
