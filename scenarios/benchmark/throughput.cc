@@ -104,31 +104,61 @@ double translational_ke(dem::Simulation& sim) {
   return e;
 }
 
-void run_case(const BenchCase& c, long sort, double max_overlap,
-              const std::shared_ptr<dem::Domain>& domain) {
+// The case's specimen in its walls: the plane z = 0 (or a flat mesh), the cylinder and, for
+// the confined case, the top plane. n: the spheres of the file (all ranks').
+std::unique_ptr<dem::Simulation> make_case(const BenchCase& c, long sort, double max_overlap,
+                                           const std::shared_ptr<dem::Domain>& domain, std::size_t& n) {
   dem::MaterialTable materials;
   dem::Material steel{"steel", 5.46e10, 0.3, 7780, 0.6, 0.0963, 0.0};
   materials.add(steel);
   dem::DataFileContents contents = dem::read_lammps_data(c.data, 0, max_overlap);
-  const std::size_t n = contents.particles.n_owned();
+  n = contents.particles.n_owned();
   dem::SimulationSettings s;
   s.dt = dem::choose_time_step(kTimeStep, 0.2, dem::rayleigh_time_step(contents.particles, materials));
   s.skin = kSkin;
   s.sort_interval = static_cast<int>(sort);
-  dem::Simulation sim(std::move(contents.particles), std::move(materials), s, domain);
+  auto sim = std::make_unique<dem::Simulation>(std::move(contents.particles), std::move(materials), s, domain);
+  constexpr double kPlateHalf = 1.1 * kCylinderRadius;  // half width of a meshed plate (m)
+  if (c.mesh_cell > 0.0)
+    sim->add_wall(std::make_unique<dem::MeshWall>("zplane", 0, flat_plate(0.0, kPlateHalf, c.mesh_cell, true)));
+  else
+    sim->add_wall(std::make_unique<dem::PlaneWall>("zplane", 0, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
+  sim->add_wall(std::make_unique<dem::CylinderWall>("zcylinder", 0, 0.0, 0.0, kCylinderRadius));
+  if (c.has_top && c.mesh_cell > 0.0)
+    sim->add_wall(std::make_unique<dem::MeshWall>("ztop", 0, flat_plate(c.top, kPlateHalf, c.mesh_cell, false)));
+  else if (c.has_top)
+    sim->add_wall(std::make_unique<dem::PlaneWall>("ztop", 0, dem::Vec3{0, 0, c.top}, dem::Vec3{0, 0, -1}));
+  return sim;
+}
+
+// Under mpirun: the balance of the ranks over the timed loop (own_loop and comm: this rank's
+// loop and communication seconds).
+void report_ranks(std::ostream& out, dem::Simulation& sim, dem::Domain& domain, double own_loop, double comm,
+                  double collectives, double steps, double share) {
+  const double ghosts = domain.max(static_cast<double>(sim.particles().n_ghost()));
+  const double owned_max = domain.max(static_cast<double>(sim.particles().n_owned()));
+  const double comm_max = domain.max(comm), comm_min = -domain.max(-comm);
+  const double work_max = domain.max(own_loop - comm), work_min = -domain.max(comm - own_loop);
+  const double pairs_here = static_cast<double>(sim.neighbor_list().n_pairs());
+  const double pairs_max = domain.max(pairs_here), pairs_min = -domain.max(-pairs_here);
+  out << "boxes re-cut         " << domain.n_recuts() << " times\n"
+      << "owned per rank (max) " << owned_max << " (mean " << share << ")\n"
+      << "ghosts per rank (max) " << ghosts << "\n"
+      << "communication        " << comm_min << " - " << comm_max
+      << " s of the loop per rank (waiting included), " << collectives / steps
+      << " collectives per step\n"
+      << "computation          " << work_min << " - " << work_max << " s of the loop per rank\n"
+      << "listed pairs         " << pairs_min << " - " << pairs_max << " per rank\n";
+}
+
+void run_case(const BenchCase& c, long sort, double max_overlap,
+              const std::shared_ptr<dem::Domain>& domain) {
+  std::size_t n = 0;
+  const std::unique_ptr<dem::Simulation> made = make_case(c, sort, max_overlap, domain, n);
+  dem::Simulation& sim = *made;
   const bool root = domain->rank() == 0;
   std::ostringstream null_stream;
   std::ostream& out = root ? std::cout : null_stream;  // rank 0 reports
-  constexpr double kPlateHalf = 1.1 * kCylinderRadius;  // half width of a meshed plate (m)
-  if (c.mesh_cell > 0.0)
-    sim.add_wall(std::make_unique<dem::MeshWall>("zplane", 0, flat_plate(0.0, kPlateHalf, c.mesh_cell, true)));
-  else
-    sim.add_wall(std::make_unique<dem::PlaneWall>("zplane", 0, dem::Vec3{0, 0, 0}, dem::Vec3{0, 0, 1}));
-  sim.add_wall(std::make_unique<dem::CylinderWall>("zcylinder", 0, 0.0, 0.0, kCylinderRadius));
-  if (c.has_top && c.mesh_cell > 0.0)
-    sim.add_wall(std::make_unique<dem::MeshWall>("ztop", 0, flat_plate(c.top, kPlateHalf, c.mesh_cell, false)));
-  else if (c.has_top)
-    sim.add_wall(std::make_unique<dem::PlaneWall>("ztop", 0, dem::Vec3{0, 0, c.top}, dem::Vec3{0, 0, -1}));
 
   // Contact counts summed over the timed steps (a hook runs after each force computation).
   bool counting = false;
@@ -194,23 +224,8 @@ void run_case(const BenchCase& c, long sort, double max_overlap,
             << "ns/particle-step     " << loop / (steps * n) * 1e9 << "\n"
             << "kinetic energy       " << ke << " J (translational " << tke
             << " J, as LIGGGHTS' compute ke)\n";
-  if (domain->distributed()) {
-    const double ghosts = domain->max(static_cast<double>(sim.particles().n_ghost()));
-    const double owned_max = domain->max(static_cast<double>(sim.particles().n_owned()));
-    const double comm_max = domain->max(comm), comm_min = -domain->max(-comm);
-    const double own_loop = std::chrono::duration<double>(t2 - t1).count();
-    const double work_max = domain->max(own_loop - comm), work_min = -domain->max(comm - own_loop);
-    const double pairs_here = static_cast<double>(sim.neighbor_list().n_pairs());
-    const double pairs_max = domain->max(pairs_here), pairs_min = -domain->max(-pairs_here);
-    out << "boxes re-cut         " << domain->n_recuts() << " times\n"
-        << "owned per rank (max) " << owned_max << " (mean " << share << ")\n"
-        << "ghosts per rank (max) " << ghosts << "\n"
-        << "communication        " << comm_min << " - " << comm_max
-        << " s of the loop per rank (waiting included), " << collectives / steps
-        << " collectives per step\n"
-        << "computation          " << work_min << " - " << work_max << " s of the loop per rank\n"
-        << "listed pairs         " << pairs_min << " - " << pairs_max << " per rank\n";
-  }
+  if (domain->distributed())
+    report_ranks(out, sim, *domain, std::chrono::duration<double>(t2 - t1).count(), comm, collectives, steps, share);
 }
 
 constexpr const char* kUsage =
