@@ -88,7 +88,10 @@ void PlateCoupling::couple(dem::Simulation& sim) {
   const Vec3 t = plate_translation(sim);
   last_reaction_ = mat_vec(r, info.reaction_force);
   last_reaction_moment_ = mat_vec(r, info.reaction_moment) + cross(t, last_reaction_);
-  // Move the surface from where it is to u over the next interval.
+  // Move the surface from where it is to u over the next interval. The coupling phase
+  // follows the body update (dem::StepPhase), which has set this step's vertices; the rate
+  // moves them from the next body update on (the offsets are unchanged now and the rate is
+  // not part of the vertex velocities), so the wall is not set again here.
   const std::vector<Vec3>& u = plate_.surface_displacements();
   std::vector<Vec3> off = b.deformation(attach_);
   if (off.empty()) off.assign(n, Vec3{});
@@ -96,7 +99,6 @@ void PlateCoupling::couple(dem::Simulation& sim) {
   const double tau = interval_ * sim.dt();
   for (std::size_t v = 0; v < n; ++v) rate[v] = (flip(u[v], flipped_) - off[v]) / tau;
   b.set_deformation(attach_, std::move(off), std::move(rate));
-  b.apply_kinematics(sim);
 }
 
 double PlateCoupling::max_displacement() const {

@@ -26,8 +26,8 @@ class PlateCoupling {
   PlateCoupling(fem::ElasticPlate& plate, dem::Simulation& sim, std::size_t wall, std::size_t body,
                 std::size_t attach_index, bool flipped, int interval);
 
-  // Call once per DEM step after the force computation (a step hook). Returns true when this
-  // step was a coupling step (an FE solve).
+  // Call once per DEM step after the body update (a hook of dem::StepPhase::coupling).
+  // Returns true when this step was a coupling step (an FE solve).
   bool step(dem::Simulation& sim);
 
   // Work done by the particles on the surface deformation (J): sum over steps of

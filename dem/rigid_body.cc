@@ -8,7 +8,6 @@
 
 #include "dem/binary_io.h"
 #include "dem/errors.h"
-#include "dem/simulation.h"
 
 namespace dem {
 
@@ -39,8 +38,7 @@ RigidBody::RigidBody(std::string name, const Vec3& reference, double mass, const
   mode_.fill(DofMode::prescribed);
 }
 
-void RigidBody::attach_wall(const Simulation& sim, std::size_t k) {
-  const Wall& w = sim.wall(k);
+void RigidBody::attach_wall(std::size_t k, const Wall& w) {
   walls_.push_back(k);
   std::vector<Vec3> local;
   if (const auto* m = dynamic_cast<const MeshWall*>(&w)) {
@@ -97,11 +95,11 @@ double RigidBody::frame_force(int k) const {
   return frame_k_.at(k) * ((k == 0 ? x.x : (k == 1 ? x.y : x.z)) - actuator_[k]);
 }
 
-void RigidBody::drive(Simulation& sim, int k, double v) {
+void RigidBody::drive(int k, double v, const BodyLinks& to) {
   set_prescribed(k, v);
   if (k < 3) comp(velocity_, k) = v;
   else comp(omega_, k - 3) = v;
-  apply_kinematics(sim);
+  apply_kinematics(to);
 }
 
 void RigidBody::restore_motion(const Vec3& position, const Vec3& velocity) {
@@ -134,47 +132,19 @@ double RigidBody::servo_speed(int k, double err, double resistance) {
   return std::clamp(s.gain_factor * (err + integral_[k]) / resistance, -s.max_speed, s.max_speed);
 }
 
-void RigidBody::update(Simulation& sim, bool advance) {
-  const double dt = sim.dt();
-  if (advance) {
-    position_ += velocity_ * dt;
-    rotation_ = matmul(rotation_matrix(omega_ * dt), rotation_);
-    angle_ += omega_ * dt;
-    for (std::size_t a = 0; a < offsets_.size(); ++a)
-      for (std::size_t v = 0; v < offsets_[a].size(); ++v) offsets_[a][v] += rates_[a][v] * dt;
-  }
-  // Load from the attached walls (torques taken about this body's reference point) ...
-  force_ = moment_ = Vec3{};
-  stiffness_ = damping_ = 0.0;
-  for (std::size_t w : walls_) {
-    const Wall& wall = sim.wall(w);
-    force_ += wall.force();
-    moment_ += wall.torque() + cross(wall.torque_reference() - position_, wall.force());
-    stiffness_ += wall.contact_stiffness();
-    damping_ += wall.contact_damping();
-  }
-  // ... and from the glued particles (contact forces only: gravity is taken out).
-  if (particle_tag_ != 0) {
-    const ParticleData& p = sim.particles();
-    const Vec3 g = sim.settings().gravity;
-    // Distributed: this process's glued particles first, then summed over the processes.
-    const bool distributed = sim.domain().distributed();
-    Vec3 pf, pm;
-    Vec3& f_sum = distributed ? pf : force_;
-    Vec3& m_sum = distributed ? pm : moment_;
-    for (std::size_t i = 0; i < p.n_owned(); ++i) {
-      if (p.fixed[i] != particle_tag_) continue;
-      const Vec3 f = p.force(i) - g * p.mass[i];
-      f_sum += f;
-      m_sum += cross(p.position(i) - position_, f) + p.torque(i);
-    }
-    if (distributed) {
-      double v[6] = {pf.x, pf.y, pf.z, pm.x, pm.y, pm.z};
-      sim.domain().sum(v, 6);
-      force_ += Vec3{v[0], v[1], v[2]};
-      moment_ += Vec3{v[3], v[4], v[5]};
-    }
-  }
+void RigidBody::advance(double dt) {
+  position_ += velocity_ * dt;
+  rotation_ = matmul(rotation_matrix(omega_ * dt), rotation_);
+  angle_ += omega_ * dt;
+  for (std::size_t a = 0; a < offsets_.size(); ++a)
+    for (std::size_t v = 0; v < offsets_[a].size(); ++v) offsets_[a][v] += rates_[a][v] * dt;
+}
+
+void RigidBody::take_load(const BodyLoad& load, double dt) {
+  force_ = load.force;
+  moment_ = load.moment;
+  stiffness_ = load.stiffness;
+  damping_ = load.damping;
   // Velocities for the next step.
   for (int k = 0; k < 3; ++k) {
     double& v = comp(velocity_, k);
@@ -241,15 +211,14 @@ void RigidBody::update(Simulation& sim, bool advance) {
     }
     w += dt * m / inertia[k];
   }
-  apply_kinematics(sim);
 }
 
-void RigidBody::apply_kinematics(Simulation& sim) {
-  const double dt = sim.dt();
+void RigidBody::apply_kinematics(const BodyLinks& to) {
+  const double dt = to.dt;
   const Vec3 next = position_ + velocity_ * dt;  // where the body is at the next force computation
   const bool rotating = norm2(omega_) > 0.0;
   for (std::size_t a = 0; a < walls_.size(); ++a) {
-    Wall& w = sim.wall(walls_[a]);
+    Wall& w = *to.walls.at(walls_[a]);
     if (auto* m = dynamic_cast<MeshWall*>(&w)) {
       const auto& local = body_vertices_[a];
       const auto& off = offsets_[a];
@@ -275,7 +244,7 @@ void RigidBody::apply_kinematics(Simulation& sim) {
     w.set_torque_reference(next);
   }
   if (particle_tag_ != 0) {
-    ParticleData& p = sim.particles();
+    ParticleData& p = to.particles;
     for (std::size_t i = 0; i < p.n_owned(); ++i) {
       if (p.fixed[i] != particle_tag_) continue;
       p.set_velocity(i, velocity_ + cross(omega_, p.position(i) - position_));
@@ -284,19 +253,18 @@ void RigidBody::apply_kinematics(Simulation& sim) {
   }
 }
 
-void RigidBody::move_to(Simulation& sim, const Vec3& position) {
+void RigidBody::move_to(const BodyLinks& to, const Vec3& position) {
   const Vec3 shift = position - position_;
   if (particle_tag_ != 0) {
-    ParticleData& p = sim.particles();
+    ParticleData& p = to.particles;
     for (std::size_t i = 0; i < p.n_owned(); ++i)
       if (p.fixed[i] == particle_tag_) p.set_position(i, p.position(i) + shift);
   }
   position_ = position;
   velocity_ = omega_ = Vec3{};
-  apply_kinematics(sim);
+  apply_kinematics(to);
   for (std::size_t w : walls_)
-    if (!dynamic_cast<MeshWall*>(&sim.wall(w))) sim.wall(w).translate(shift);
-  sim.invalidate_neighbor_list();
+    if (!dynamic_cast<MeshWall*>(to.walls.at(w).get())) to.walls.at(w)->translate(shift);
 }
 
 void RigidBody::save(std::ostream& out) const {

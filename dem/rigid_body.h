@@ -7,15 +7,37 @@
 // either directly or through a spring in series (a compliant loading frame).
 #include <array>
 #include <cstdint>
-#include <string>
 #include <iosfwd>
+#include <memory>
+#include <string>
 #include <vector>
 
+#include "dem/particles.h"
 #include "dem/vec3.h"
+#include "dem/walls.h"
 
 namespace dem {
 
 class Simulation;
+
+// The load the time step hands a body at its body-update phase (Simulation::body_load): the
+// particles' force on the body and its moment about the body's reference point, from its
+// walls' loads and its glued particles' contact forces (gravity taken out), summed over the
+// processes; and the sums of its walls' contact stiffness and damping (the servo's gain).
+struct BodyLoad {
+  Vec3 force;             // (N)
+  Vec3 moment;            // (N m)
+  double stiffness = 0.0;  // (N/m)
+  double damping = 0.0;    // (N s/m)
+};
+
+// What a body moves, as the step hands it (Simulation::body_links): the simulation's walls,
+// indexed as by attach_wall, its particles (the glued ones follow the body) and the step.
+struct BodyLinks {
+  std::vector<std::unique_ptr<Wall>>& walls;
+  ParticleData& particles;
+  double dt;
+};
 
 enum class DofMode { prescribed, free, servo, spring };
 
@@ -36,11 +58,16 @@ class RigidBody {
   RigidBody(std::string name, const Vec3& reference, double mass, const Vec3& inertia);
 
   const std::string& name() const { return name_; }
-  // Attaches wall k of the simulation; mesh walls follow translation and rotation, plane and
-  // cylinder walls translation only.
-  void attach_wall(const Simulation& sim, std::size_t k);
+  // Attaches wall k of the simulation, w; mesh walls follow translation and rotation, plane
+  // and cylinder walls translation only.
+  void attach_wall(std::size_t k, const Wall& w);
+  void attach_wall(const Simulation& sim, std::size_t k);  // w = sim.wall(k)
   // Attaches the particles whose `fixed` tag equals tag (glued balls); they move with the body.
   void attach_particles(std::uint8_t tag) { particle_tag_ = tag; }
+  // The simulation's indices of the attached walls, in the order attached, and the tag of
+  // the glued particles (0: none): what the step sums the body's load from.
+  const std::vector<std::size_t>& walls() const { return walls_; }
+  std::uint8_t particle_tag() const { return particle_tag_; }
   // Deformation of attached mesh wall k (the index of attach_wall's call order): vertex
   // offsets from the rigid shape and their rates, in body coordinates. Vertex positions are
   // position + R (rigid + offset); the offsets advance by rate * dt each step. Used by the
@@ -80,7 +107,8 @@ class RigidBody {
   double frame_force(int k) const;
   // Prescribes DOF k at velocity v from the coming step on (the current velocity too, handed
   // to the walls at once): a DOF that follows another body's motion.
-  void drive(Simulation& sim, int k, double velocity);
+  void drive(int k, double velocity, const BodyLinks& to);
+  void drive(Simulation& sim, int k, double velocity);  // to = sim.body_links()
   // Sets position and velocity of the reference point without touching the walls (restoring
   // the state of a body kept outside a simulation's checkpoint).
   void restore_motion(const Vec3& position, const Vec3& velocity);
@@ -102,13 +130,21 @@ class RigidBody {
   Vec3 force() const { return force_; }
   Vec3 moment() const { return moment_; }
 
-  // Called by the simulation after each force computation: advances the body by the step
-  // just taken (if advance), collects the load, chooses the velocities of the next step and
-  // hands them to the attached walls and particles.
+  // The body update, in the order the step calls them (Simulation::update_body, after each
+  // force computation): advance moves the body by the step just taken (not at the start);
+  // take_load records the step's load and chooses the velocities of the next step;
+  // apply_kinematics hands the velocities (and, for mesh walls, the vertex positions) to the
+  // attached walls and glued particles (also at start, and after a velocity is changed).
+  void advance(double dt);
+  void take_load(const BodyLoad& load, double dt);
+  void apply_kinematics(const BodyLinks& to);
+  // The three for a body that sim does not own (sim.update_body(*this, advance)), and
+  // apply_kinematics with to = sim.body_links().
   void update(Simulation& sim, bool advance);
-  // Gives the attached walls and particles the body's current velocities (also at start).
   void apply_kinematics(Simulation& sim);
-  // Moves the body (and what it carries) instantly to a new reference position, at rest.
+  // Moves the body (and what it carries) instantly to a new reference position, at rest; the
+  // neighbour list must be rebuilt then (the Simulation& form asks for it).
+  void move_to(const BodyLinks& to, const Vec3& position);
   void move_to(Simulation& sim, const Vec3& position);
 
   // Binary state for checkpoints: motion, modes, servo loops and their integrals, springs,

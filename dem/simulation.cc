@@ -31,6 +31,7 @@ Simulation::Simulation(ParticleData particles, MaterialTable materials,
       nlist_(s.skin > 0.0 ? s.skin : std::max(default_skin(p_), 1e-12), s.contact.history_size()),
       domain_(domain ? std::move(domain) : std::make_shared<Domain>()) {
   if (!(settings_.dt > 0.0)) throw InputError("time step must be positive");
+  if (const char* why = settings_.contact.problem()) throw InputError(why);
   for (std::size_t i = 0; i < p_.size(); ++i)
     if (p_.material[i] < 0 || p_.material[i] >= materials_.size())
       throw InputError("particle " + std::to_string(p_.id[i]) + " has an unknown material index");
@@ -52,8 +53,64 @@ std::size_t Simulation::add_wall(std::unique_ptr<Wall> w) {
 
 std::size_t Simulation::add_body(std::unique_ptr<RigidBody> b) {
   bodies_.push_back(std::move(b));
-  if (initialised_) bodies_.back()->update(*this, false);
+  if (initialised_) update_body(*bodies_.back(), false);
   return bodies_.size() - 1;
+}
+
+// The walls' loads about the body's reference point, then the glued particles' contact
+// forces (gravity taken out); distributed, the glued particles of this process are summed
+// first and then over the processes.
+BodyLoad Simulation::body_load(const RigidBody& b) const {
+  BodyLoad load;
+  const Vec3 ref = b.position();
+  for (std::size_t w : b.walls()) {
+    const Wall& wall = *walls_.at(w);
+    load.force += wall.force();
+    load.moment += wall.torque() + cross(wall.torque_reference() - ref, wall.force());
+    load.stiffness += wall.contact_stiffness();
+    load.damping += wall.contact_damping();
+  }
+  const std::uint8_t tag = b.particle_tag();
+  if (tag != 0) {
+    const Vec3 g = settings_.gravity;
+    const bool distributed = domain_->distributed();
+    Vec3 pf, pm;
+    Vec3& f_sum = distributed ? pf : load.force;
+    Vec3& m_sum = distributed ? pm : load.moment;
+    for (std::size_t i = 0; i < p_.n_owned(); ++i) {
+      if (p_.fixed[i] != tag) continue;
+      const Vec3 f = p_.force(i) - g * p_.mass[i];
+      f_sum += f;
+      m_sum += cross(p_.position(i) - ref, f) + p_.torque(i);
+    }
+    if (distributed) {
+      double v[6] = {pf.x, pf.y, pf.z, pm.x, pm.y, pm.z};
+      domain_->sum(v, 6);
+      load.force += Vec3{v[0], v[1], v[2]};
+      load.moment += Vec3{v[3], v[4], v[5]};
+    }
+  }
+  return load;
+}
+
+void Simulation::update_body(RigidBody& b, bool advance) {
+  if (advance) b.advance(settings_.dt);
+  b.take_load(body_load(b), settings_.dt);
+  b.apply_kinematics(body_links());
+}
+
+void Simulation::call_hooks(std::vector<std::function<void(Simulation&)>>& hooks) {
+  for (auto& h : hooks) h(*this);
+}
+
+// RigidBody's forms for callers that hold a Simulation (dem/rigid_body.h).
+void RigidBody::attach_wall(const Simulation& sim, std::size_t k) { attach_wall(k, sim.wall(k)); }
+void RigidBody::update(Simulation& sim, bool advance) { sim.update_body(*this, advance); }
+void RigidBody::apply_kinematics(Simulation& sim) { apply_kinematics(sim.body_links()); }
+void RigidBody::drive(Simulation& sim, int k, double velocity) { drive(k, velocity, sim.body_links()); }
+void RigidBody::move_to(Simulation& sim, const Vec3& position) {
+  move_to(sim.body_links(), position);
+  sim.invalidate_neighbor_list();
 }
 
 // A build re-sorts the particles by cell at the first build and every sort interval.
@@ -211,12 +268,12 @@ enum PairColumn : std::size_t {
   kNx, kNy, kNz, kFn, kFtx, kFty, kFtz, kKn, kReff, kPairColumns
 };
 
-// Contact law for the first nb contacts of a batch; b holds kPairColumns columns of
-// kPairBatch doubles. kUniform: every contact has the coefficients *uniform (the
-// coefficient columns are not read).
-template <bool kUniform>
+// Contact law `law` (dem/contact_law.h) for the first nb contacts of a batch; b holds
+// kPairColumns columns of kPairBatch doubles. kUniform: every contact has the coefficients
+// *uniform (the coefficient columns are not read).
+template <typename Law, bool kUniform>
 void pair_batch_law(double* __restrict b, std::size_t nb, double dt,
-                    const PairCoefficients& uniform) {
+                    const PairCoefficients& uniform, const Law& law) {
   auto col = [b](PairColumn f) { return b + static_cast<std::size_t>(f) * kPairBatch; };
   const double* __restrict dxa = col(kDx); const double* __restrict dya = col(kDy);
   const double* __restrict dza = col(kDz); const double* __restrict ria = col(kRi);
@@ -256,10 +313,9 @@ void pair_batch_law(double* __restrict b, std::size_t nb, double dt,
     const double vz = dvza[m] - (wsx * ny - wsy * nx);
     double sx = sxa[m], sy = sya[m], sz = sza[m];
     double fn, ftx, fty, ftz, kn, gamma_n;
-    hertz_mindlin_components(kUniform ? uniform.e_star : esa[m], kUniform ? uniform.g_star : gsa[m],
-                             kUniform ? uniform.damping : dma[m], kUniform ? uniform.friction : mua[m],
-                             r_eff, m_eff, overlap, nx, ny, nz, vx, vy, vz, dt, sx, sy, sz, fn,
-                             ftx, fty, ftz, kn, gamma_n);
+    law(kUniform ? uniform.e_star : esa[m], kUniform ? uniform.g_star : gsa[m],
+        kUniform ? uniform.damping : dma[m], kUniform ? uniform.friction : mua[m], r_eff, m_eff,
+        overlap, nx, ny, nz, vx, vy, vz, dt, sx, sy, sz, fn, ftx, fty, ftz, kn, gamma_n);
     sxa[m] = sx; sya[m] = sy; sza[m] = sz;
     // Force on i (j takes its negative); torque on i: (-r_i n) x F_t = -r_i (n x F_t), on j:
     // (r_j n) x (-F_t) = -r_j (n x F_t). Stored as the products r (n x F_t) subtracted later.
@@ -275,8 +331,8 @@ void pair_batch_law(double* __restrict b, std::size_t nb, double dt,
 }
 }  // namespace
 
-template <bool kRolling, bool kRecord>
-void Simulation::pair_forces() {
+template <typename Law, bool kRolling, bool kRecord>
+void Simulation::pair_forces(const Law& law) {
   const std::uint32_t* __restrict off = nlist_.offsets().data();
   const std::uint32_t* __restrict nb = nlist_.neighbors().data();
   double* __restrict hist = nlist_.history().data();
@@ -405,7 +461,7 @@ void Simulation::pair_forces() {
     if (n_batch == 0) break;
     // The contact law over the batch, then the forces in the order of the pairs.
     if (uniform) {
-      pair_batch_law<true>(b, n_batch, dt, pc0);
+      pair_batch_law<Law, true>(b, n_batch, dt, pc0, law);
     } else {
       for (std::size_t m = 0; m < n_batch; ++m) {
         const PairCoefficients& pc = materials_.pair(mat[bi[m]], mat[bj[m]]);
@@ -414,7 +470,7 @@ void Simulation::pair_forces() {
         b[kDamping * kPairBatch + m] = pc.damping;
         b[kFriction * kPairBatch + m] = pc.friction;
       }
-      pair_batch_law<false>(b, n_batch, dt, pc0);
+      pair_batch_law<Law, false>(b, n_batch, dt, pc0, law);
     }
     for (std::size_t m = 0; m < n_batch; ++m) {
       const std::uint32_t ii = bi[m], j = bj[m];
@@ -458,7 +514,18 @@ void Simulation::pair_forces() {
   stats_.pair_contacts = contacts;
 }
 
-void Simulation::compute_forces() {
+template <typename Law>
+void Simulation::pair_forces_of(const Law& law) {
+  const bool record = record_next_;
+  if (settings_.contact.rolling != RollingModel::none) {
+    if (record) pair_forces<Law, true, true>(law); else pair_forces<Law, true, false>(law);
+  } else {
+    if (record) pair_forces<Law, false, true>(law); else pair_forces<Law, false, false>(law);
+  }
+}
+
+// Phases force clear to load reduction. hooks: run their hook points (not in setup()).
+void Simulation::compute_forces(bool hooks) {
   const std::size_t n = p_.n_owned();
   const Vec3 g = settings_.gravity;
   {
@@ -474,14 +541,12 @@ void Simulation::compute_forces() {
       fx[i] = fy[i] = fz[i] = tx[i] = ty[i] = tz[i] = 0.0;
     }
   }
+  if (hooks) run_hooks(StepPhase::force_clear);
   const bool record = record_next_;
   records_.clear();
-  const bool rolling = settings_.contact.rolling != RollingModel::none;
-  if (rolling) {
-    if (record) pair_forces<true, true>(); else pair_forces<true, false>();
-  } else {
-    if (record) pair_forces<false, true>(); else pair_forces<false, false>();
-  }
+  // The contact law is chosen here, once for the pair loop (dem/contact_law.h).
+  with_contact_law(settings_.contact, [this](const auto& law) { pair_forces_of(law); });
+  if (hooks) run_hooks(StepPhase::pair_forces);
   ForceContext ctx{p_, materials_, settings_.contact, settings_.dt, record ? &records_ : nullptr, 0};
   for (std::size_t k = 0; k < walls_.size(); ++k) {
     ctx.wall_index = static_cast<int>(k);
@@ -490,6 +555,7 @@ void Simulation::compute_forces() {
   }
   stats_.wall_contacts = ctx.n_contacts;
   record_next_ = false;
+  if (hooks) run_hooks(StepPhase::wall_forces);
   if (domain_->distributed()) {
     // Contacts with ghosts: the last entries of each list (ghost indices follow the owned).
     const std::uint32_t* off = nlist_.offsets().data();
@@ -500,6 +566,7 @@ void Simulation::compute_forces() {
       for (std::uint32_t k = off[i + 1]; k > off[i] && nb[k - 1] >= n; --k) ghost_contacts += touch[k - 1];
     reduce_loads(stats_.pair_contacts, ghost_contacts, ctx.n_contacts);
   }
+  if (hooks) run_hooks(StepPhase::load_reduction);
 }
 
 void Simulation::reduce_loads(std::size_t local_pair_contacts, std::size_t ghost_pair_contacts,
@@ -520,8 +587,8 @@ void Simulation::reduce_loads(std::size_t local_pair_contacts, std::size_t ghost
 
 void Simulation::setup() {
   rebuild_lists();
-  compute_forces();
-  for (auto& b : bodies_) b->update(*this, false);
+  compute_forces(false);
+  for (auto& b : bodies_) update_body(*b, false);
   initialised_ = true;
 }
 
@@ -595,22 +662,29 @@ double integrate(ParticleData& p, std::size_t n, double dt, const NeighborList& 
 }
 }  // namespace
 
+// The phases of a step after the initial integrate (the pass over the particles that ends
+// with max_displacement2, in run()); StepPhase lists them.
 void Simulation::finish_step(double max_displacement2) {
   const double dt = settings_.dt;
+  time_ += dt;
+  ++step_;
+  run_hooks(StepPhase::initial_integrate);
   double wall_motion = 0.0;
   for (auto& w : walls_) {
     w->advance(dt);
     wall_motion = std::max(wall_motion, w->displacement_since_rebuild());
   }
-  time_ += dt;
-  ++step_;
+  run_hooks(StepPhase::wall_motion);
   bool rebuild = force_rebuild_ || nlist_.needs_rebuild(max_displacement2, p_.n_owned(), wall_motion);
   // Distributed: every process rebuilds together; the decision travels with the ghost update.
   if (domain_->distributed()) rebuild = domain_->update_ghosts_or_rebuild(p_, rebuild);
   if (rebuild) rebuild_lists();
-  compute_forces();
-  for (auto& b : bodies_) b->update(*this, true);
-  for (auto& h : hooks_) h(*this);
+  run_hooks(StepPhase::neighbours);
+  compute_forces(true);
+  for (auto& b : bodies_) update_body(*b, true);
+  run_hooks(StepPhase::body_update);
+  run_hooks(StepPhase::coupling);
+  run_hooks(StepPhase::end_of_step);
 }
 
 void Simulation::step() { run(1); }

@@ -1,6 +1,8 @@
 #pragma once
 // The DEM time stepper: velocity Verlet for translation and rotation, gravity, particle and
-// wall contacts, neighbour list upkeep with periodic re-sorting by cell.
+// wall contacts, neighbour list upkeep with periodic re-sorting by cell; the step runs as
+// named phases, each with a hook point (StepPhase).
+#include <array>
 #include <functional>
 #include <iosfwd>
 #include <memory>
@@ -26,6 +28,29 @@ struct SimulationSettings {
                                     // this many steps (0: never)
   ContactOptions contact;
 };
+
+// The phases of one step, in the order they run (docs/architecture.md, "The time step").
+// Each phase has a hook point: the functions added with add_hook(phase, f) run right after
+// the phase's own work, in the order they were added. Hooks run in step() and run() only,
+// not in setup() (the initial force computation).
+enum class StepPhase : int {
+  initial_integrate,  // half kicks and drift of the owned particles; time and step count
+                      // advanced (a hook that moves particles must invalidate_neighbor_list)
+  wall_motion,        // every wall advanced by its velocity
+  neighbours,         // the rebuild decision and the build, or (distributed) the ghost refresh
+  force_clear,        // gravity on the owned particles, the ghosts' forces cleared
+  pair_forces,        // particle-particle contacts
+  wall_forces,        // particle-wall contacts and the walls' loads
+  load_reduction,     // distributed: the walls' loads and the contact counts summed over the
+                      // processes (serial: nothing); forces and loads are final from here
+  body_update,        // the simulation's rigid bodies, in the order added (update_body)
+  coupling,           // boundary couplings that read the loads and set the bodies'
+                      // deformation (an FE plate, lab/compliant_boundary.cc)
+  end_of_step,        // the procedure's per-step work (add_step_hook); the velocities are
+                      // v(t + dt/2): the closing half kick runs fused into the next step's
+                      // initial integrate (and at the end of run())
+};
+inline constexpr std::size_t kStepPhases = 10;
 
 struct StepStatistics {
   std::size_t pair_contacts = 0;  // particle-particle contacts (all processes)
@@ -61,15 +86,27 @@ class Simulation {
   std::size_t n_walls() const { return walls_.size(); }
 
   // Adds a rigid body (its walls must already be added) and returns its index. Bodies are
-  // updated after every force computation, in the order added.
+  // updated after every force computation, in the order added (phase body_update).
   std::size_t add_body(std::unique_ptr<RigidBody> b);
   RigidBody& body(std::size_t k) { return *bodies_.at(k); }
   const RigidBody& body(std::size_t k) const { return *bodies_.at(k); }
   std::size_t n_bodies() const { return bodies_.size(); }
 
-  // Adds a function called at the end of every step, after the force computation and the
-  // rigid bodies' update (e.g. a boundary coupling); hooks are not saved in checkpoints.
-  void add_step_hook(std::function<void(Simulation&)> f) { hooks_.push_back(std::move(f)); }
+  // The body update of body b (one the simulation owns, or one it does not, such as a body
+  // driven by a hook): advance (if advance), then the load of the last force computation
+  // (body_load) and the velocities of the next step, then the kinematics handed to its walls
+  // and glued particles (body_links).
+  void update_body(RigidBody& b, bool advance);
+  BodyLoad body_load(const RigidBody& b) const;
+  BodyLinks body_links() { return {walls_, p_, settings_.dt}; }
+
+  // Adds f to the hook point of `phase`, after the functions added there before. Hooks are
+  // not saved in checkpoints; a hook must not add hooks to its own phase.
+  void add_hook(StepPhase phase, std::function<void(Simulation&)> f) {
+    hooks_[static_cast<std::size_t>(phase)].push_back(std::move(f));
+  }
+  // The end-of-step hook point: add_hook(StepPhase::end_of_step, f).
+  void add_step_hook(std::function<void(Simulation&)> f) { add_hook(StepPhase::end_of_step, std::move(f)); }
 
   // Computes the initial forces; called by the first step() if not called before.
   void setup();
@@ -134,9 +171,16 @@ class Simulation {
   void reduce_loads(std::size_t local_pair_contacts, std::size_t ghost_pair_contacts,
                     std::size_t wall_contacts);
   void finish_step(double max_displacement2);
-  void compute_forces();
-  template <bool kRolling, bool kRecord>
-  void pair_forces();
+  void compute_forces(bool hooks);
+  template <typename Law>
+  void pair_forces_of(const Law& law);
+  template <typename Law, bool kRolling, bool kRecord>
+  void pair_forces(const Law& law);
+  void run_hooks(StepPhase phase) {
+    auto& h = hooks_[static_cast<std::size_t>(phase)];
+    if (!h.empty()) call_hooks(h);
+  }
+  void call_hooks(std::vector<std::function<void(Simulation&)>>& hooks);
 
   ParticleData p_;
   MaterialTable materials_;
@@ -144,7 +188,7 @@ class Simulation {
   NeighborList nlist_;
   std::vector<std::unique_ptr<Wall>> walls_;
   std::vector<std::unique_ptr<RigidBody>> bodies_;
-  std::vector<std::function<void(Simulation&)>> hooks_;
+  std::array<std::vector<std::function<void(Simulation&)>>, kStepPhases> hooks_;
   std::shared_ptr<Domain> domain_;
   std::size_t n_global_ = 0;
   std::vector<double> load_buffer_;  // wall loads being reduced

@@ -53,7 +53,8 @@ struct WallContactBatch {
   }
 
   // The contact law over the batch. Wall: R_j, m_j -> infinity, so R* = r_i and m* = m_i.
-  void evaluate(double dt) {
+  template <typename Law>
+  void evaluate(const Law& law, double dt) {
     for (std::size_t k = 0; k < size; ++k) {
       const double ri = r[k];
       const double ax = nx[k] * (-ri), ay = ny[k] * (-ri), az = nz[k] * (-ri);  // centre to contact
@@ -62,18 +63,17 @@ struct WallContactBatch {
       const double rvy = (vy[k] + (wz[k] * ax - wx[k] * az)) - uy[k];
       const double rvz = (vz[k] + (wx[k] * ay - wy[k] * ax)) - uz[k];
       double s0 = sx[k], s1 = sy[k], s2 = sz[k];
-      hertz_mindlin_components(e_star[k], g_star[k], damping[k], friction[k], ri, m[k],
-                               overlap[k], nx[k], ny[k], nz[k], rvx, rvy, rvz, dt, s0, s1, s2,
-                               fn[k], ftx[k], fty[k], ftz[k], kn[k], gamma_n[k]);
+      law(e_star[k], g_star[k], damping[k], friction[k], ri, m[k], overlap[k], nx[k], ny[k],
+          nz[k], rvx, rvy, rvz, dt, s0, s1, s2, fn[k], ftx[k], fty[k], ftz[k], kn[k], gamma_n[k]);
       sx[k] = s0; sy[k] = s1; sz[k] = s2;
     }
   }
 
   // Evaluates the law, applies force and torque to the particles in order, and calls
   // on_contact(k, force on the particle) for the wall's share; empties the batch.
-  template <typename OnContact>
-  void flush(ForceContext& ctx, int wall_material, OnContact&& on_contact) {
-    evaluate(ctx.dt);
+  template <typename Law, typename OnContact>
+  void flush(ForceContext& ctx, const Law& law, int wall_material, OnContact&& on_contact) {
+    evaluate(law, ctx.dt);
     ParticleData& p = ctx.particles;
     for (std::size_t k = 0; k < size; ++k) {
       const std::uint32_t i = particle[k];
@@ -137,16 +137,19 @@ void PrimitiveWall::rebuild(const ParticleData& p, double skin, int history_size
   moved_ = 0.0;
 }
 
-void PrimitiveWall::queue_contact(ForceContext& ctx, WallContactBatch& batch, std::size_t i,
-                                  double overlap, const Vec3& n, const Vec3& c,
+template <typename Law>
+void PrimitiveWall::queue_contact(ForceContext& ctx, const Law& law, WallContactBatch& batch,
+                                  std::size_t i, double overlap, const Vec3& n, const Vec3& c,
                                   const Vec3& wall_velocity) {
   batch.push(ctx, material(), i, overlap, n, c, wall_velocity, &history_[i * hsize_]);
-  if (batch.full()) flush_contacts(ctx, batch);
+  if (batch.full()) flush_contacts(ctx, law, batch);
 }
 
-void PrimitiveWall::flush_contacts(ForceContext& ctx, WallContactBatch& batch) {
-  batch.flush(ctx, material(), [&](std::size_t k, const Vec3& f) {
-    add_load(Vec3{batch.cx[k], batch.cy[k], batch.cz[k]}, -f, 1.5 * batch.kn[k], batch.gamma_n[k]);
+template <typename Law>
+void PrimitiveWall::flush_contacts(ForceContext& ctx, const Law& law, WallContactBatch& batch) {
+  batch.flush(ctx, law, material(), [&](std::size_t k, const Vec3& f) {
+    add_load(Vec3{batch.cx[k], batch.cy[k], batch.cz[k]}, -f, Law::kTangentStiffness * batch.kn[k],
+             batch.gamma_n[k]);
   });
 }
 
@@ -170,6 +173,11 @@ void PlaneWall::translate(const Vec3& d) {
 }
 
 void PlaneWall::compute(ForceContext& ctx) {
+  with_contact_law(ctx.options, [&](const auto& law) { compute_with(ctx, law); });
+}
+
+template <typename Law>
+void PlaneWall::compute_with(ForceContext& ctx, const Law& law) {
   ParticleData& p = ctx.particles;
   WallContactBatch batch;
   for (const std::uint32_t i : near_) {  // owned particles within reach
@@ -181,9 +189,9 @@ void PlaneWall::compute(ForceContext& ctx) {
       continue;
     }
     const Vec3 c = p.position(i) - normal_ * d;
-    queue_contact(ctx, batch, i, r - d, normal_, c, velocity());
+    queue_contact(ctx, law, batch, i, r - d, normal_, c, velocity());
   }
-  flush_contacts(ctx, batch);
+  flush_contacts(ctx, law, batch);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -206,6 +214,11 @@ double CylinderWall::surface_distance(const Vec3& x) const {
 }
 
 void CylinderWall::compute(ForceContext& ctx) {
+  with_contact_law(ctx.options, [&](const auto& law) { compute_with(ctx, law); });
+}
+
+template <typename Law>
+void CylinderWall::compute_with(ForceContext& ctx, const Law& law) {
   ParticleData& p = ctx.particles;
   WallContactBatch batch;
   for (const std::uint32_t i : near_) {  // owned particles within reach
@@ -222,9 +235,9 @@ void CylinderWall::compute(ForceContext& ctx) {
     const double gap = radius_ - rho;
     const Vec3 n{-dx / rho, -dy / rho, 0.0};  // from the wall towards the axis
     const Vec3 c{cx_ + dx / rho * radius_, cy_ + dy / rho * radius_, p.z[i]};
-    queue_contact(ctx, batch, i, r - gap, n, c, velocity());
+    queue_contact(ctx, law, batch, i, r - gap, n, c, velocity());
   }
-  flush_contacts(ctx, batch);
+  flush_contacts(ctx, law, batch);
 }
 
 // ---------------------------------------------------------------------------------------
@@ -453,6 +466,11 @@ void MeshWall::rebuild(const ParticleData& p, double skin, int history_size,
 }
 
 void MeshWall::compute(ForceContext& ctx) {
+  with_contact_law(ctx.options, [&](const auto& law) { compute_with(ctx, law); });
+}
+
+template <typename Law>
+void MeshWall::compute_with(ForceContext& ctx, const Law& law) {
   ParticleData& p = ctx.particles;
   const std::size_t n = std::min(p.n_owned(), cand_offset_.empty() ? 0 : cand_offset_.size() - 1);
   struct Hit {
@@ -465,9 +483,9 @@ void MeshWall::compute(ForceContext& ctx) {
   Hit hits[kMaxHits];
   WallContactBatch batch;
   auto flush = [&]() {
-    batch.flush(ctx, material(), [&](std::size_t k, const Vec3& ftot) {
+    batch.flush(ctx, law, material(), [&](std::size_t k, const Vec3& ftot) {
       const Vec3 c{batch.cx[k], batch.cy[k], batch.cz[k]};
-      add_load(c, -ftot, 1.5 * batch.kn[k], batch.gamma_n[k]);
+      add_load(c, -ftot, Law::kTangentStiffness * batch.kn[k], batch.gamma_n[k]);
       const std::uint32_t t = batch.triangle[k];
       tri_force_[t] -= ftot;
       if (!vertex_force_.empty()) {

@@ -48,8 +48,8 @@ class Wall {
   Vec3 torque() const { return torque_; }
   Vec3 torque_reference() const { return torque_ref_; }
   void set_torque_reference(const Vec3& r) { torque_ref_ = r; }
-  // Sum of the contacts' normal tangent stiffnesses dF_n/d(delta) = 3/2 k_n (N/m), an upper
-  // bound of the wall's stiffness against the particles, used by servo gains.
+  // Sum of the contacts' normal tangent stiffnesses dF_n/d(delta) (N/m; Hertz: 3/2 k_n), an
+  // upper bound of the wall's stiffness against the particles, used by servo gains.
   double contact_stiffness() const { return stiffness_; }
   // Sum of the contacts' normal damping coefficients (N s/m): the force also responds to the
   // wall's velocity, which a velocity servo must allow for.
@@ -59,7 +59,8 @@ class Wall {
     stiffness_ = damping_ = 0.0;
   }
 
-  // Adds contact forces on particles [0, n_owned) and the reaction on this wall.
+  // Adds contact forces on particles [0, n_owned) and the reaction on this wall, with the
+  // contact law of ctx.options (chosen once per call: with_contact_law, dem/contact_law.h).
   virtual void compute(ForceContext& ctx) = 0;
   // Called after each neighbour-list build; new_to_old is set when particles were re-sorted.
   virtual void rebuild(const ParticleData& p, double skin, int history_size,
@@ -124,9 +125,11 @@ class PrimitiveWall : public Wall {
   // Queues the contact of particle i with overlap > 0, outward normal n (wall to particle),
   // contact point c and wall velocity at c (history slot i) in batch, which is evaluated
   // and applied when full and by flush_contacts.
-  void queue_contact(ForceContext& ctx, WallContactBatch& batch, std::size_t i, double overlap,
-                     const Vec3& n, const Vec3& c, const Vec3& wall_velocity);
-  void flush_contacts(ForceContext& ctx, WallContactBatch& batch);
+  template <typename Law>
+  void queue_contact(ForceContext& ctx, const Law& law, WallContactBatch& batch, std::size_t i,
+                     double overlap, const Vec3& n, const Vec3& c, const Vec3& wall_velocity);
+  template <typename Law>
+  void flush_contacts(ForceContext& ctx, const Law& law, WallContactBatch& batch);
   void clear_history(std::size_t i);
   std::vector<double> history_;
   std::vector<std::uint32_t> near_;  // particles within reach, ascending
@@ -146,6 +149,8 @@ class PlaneWall : public PrimitiveWall {
   Vec3 normal() const { return normal_; }
 
  private:
+  template <typename Law>
+  void compute_with(ForceContext& ctx, const Law& law);
   Vec3 point_, normal_;
 };
 
@@ -166,6 +171,8 @@ class CylinderWall : public PrimitiveWall {
   void load(std::istream& in) override;
 
  private:
+  template <typename Law>
+  void compute_with(ForceContext& ctx, const Law& law);
   double cx_, cy_, radius_, z_min_, z_max_;
 };
 
@@ -204,6 +211,8 @@ class MeshWall : public Wall {
   std::size_t n_candidates() const { return cand_tri_.size(); }
 
  private:
+  template <typename Law>
+  void compute_with(ForceContext& ctx, const Law& law);
   TriangleMesh mesh_;
   std::vector<Vec3> vertex_velocity_;  // empty: all vertices move with velocity()
   std::vector<Vec3> vertex_at_rebuild_;

@@ -34,6 +34,18 @@ std::string rolling_name(RollingModel m) {
   return m == RollingModel::constant_torque ? "constant" : (m == RollingModel::epsd ? "epsd" : "none");
 }
 
+// The .prm names of the contact models (Time/contact model), from the model table.
+std::string contact_model_name(ContactModel m) {
+  for (const ContactModelName& c : kContactModels)
+    if (c.model == m) return c.name;
+  return "";
+}
+std::string contact_model_selection() {
+  std::string s;
+  for (const ContactModelName& c : kContactModels) s += (s.empty() ? "" : "|") + std::string(c.name);
+  return s;
+}
+
 Vec3 parse_vec(const std::string& text, const std::string& entry) {
   std::istringstream s(text);
   Vec3 v;
@@ -230,6 +242,20 @@ void TimeParameters::declare_parameters(ParameterHandler& prm) {
   prm.declare_entry("rolling resistance", rolling_name(d.rolling), Patterns::Selection("none|constant|epsd"),
                     "Rolling resistance model: none, constant torque (Ai et al. 2011 model A) "
                     "or elastic-plastic spring (EPSD, model C).");
+  prm.declare_entry("contact model", contact_model_name(d.contact.model),
+                    Patterns::Selection(contact_model_selection()),
+                    "Contact law: hertz-mindlin (Hertz normal, Mindlin tangential with history) "
+                    "or linear (spring-dashpot: the normal stiffness below, k_t = stiffness ratio "
+                    "x k_n, damping from each pair's restitution, the same Coulomb sliding and "
+                    "tangential history). With linear, set the time step to a small fraction of "
+                    "the contact time pi sqrt(m/k_n) of the lightest sphere: the automatic step "
+                    "follows the Hertz (Rayleigh) rule.");
+  prm.declare_entry("linear normal stiffness", fmt(d.contact.normal_stiffness), Patterns::Double(1e-3, 1e15),
+                    "Normal spring stiffness k_n of the linear contact model (N/m); not used by "
+                    "hertz-mindlin.");
+  prm.declare_entry("linear stiffness ratio", format_number(d.contact.stiffness_ratio, 17), Patterns::Double(0.0, 10.0),
+                    "Tangential over normal stiffness k_t / k_n of the linear contact model (-); "
+                    "2/7 gives a solid sphere equal normal and tangential periods.");
   prm.leave_subsection();
 }
 
@@ -244,6 +270,12 @@ void TimeParameters::parse_parameters(ParameterHandler& prm) {
   const std::string r = prm.get("rolling resistance");
   for (const RollingModel m : {RollingModel::none, RollingModel::constant_torque, RollingModel::epsd})
     if (r == rolling_name(m)) rolling = m;
+  contact.rolling = rolling;
+  const std::string model = prm.get("contact model");
+  for (const ContactModelName& c : kContactModels)
+    if (model == c.name) contact.model = c.model;
+  contact.normal_stiffness = prm.get_double("linear normal stiffness");
+  contact.stiffness_ratio = prm.get_double("linear stiffness ratio");
   prm.leave_subsection();
 }
 

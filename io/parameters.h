@@ -22,6 +22,9 @@ struct TimeParameters {
   double skin = 0.0;           // m; 0 = 0.3 x largest radius
   int sort_interval = 1000;    // steps
   RollingModel rolling = RollingModel::none;
+  // The contact law and its parameters (Time/contact model, linear normal stiffness,
+  // linear stiffness ratio); contact.rolling is `rolling`.
+  ContactOptions contact;
 
   static void declare_parameters(dealii::ParameterHandler& prm);
   void parse_parameters(dealii::ParameterHandler& prm);

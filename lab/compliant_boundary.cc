@@ -80,7 +80,7 @@ void CompliantBoundary::attach(dem::DirectShear& test) {
   }
   if (!plates_.empty() && !s_.material.rigid()) {
     check_stability(test);
-    sim.add_step_hook([this](dem::Simulation& s) { step(s); });
+    sim.add_hook(dem::StepPhase::coupling, [this](dem::Simulation& s) { step(s); });
   }
   test.set_add_on(std::shared_ptr<dem::DirectShearAddOn>(this, [](dem::DirectShearAddOn*) {}));
 }

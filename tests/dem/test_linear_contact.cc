@@ -1,0 +1,184 @@
+// The linear spring-dashpot contact model (ContactModel::linear, dem/contact_law.h) against
+// the free damped oscillator m* delta'' + c delta' + k delta = 0 it defines:
+//   zeta = -ln e / sqrt(ln^2 e + pi^2),  c = 2 zeta sqrt(k m*),
+//   t_c = pi / sqrt(k/m* - (c/2m*)^2),  e = exp(-zeta pi / sqrt(1 - zeta^2)),
+// and its Coulomb sliding against the sliding-to-rolling transition of a sphere on a plane.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "dem/constants.h"
+#include "dem/errors.h"
+#include "dem/simulation.h"
+
+using namespace dem;
+
+namespace {
+
+Material grain(double restitution, double friction) {
+  Material m;
+  m.name = "grain";
+  m.youngs_modulus = 7e10;  // not used by the linear law
+  m.poisson_ratio = 0.25;
+  m.density = 2500;
+  m.restitution = restitution;
+  m.friction = friction;
+  return m;
+}
+
+SimulationSettings linear_settings(double kn, double dt, const Vec3& gravity = {}) {
+  SimulationSettings s;
+  s.dt = dt;
+  s.gravity = gravity;
+  s.skin = 1e-4;
+  s.contact.model = ContactModel::linear;
+  s.contact.normal_stiffness = kn;
+  return s;
+}
+
+double sphere_mass(double r, double rho) { return rho * 4.0 / 3.0 * kPi * r * r * r; }
+
+struct Oscillator {
+  double zeta, t_c, e;
+};
+// The analytic contact of stiffness k, effective mass m and restitution e0.
+Oscillator linear_oscillator(double k, double m, double e0) {
+  const double le = std::log(e0);
+  const double zeta = -le / std::sqrt(le * le + kPi * kPi);
+  const double c = 2.0 * zeta * std::sqrt(k * m);
+  const double t_c = kPi / std::sqrt(k / m - (c / (2.0 * m)) * (c / (2.0 * m)));
+  return {zeta, t_c, std::exp(-zeta * kPi / std::sqrt(1.0 - zeta * zeta))};
+}
+
+struct Impact {
+  double contact_time = 0.0, restitution = 0.0;
+};
+
+// Steps until the contact (overlap() > 0) has opened again; the contact time is taken from
+// the midpoints between the steps before and after each crossing; restitution from the
+// normal approach speed (speed(), positive when approaching) before and after.
+template <typename Overlap, typename Speed>
+Impact run_impact(Simulation& sim, Overlap overlap, Speed speed, std::size_t max_steps) {
+  Impact r;
+  const double v_in = speed();
+  bool touched = false;
+  double t_start = 0.0;
+  for (std::size_t s = 0; s < max_steps; ++s) {
+    sim.step();
+    const double d = overlap();
+    if (d > 0.0 && !touched) {
+      touched = true;
+      t_start = sim.time() - 0.5 * sim.dt();
+    } else if (d <= 0.0 && touched) {
+      r.contact_time = sim.time() - 0.5 * sim.dt() - t_start;
+      r.restitution = -speed() / v_in;
+      return r;
+    }
+  }
+  ADD_FAILURE() << "contact did not end within " << max_steps << " steps";
+  return r;
+}
+
+}  // namespace
+
+// Two equal spheres, head on: m* = m/2. 2000 steps per contact time: the contact time is
+// found to about one step (5e-4 of t_c; the damping force uses the half-step velocity) and
+// e to O(zeta omega dt) ~ 4e-4 (measured: 5e-4 and 3.4e-4 at e = 0.5); tolerances 0.1 % on
+// t_c and 0.2 % on e.
+TEST(LinearContact, SphereSphereRestitutionAndContactTime) {
+  for (const double e0 : {0.9, 0.5, 0.2}) {
+    const double r = 2e-3, kn = 2e5, v = 0.3;
+    const double m = sphere_mass(r, 2500);
+    const Oscillator o = linear_oscillator(kn, 0.5 * m, e0);
+    ASSERT_NEAR(o.e, e0, 1e-12);  // the damping formula gives the restitution back
+    MaterialTable mt;
+    mt.add(grain(e0, 0.0));
+    ParticleData p;
+    p.add(0, {-r - 1e-6, 0, 0}, r, 2500, 0, {v, 0, 0});
+    p.add(1, {r + 1e-6, 0, 0}, r, 2500, 0, {-v, 0, 0});
+    Simulation sim(std::move(p), std::move(mt), linear_settings(kn, o.t_c / 2000));
+    const auto& q = sim.particles();
+    const Impact got = run_impact(
+        sim, [&] { return 2 * r - (q.x[1] - q.x[0]); }, [&] { return q.vx[0] - q.vx[1]; }, 20000);
+    EXPECT_NEAR(got.contact_time, o.t_c, 1e-3 * o.t_c) << "e = " << e0;
+    EXPECT_NEAR(got.restitution, e0, 2e-3 * e0) << "e = " << e0;
+    std::printf("[ measured ] linear sphere-sphere e = %.2f: t_c %.4f us (analytic %.4f), e %.5f\n", e0,
+                got.contact_time * 1e6, o.t_c * 1e6, got.restitution);
+  }
+}
+
+// A sphere on a plane wall: m* = m (the wall is rigid and fixed); the wall's load is the
+// linear force, F = k_n delta at rest, and its servo stiffness is dF/d(delta) = k_n.
+TEST(LinearContact, SpherePlaneRestitutionContactTimeAndStaticForce) {
+  const double r = 2e-3, kn = 2e5, v = 0.3, e0 = 0.5;
+  const double m = sphere_mass(r, 2500);
+  const Oscillator o = linear_oscillator(kn, m, e0);
+  MaterialTable mt;
+  const int mg = mt.add(grain(e0, 0.0));
+  const int mw = mt.add(grain(e0, 0.0));
+  ParticleData p;
+  p.add(0, {0, 0, r + 1e-6}, r, 2500, mg, {0, 0, -v});
+  Simulation sim(std::move(p), std::move(mt), linear_settings(kn, o.t_c / 2000));
+  sim.add_wall(std::make_unique<PlaneWall>("floor", mw, Vec3{0, 0, 0}, Vec3{0, 0, 1}));
+  const auto& q = sim.particles();
+  const Impact got = run_impact(
+      sim, [&] { return r - q.z[0]; }, [&] { return -q.vz[0]; }, 20000);
+  EXPECT_NEAR(got.contact_time, o.t_c, 1e-3 * o.t_c);
+  EXPECT_NEAR(got.restitution, e0, 2e-3 * e0);
+  std::printf("[ measured ] linear sphere-plane e = %.2f: t_c %.4f us (analytic %.4f), e %.5f\n", e0,
+              got.contact_time * 1e6, o.t_c * 1e6, got.restitution);
+
+  // At rest with overlap delta: F_n = k_n delta exactly (no damping), servo stiffness k_n.
+  MaterialTable mt2;
+  mt2.add(grain(e0, 0.0));
+  ParticleData rest;
+  const double delta = 1e-6;
+  rest.add(0, {0, 0, r - delta}, r, 2500, 0);
+  Simulation s2(std::move(rest), std::move(mt2), linear_settings(kn, 1e-7));
+  s2.add_wall(std::make_unique<PlaneWall>("floor", 0, Vec3{0, 0, 0}, Vec3{0, 0, 1}));
+  s2.setup();
+  EXPECT_NEAR(-s2.wall(0).force().z, kn * delta, 1e-9 * kn * delta);
+  EXPECT_DOUBLE_EQ(s2.wall(0).contact_stiffness(), kn);
+}
+
+// Coulomb sliding with the tangential history: a sphere set down on a plane with speed v0
+// and no spin slides, decelerating at mu g, and spins up until it rolls at 5/7 v0 after
+// t_r = 2 v0 / (7 mu g) (solid sphere, I = 2/5 m r^2). Tolerances: 1 % on the speed half
+// way and at 2 t_r, and rolling without slip (|v - w r| below 1 % of v0) at 2 t_r, where the
+// stuck spring has damped out.
+TEST(LinearContact, SlidingSphereRollsAtFiveSevenths) {
+  const double r = 2e-3, kn = 2e5, v0 = 0.2, mu = 0.3, g = 9.81;
+  const double m = sphere_mass(r, 2500);
+  MaterialTable mt;
+  const int mg = mt.add(grain(0.3, mu));
+  const int mw = mt.add(grain(0.3, mu));
+  ParticleData p;
+  const double delta = m * g / kn;  // resting overlap
+  p.add(0, {0, 0, r - delta}, r, 2500, mg, {v0, 0, 0});
+  const double dt = 5e-7;  // omega dt = 0.024 (k_t = 2/7 k_n: the same period tangentially)
+  Simulation sim(std::move(p), std::move(mt), linear_settings(kn, dt, {0, 0, -g}));
+  sim.add_wall(std::make_unique<PlaneWall>("floor", mw, Vec3{0, 0, 0}, Vec3{0, 0, 1}));
+  const double t_r = 2 * v0 / (7 * mu * g);
+  const auto& q = sim.particles();
+  sim.run(static_cast<std::size_t>(std::lround(0.5 * t_r / dt)));
+  EXPECT_NEAR(q.vx[0], v0 - mu * g * sim.time(), 0.01 * v0);
+  sim.run(static_cast<std::size_t>(std::lround(1.5 * t_r / dt)));
+  EXPECT_NEAR(q.vx[0], 5.0 / 7.0 * v0, 0.01 * 5.0 / 7.0 * v0);
+  EXPECT_NEAR(q.vx[0], q.wy[0] * r, 0.01 * v0);  // rolling on the floor: v_x = w_y r
+  std::printf("[ measured ] linear sliding sphere: v %.5f m/s (5/7 v0 = %.5f), w r %.5f m/s\n", q.vx[0],
+              5.0 / 7.0 * v0, q.wy[0] * r);
+}
+
+// The model is refused without a positive normal stiffness.
+TEST(LinearContact, RefusesNonPositiveStiffness) {
+  MaterialTable mt;
+  mt.add(grain(0.5, 0.3));
+  ParticleData p;
+  p.add(0, {0, 0, 0}, 1e-3, 2500, 0);
+  EXPECT_THROW(Simulation(p, mt, linear_settings(0.0, 1e-6)), InputError);
+  EXPECT_THROW(Simulation(p, mt, linear_settings(-1.0, 1e-6)), InputError);
+  SimulationSettings s = linear_settings(1e5, 1e-6);
+  s.contact.stiffness_ratio = -0.1;
+  EXPECT_THROW(Simulation(p, mt, s), InputError);
+}
