@@ -21,6 +21,13 @@ option(GB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" 
 option(GB_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GB_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 
+# The sanitizer build instruments the project's own sources only (deal.II, PETSc, VTK and
+# Open MPI are the installed libraries, not rebuilt). GB_SANITIZE_FLAGS is given to every
+# project target after its own flags, so it replaces their -O2 / -O3 there: -O1 with line
+# tables only (-g1) compiles the deal.II-heavy FE and coupling sources several times faster
+# than -O3 under the sanitizers and keeps file:line in the reports.
+set(GB_SANITIZE_FLAGS "-O1;-g1" CACHE STRING
+    "Optimisation and debug flags of every project target in a GB_SANITIZE build (a ;-list; empty: the targets' own)")
 if(GB_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
@@ -121,4 +128,22 @@ install(FILES ${PROJECT_BINARY_DIR}/GranularBoundariesConfig.cmake DESTINATION $
 if(GB_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# GB_SANITIZE_FLAGS last on every target of the project (after the targets' own options).
+function(gb_sanitize_flags_below dir)
+  get_property(targets DIRECTORY ${dir} PROPERTY BUILDSYSTEM_TARGETS)
+  foreach(t ${targets})
+    get_target_property(type ${t} TYPE)
+    if(type MATCHES "^(EXECUTABLE|STATIC_LIBRARY|SHARED_LIBRARY|MODULE_LIBRARY|OBJECT_LIBRARY)$")
+      target_compile_options(${t} PRIVATE ${GB_SANITIZE_FLAGS})
+    endif()
+  endforeach()
+  get_property(subdirs DIRECTORY ${dir} PROPERTY SUBDIRECTORIES)
+  foreach(d ${subdirs})
+    gb_sanitize_flags_below(${d})
+  endforeach()
+endfunction()
+if(GB_SANITIZE AND GB_SANITIZE_FLAGS)
+  gb_sanitize_flags_below(${PROJECT_SOURCE_DIR})
 endif()

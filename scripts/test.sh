@@ -2,11 +2,11 @@
 # Whole test suite: installs what is missing, builds (Release), runs every test with ctest,
 # then
 #  - the sanitizer stage: rebuilds the DEM (engine, io, lab) and analysis unit tests with
-#    AddressSanitizer + UndefinedBehaviorSanitizer and runs them; GB_SANITIZE=full also
-#    builds the FE and coupling unit tests and the direct_shear executable that way and runs
-#    those tests and one short end-to-end direct shear run (tests/inputs/ds_restart.prm, cut
-#    short) under them (its first build took more than 55 minutes on a loaded 2-core
-#    machine; skip the stage with GB_SANITIZE=0);
+#    AddressSanitizer + UndefinedBehaviorSanitizer (-O1 -g1, GB_SANITIZE_FLAGS) and runs them;
+#    GB_SANITIZE=full also builds the FE and coupling unit tests and the direct_shear
+#    executable that way and runs those tests and short end-to-end direct shear runs (the soft
+#    restart specimen with the tilt and frame springs, stopped and restarted, and sheared on
+#    compliant plates) under them (docs/validation.md, Sanitizers); skip the stage with GB_SANITIZE=0;
 #  - a short fuzz run of every file reader (tests/fuzz; libFuzzer with clang, installed when
 #    missing, else a mutation loop under the sanitizers; GB_FUZZ_SECONDS per target, default
 #    10; skip with GB_FUZZ=0).
@@ -40,31 +40,94 @@ if [ "${GB_SANITIZE:-1}" != "0" ]; then
     (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L dem)
     echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
   else
-  cmake --build "$san" -j "$(nproc)" --target dem_tests analysis_tests fem_tests coupling_tests direct_shear
-  # Unit tests only (-LE scenario): the scenario tests run in the Release build above.
-  (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L "dem|fem|coupling" -LE scenario)
-  # One short end-to-end run: the 320-sphere restart specimen, poured for 0.05 s,
-  # consolidated, sheared 0.1 mm with a displacement profile at 0.05 mm (every phase and
-  # output path once).
-  work="$san/tests/work"
-  mkdir -p "$work"
-  cat >"$work/ds_sanitize.prm" <<PRM
-include $GB_ROOT/tests/inputs/ds_restart.prm
-subsection Preparation
-  set settle time max = 0.05
-end
+    # Full: also the FE plates' and the coupling's unit tests and direct_shear, all at -O1 -g1
+    # (GB_SANITIZE_FLAGS; only the project's sources are instrumented).
+    cmake --build "$san" -j "$(nproc)" --target dem_tests analysis_tests fem_tests coupling_tests direct_shear
+    echo "== sanitizer stage: build $(( $(date +%s) - t0 )) s"
+    # Unit tests only: the scenario and bad-input tests, and the runs they need as fixtures
+    # (the compliant restart chain among them), run in the Release build above.
+    (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L "dem|fem|coupling" -LE "scenario|bad_input")
+    # End to end: the soft restart specimen (tests/inputs/ds_restart_soft.prm, 320 spheres)
+    # with the tilt spring and both frame springs, poured, consolidated and sheared 0.2 mm
+    # with a displacement profile, stopped 1000 steps into the shear (checkpoint written)
+    # and continued with --restart (checkpoint read, series cut back); then the FE plates:
+    # the specimen prepared on compliant plates of the rigid material (the FE surface as a
+    # rigid mesh, no FE solve) and sheared 0.05 mm on gypsum plates (about 800 FE solves,
+    # load and displacement transfer) with a free cap, from that specimen.
+    work="$san/tests/work"
+    mkdir -p "$work"
+    ds="$san/scenarios/direct_shear/direct_shear"
+    cat >"$work/ds_sanitize.prm" <<PRM
+include $GB_ROOT/tests/inputs/ds_restart_soft.prm
 subsection Shear
-  set displacement = 0.0001
-  set profiles at = 0.00005
+  set displacement = 0.0002
+  set profiles at = 0.0001
+  set record interval = 5e-6
+end
+subsection Cap
+  set tilt = spring
+  set tilt stiffness = 2
+  set tilt damping = 1e-3
+  set mass = 0.005
+  set frame stiffness = 1e6
+end
+subsection Box
+  set ring lateral stiffness = 1e5
+  set upper box mass = 0.05
 end
 subsection Output
   set folder = ds_sanitize_out
-  set overwrite = true
+end
+subsection Checkpoint
+  set stop at step = shear+1000
 end
 PRM
-  rm -rf "$work/ds_sanitize_out"
-  (cd "$work" && "$san/scenarios/direct_shear/direct_shear" ds_sanitize.prm)
-  echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
+    cat >"$work/ds_sanitize_compliant_rigid.prm" <<PRM
+include $GB_ROOT/tests/inputs/ds_restart_soft.prm
+subsection Shear
+  set displacement = 0.00005
+  set profiles at = 0.000025
+end
+subsection Boundary
+  set model = compliant
+  set plate material = rigid
+  set thickness = 0.003
+  set cell size = 0.0015
+  set coupling interval = 5
+end
+subsection Cap
+  set tilt = free
+  set mass = 0.01
+end
+subsection Output
+  set folder = ds_sanitize_compliant_rigid_out
+end
+PRM
+    cat >"$work/ds_sanitize_compliant.prm" <<PRM
+include ds_sanitize_compliant_rigid.prm
+subsection Boundary
+  set plate material = gypsum
+end
+subsection Output
+  set folder = ds_sanitize_compliant_out
+end
+subsection Checkpoint
+  set specimen = ds_sanitize_compliant_rigid_out/specimen.ckpt
+end
+PRM
+    rm -rf "$work"/ds_sanitize_out "$work"/ds_sanitize_compliant_rigid_out "$work"/ds_sanitize_compliant_out
+    t1=$(date +%s)
+    rc=0
+    (cd "$work" && "$ds" ds_sanitize.prm) || rc=$?
+    if [ $rc -ne 4 ]; then
+      echo "== sanitizer stage: direct_shear ds_sanitize.prm exited with $rc, not with the stop (4)"
+      exit 1
+    fi
+    (cd "$work" && "$ds" ds_sanitize.prm --restart)
+    (cd "$work" && "$ds" ds_sanitize_compliant_rigid.prm)
+    (cd "$work" && "$ds" ds_sanitize_compliant.prm)
+    echo "== sanitizer stage: end-to-end runs $(( $(date +%s) - t1 )) s"
+    echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
   fi
 fi
 if [ "${GB_FUZZ:-1}" != "0" ]; then
