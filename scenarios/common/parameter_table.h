@@ -11,6 +11,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -98,6 +99,14 @@ void parse_table(dealii::ParameterHandler& prm, const std::vector<Entry<S>>& tab
       *std::get<std::vector<double>*>(f) = dem::parse_number_list(
           prm.get(e.name), std::string(e.section) + "/" + e.name, file, e.unit, e.lo, e.hi);
   }
+}
+
+// The entries a scenario that runs a simulation shares: Time, Output and a subsection
+// "Material <name>" per material, with its defaults.
+inline void declare_run_entries(dealii::ParameterHandler& prm, const std::vector<std::pair<std::string, dem::Material>>& materials) {
+  dem::TimeParameters::declare_parameters(prm);
+  dem::OutputParameters::declare_parameters(prm);
+  for (const auto& [name, m] : materials) dem::MaterialParameters::declare_parameters(prm, name, m);
 }
 
 }  // namespace scenarios::parameter_table

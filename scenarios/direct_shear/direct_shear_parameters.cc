@@ -323,11 +323,7 @@ std::vector<TestingPoint> parse_points(const std::string& text, const char* entr
 
 void declare_direct_shear_parameters(dealii::ParameterHandler& prm) {
   const DirectShearConfig d;
-  dem::TimeParameters::declare_parameters(prm);
-  dem::OutputParameters::declare_parameters(prm);
-  dem::MaterialParameters::declare_parameters(prm, "particle", d.particle);
-  dem::MaterialParameters::declare_parameters(prm, "box", d.box);
-  dem::MaterialParameters::declare_parameters(prm, "plate", d.plate);
+  declare_run_entries(prm, {{"particle", d.particle}, {"box", d.box}, {"plate", d.plate}});
   declare_table(prm, apparatus_table());
   declare_table(prm, boundary_table());
   declare_table(prm, run_table());

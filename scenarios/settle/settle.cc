@@ -59,10 +59,7 @@ const std::vector<Entry<Settings>>& table() {
 
 void declare(dealii::ParameterHandler& prm) {
   const Settings d;
-  dem::TimeParameters::declare_parameters(prm);
-  dem::OutputParameters::declare_parameters(prm);
-  dem::MaterialParameters::declare_parameters(prm, "particle", d.grain);
-  dem::MaterialParameters::declare_parameters(prm, "wall", d.wall);
+  declare_run_entries(prm, {{"particle", d.grain}, {"wall", d.wall}});
   declare_table(prm, table());
 }
 
