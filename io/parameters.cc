@@ -239,7 +239,7 @@ void TimeParameters::declare_parameters(ParameterHandler& prm) {
                     "Verlet list skin (m). 0 selects 0.3 x the largest particle radius.");
   prm.declare_entry("sort interval", std::to_string(d.sort_interval), Patterns::Integer(0, 100000000),
                     "Steps between re-sorts of particles by cell (0: never).");
-  prm.declare_entry("rolling resistance", rolling_name(d.rolling), Patterns::Selection("none|constant|epsd"),
+  prm.declare_entry("rolling resistance", rolling_name(d.contact.rolling), Patterns::Selection("none|constant|epsd"),
                     "Rolling resistance model: none, constant torque (Ai et al. 2011 model A) "
                     "or elastic-plastic spring (EPSD, model C).");
   prm.declare_entry("contact model", contact_model_name(d.contact.model),
@@ -269,8 +269,7 @@ void TimeParameters::parse_parameters(ParameterHandler& prm) {
   sort_interval = prm.get_integer("sort interval");
   const std::string r = prm.get("rolling resistance");
   for (const RollingModel m : {RollingModel::none, RollingModel::constant_torque, RollingModel::epsd})
-    if (r == rolling_name(m)) rolling = m;
-  contact.rolling = rolling;
+    if (r == rolling_name(m)) contact.rolling = m;
   const std::string model = prm.get("contact model");
   for (const ContactModelName& c : kContactModels)
     if (model == c.name) contact.model = c.model;

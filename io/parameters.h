@@ -21,9 +21,8 @@ struct TimeParameters {
   Vec3 gravity{0, 0, -9.81};
   double skin = 0.0;           // m; 0 = 0.3 x largest radius
   int sort_interval = 1000;    // steps
-  RollingModel rolling = RollingModel::none;
   // The contact law and its parameters (Time/contact model, linear normal stiffness,
-  // linear stiffness ratio); contact.rolling is `rolling`.
+  // linear stiffness ratio) and the rolling resistance (Time/rolling resistance).
   ContactOptions contact;
 
   static void declare_parameters(dealii::ParameterHandler& prm);

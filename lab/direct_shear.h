@@ -64,7 +64,7 @@ struct DirectShearConfig {
   // Time integration (Time/...; gravity in m/s2, the Verlet skin in m with 0 for 0.3 x the
   // largest radius, the re-sort interval in steps with 0 for never).
   double time_step = 0.0, safety_factor = 0.2;
-  RollingModel rolling = RollingModel::none;
+  ContactOptions contact;  // Time/contact model, its parameters, Time/rolling resistance
   Vec3 gravity{0.0, 0.0, -9.81};
   double skin = 0.0;
   int sort_interval = 1000;
@@ -101,8 +101,14 @@ struct DirectShearConfig {
   // Members added after the layout of the parameter hash was fixed: each that shapes the
   // trajectory is listed here as (entry, value), and enters the hash only where it differs
   // from its default, so that runs at the defaults keep their hash and their checkpoints
-  // load (lab/direct_shear_checkpoint.cc). None yet.
-  std::vector<std::pair<std::string, double>> hashed_additions() const { return {}; }
+  // load (lab/direct_shear_checkpoint.cc). The linear model's stiffnesses count only with it.
+  std::vector<std::pair<std::string, double>> hashed_additions() const {
+    const ContactOptions d;
+    const bool linear = contact.model == ContactModel::linear;
+    return {{"Time/contact model", static_cast<double>(contact.model)},
+            {"Time/linear normal stiffness", linear ? contact.normal_stiffness : d.normal_stiffness},
+            {"Time/linear stiffness ratio", linear ? contact.stiffness_ratio : d.stiffness_ratio}};
+  }
 };
 
 // An optional part of a direct shear run (the compliant boundary coupling): it adds CSV

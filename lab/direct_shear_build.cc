@@ -181,7 +181,7 @@ void DirectShear::make_simulation(ParticleData p, MaterialTable mt) {
   SimulationSettings s;
   const double dt_r = rayleigh_time_step(p, mt);
   s.dt = choose_time_step(cfg_.time_step, cfg_.safety_factor, dt_r, "Time/time step");
-  s.contact.rolling = cfg_.rolling;
+  s.contact = cfg_.contact;
   s.gravity = cfg_.gravity;
   s.skin = cfg_.skin;
   s.sort_interval = cfg_.sort_interval;

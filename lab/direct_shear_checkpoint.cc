@@ -83,7 +83,7 @@ void hash_configuration(HashBytes& h, const DirectShearConfig& c, double dt) {
     h.put(v);
   h.put(c.n_particles);
   h.put(c.seed);
-  h.put(static_cast<int>(c.rolling));
+  h.put(static_cast<int>(c.contact.rolling));
   // Gravity, skin and sort interval only when changed: the hash of a run at the defaults is
   // that of the versions before they were read.
   const DirectShearConfig defaults;

@@ -236,7 +236,7 @@ DirectShearConfig parse_apparatus(dealii::ParameterHandler& prm, const std::stri
   time.parse_parameters(prm);
   c.time_step = time.time_step;
   c.safety_factor = time.safety_factor;
-  c.rolling = time.rolling;
+  c.contact = time.contact;
   c.gravity = time.gravity;
   c.skin = time.skin;
   c.sort_interval = time.sort_interval;

@@ -114,7 +114,7 @@ void build(Run& r, const std::shared_ptr<dem::Domain>& domain) {
   settings.gravity = r.time.gravity;
   settings.skin = r.time.skin;
   settings.sort_interval = r.time.sort_interval;
-  settings.contact.rolling = r.time.rolling;
+  settings.contact = r.time.contact;
   r.sim = std::make_unique<dem::Simulation>(std::move(particles), std::move(materials), settings, domain);
   if (floor)
     r.sim->add_wall(std::make_unique<dem::MeshWall>("floor", m_wall, std::move(*floor)));
