@@ -504,7 +504,6 @@ class PlateInput : public gb_test::TempDirTest {
     }
     return "no InputError";
   }
-  fs::path dir_;
 };
 
 TEST_F(PlateInput, UnknownTypeListsTheAllowedOnes) {
