@@ -137,6 +137,11 @@ void expand_includes(const std::string& path, const std::string& included_from, 
   int number = 0;
   while (std::getline(file, line)) {
     ++number;
+    // A NUL byte passes deal.II's pattern check and then fails its conversion with an
+    // exception of its own: a parameter file is text, so refuse it here, naming the line.
+    if (line.find('\0') != std::string::npos)
+      throw InputError(path + ": line " + std::to_string(number) +
+                       ": a NUL byte: a parameter file must be text (is this a binary file?)");
     const std::string st = statement(line);
     if (st.compare(0, 8, "include ") == 0 || st.compare(0, 8, "INCLUDE ") == 0) {
       std::string name = statement(st.substr(8));

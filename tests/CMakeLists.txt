@@ -88,6 +88,9 @@ gb_bad_input(poisson_half "Line <3> of file <.*poisson_half\\.prm>.*value 0\\.5 
              --exit 2 --no-folder poisson_half_out -- ${ST} ${GB_IN}/poisson_half.prm)
 gb_bad_input(empty_prm "empty\\.prm: the parameter file sets no entry.*refusing to run on the built-in defaults"
              --exit 2 --no-folder output -- ${ST} ${GB_IN}/empty.prm)
+# A NUL byte (found by fuzz_prm: it passed deal.II's pattern and failed its conversion).
+gb_bad_input(nul_byte_prm "nul_byte\\.prm: line 2: a NUL byte: a parameter file must be text"
+             --exit 2 --no-folder output -- ${ST} ${GB_IN}/nul_byte.prm)
 gb_bad_input(comments_only_prm "comments_only\\.prm: the parameter file sets no entry"
              --exit 2 --no-folder output -- ${ST} ${GB_IN}/comments_only.prm)
 gb_bad_input(include_relative_nested "Time/time step = 1e-05 s exceeds the Rayleigh time step"
