@@ -723,13 +723,20 @@ ParticleData Simulation::gather_particles() const {
   return out;
 }
 
-std::vector<ContactForceRecord> Simulation::gather_contact_records() const {
-  if (!domain_->distributed()) return records_;
+std::vector<ContactForceRecord> Simulation::gather_contact_records(bool walls_only) const {
+  if (!domain_->distributed()) {
+    if (!walls_only) return records_;
+    std::vector<ContactForceRecord> walls;
+    for (const auto& r : records_)
+      if (r.wall >= 0) walls.push_back(r);
+    return walls;
+  }
   constexpr std::size_t kValues = 13;  // a, b, normal force, tangential force, wall
   std::vector<double> mine;
   mine.reserve(records_.size() * kValues);
   for (const auto& r : records_)
-    for (double v : {r.a.x, r.a.y, r.a.z, r.b.x, r.b.y, r.b.z, r.normal_force.x, r.normal_force.y,
+    if (!walls_only || r.wall >= 0)
+      for (double v : {r.a.x, r.a.y, r.a.z, r.b.x, r.b.y, r.b.z, r.normal_force.x, r.normal_force.y,
                      r.normal_force.z, r.tangential_force.x, r.tangential_force.y,
                      r.tangential_force.z, static_cast<double>(r.wall)})
       mine.push_back(v);

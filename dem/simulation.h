@@ -130,10 +130,10 @@ class Simulation {
   const std::vector<ContactForceRecord>& contact_records() const { return records_; }
 
   // Distributed output. Collective: every process's owned particles (in the order of the
-  // ids) and contact records, on rank 0; elsewhere empty. Serial: a copy of the particles
-  // and the records.
+  // ids) and contact records (with walls_only, the wall contacts' only), on rank 0; elsewhere
+  // empty. Serial: a copy of the particles and the records.
   ParticleData gather_particles() const;
-  std::vector<ContactForceRecord> gather_contact_records() const;
+  std::vector<ContactForceRecord> gather_contact_records(bool walls_only = false) const;
   // Sums over the processes (serial: the local values).
   double kinetic_energy() const;
   double total_mass() const;

@@ -73,16 +73,18 @@ bool is_run_output_name(const std::string& name) {
   return false;
 }
 
-// A frame in vtk/: <stem>_<number>.vtu or .vtp (and its temporary).
+// A frame in vtk/: <stem>_<number>.vtu, .vtp, .pvtu or .pvtp (and its temporary); the pieces
+// of a distributed run's frame are <stem>_p<rank>_<number>.vtu / .vtp.
 bool is_frame_name(const std::string& name) {
   std::string n = name;
   if (n.size() > 4 && n.compare(n.size() - 4, 4, ".tmp") == 0) n.resize(n.size() - 4);
-  if (n.size() < 5) return false;
-  const std::string ext = n.substr(n.size() - 4);
-  if (ext != ".vtu" && ext != ".vtp") return false;
-  const std::size_t us = n.rfind('_');
-  if (us == std::string::npos || us + 1 >= n.size() - 4) return false;
-  return n.find_first_not_of("0123456789", us + 1) == n.size() - 4;
+  const std::size_t dot = n.rfind('.');
+  if (dot == std::string::npos) return false;
+  const std::string ext = n.substr(dot);
+  if (ext != ".vtu" && ext != ".vtp" && ext != ".pvtu" && ext != ".pvtp") return false;
+  const std::size_t us = n.rfind('_', dot);
+  if (us == std::string::npos || us + 1 >= dot) return false;
+  return n.find_first_not_of("0123456789", us + 1) == dot;
 }
 
 std::size_t remove_outputs(const fs::path& folder, bool frames) {
@@ -300,45 +302,90 @@ void DemOutput::write_csv_row(const Simulation& sim) {
   if (sim.step_count() % 64 == 0) csv_->flush();
 }
 
+namespace {
+// The pieces' names of a frame written by `size` processes: <stem>_p<rank>_<frame>.<ext>.
+std::vector<std::string> piece_names(const std::string& stem, std::size_t frame, int size, const char* ext) {
+  std::vector<std::string> names;
+  for (int r = 0; r < size; ++r) names.push_back(numbered(stem + "_p" + std::to_string(r), frame, ext));
+  return names;
+}
+}  // namespace
+
 void DemOutput::write_frame(Simulation& sim) {
-  // Distributed: every rank's particles and contacts are gathered to rank 0, which writes.
-  const ParticleData p = sim.gather_particles();
-  const std::vector<ContactForceRecord> records = sim.gather_contact_records();
-  if (sim.domain().rank() != 0) {
-    ++frame_;
-    return;
-  }
+  // Distributed, every process writes its owned particles and its contact records as one
+  // piece of the frame (<stem>_p<rank>_<n>.vtu / .vtp), and rank 0 the summary (.pvtu /
+  // .pvtp) that the .pvd series list, the walls, and the extra datasets. Only the wall
+  // contacts travel, to rank 0, for the primitive walls' picture.
+  Domain& dom = sim.domain();
+  const bool pieces = dom.distributed();
+  const int rank = dom.rank();
+  ParticleData gathered;
+  if (!pieces) gathered = sim.gather_particles();
+  const ParticleData& p = pieces ? sim.particles() : gathered;
+  const std::vector<ContactForceRecord>& mine = sim.contact_records();
   const double t = sim.time();
   if (!extent_set_) {
     // The picture of plane and cylinder walls covers the particles' initial extent.
-    extent_lo_ = {1e300, 1e300, 1e300};
-    extent_hi_ = {-1e300, -1e300, -1e300};
+    double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
     for (std::size_t i = 0; i < p.n_owned(); ++i) {
-      extent_lo_ = {std::min(extent_lo_.x, p.x[i]), std::min(extent_lo_.y, p.y[i]), std::min(extent_lo_.z, p.z[i])};
-      extent_hi_ = {std::max(extent_hi_.x, p.x[i]), std::max(extent_hi_.y, p.y[i]), std::max(extent_hi_.z, p.z[i])};
+      const Vec3 x = p.position(i);
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], x[k]);
+        hi[k] = std::max(hi[k], x[k]);
+      }
     }
-    if (p.n_owned() == 0) extent_lo_ = extent_hi_ = Vec3{};
+    if (pieces)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = -dom.max(-lo[k]);
+        hi[k] = dom.max(hi[k]);
+      }
+    extent_lo_ = {lo[0], lo[1], lo[2]};
+    extent_hi_ = {hi[0], hi[1], hi[2]};
+    if (lo[0] > hi[0]) extent_lo_ = extent_hi_ = Vec3{};  // no particle anywhere
     extent_lo_.z = std::min(extent_lo_.z, 0.0);
     extent_set_ = true;
   }
-  const std::string pf = "vtk/" + numbered(prefix_ + "particles", frame_, "vtu");
-  write_particles_vtu(folder_ + "/" + pf, p);
+  const char* pext = pieces ? "pvtu" : "vtu";
+  const std::string pf = "vtk/" + numbered(prefix_ + "particles", frame_, pext);
+  if (pieces) {
+    const auto names = piece_names(prefix_ + "particles", frame_, dom.size(), "vtu");
+    write_particles_vtu(folder_ + "/vtk/" + names[static_cast<std::size_t>(rank)], p);
+    if (rank == 0) write_particles_pvtu(folder_ + "/" + pf, names);
+  } else {
+    write_particles_vtu(folder_ + "/" + pf, p);
+  }
+  if (params_.write_contacts) {
+    // The mean normal force of the sphere contacts (of all processes) for the filter.
+    double sums[2] = {0.0, 0.0};
+    for (const auto& r : mine)
+      if (r.wall < 0) {
+        sums[0] += norm(r.normal_force);
+        sums[1] += 1.0;
+      }
+    dom.sum(sums, 2);
+    const double mean = sums[1] > 0.0 ? sums[0] / sums[1] : 0.0;
+    std::vector<ContactForceRecord> recs;
+    for (const auto& r : mine)
+      if (r.wall < 0 && (!params_.contacts_above_mean_only || norm(r.normal_force) > mean)) recs.push_back(r);
+    if (pieces) {
+      const auto names = piece_names(prefix_ + "contacts", frame_, dom.size(), "vtp");
+      write_contacts_vtp(folder_ + "/vtk/" + names[static_cast<std::size_t>(rank)], recs);
+    } else {
+      write_contacts_vtp(folder_ + "/vtk/" + numbered(prefix_ + "contacts", frame_, "vtp"), recs);
+    }
+  }
+  // Collective: after it every piece of this frame is on disk.
+  const std::vector<ContactForceRecord> records = sim.gather_contact_records(true);
+  if (rank != 0) {
+    ++frame_;
+    return;
+  }
   particles_pvd_.add(t, pf);
   scene_pvd_.add(t, pf, 0);
   int part = 1;
   if (params_.write_contacts) {
-    std::vector<ContactForceRecord> recs;
-    const auto& all = records;
-    double mean = 0.0;
-    std::size_t n_pairs = 0;
-    for (const auto& r : all)
-      if (r.wall < 0) { mean += norm(r.normal_force); ++n_pairs; }
-    mean = n_pairs ? mean / n_pairs : 0.0;
-    for (const auto& r : all)
-      if (r.wall < 0 && (!params_.contacts_above_mean_only || norm(r.normal_force) > mean))
-        recs.push_back(r);
-    const std::string cf = "vtk/" + numbered(prefix_ + "contacts", frame_, "vtp");
-    write_contacts_vtp(folder_ + "/" + cf, recs);
+    const std::string cf = "vtk/" + numbered(prefix_ + "contacts", frame_, pieces ? "pvtp" : "vtp");
+    if (pieces) write_contacts_pvtp(folder_ + "/" + cf, piece_names(prefix_ + "contacts", frame_, dom.size(), "vtp"));
     contacts_pvd_.add(t, cf);
     scene_pvd_.add(t, cf, part++);
   }

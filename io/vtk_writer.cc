@@ -276,6 +276,53 @@ void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh,
   cd->AddArray(wrap<vtkDoubleArray>("pressure", 1, pressure));
   write_vtk_atomically<vtkXMLPolyDataWriter>(path, poly, "VTK mesh file");
 }
+namespace {
+// A parallel-XML summary: `type` (PUnstructuredGrid or PPolyData), the data arrays as
+// (point or cell, name, type, components), Float64 points, one Piece per file.
+struct SummaryArray {
+  bool point;
+  const char* name;
+  const char* type;
+  int components;
+};
+
+void write_summary(const std::string& path, const char* type, std::initializer_list<SummaryArray> arrays,
+                   const std::vector<std::string>& pieces, const char* what) {
+  std::string xml = std::string("<?xml version=\"1.0\"?>\n<VTKFile type=\"") + type +
+                    "\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <" + type +
+                    " GhostLevel=\"0\">\n";
+  for (const bool point : {true, false}) {
+    std::string block;
+    for (const SummaryArray& a : arrays)
+      if (a.point == point)
+        block += std::string("      <PDataArray type=\"") + a.type + "\" Name=\"" + a.name +
+                 "\" NumberOfComponents=\"" + std::to_string(a.components) + "\"/>\n";
+    if (!block.empty()) xml += std::string(point ? "    <PPointData>\n" : "    <PCellData>\n") + block +
+                               (point ? "    </PPointData>\n" : "    </PCellData>\n");
+  }
+  xml += "    <PPoints>\n      <PDataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\"/>\n"
+         "    </PPoints>\n";
+  for (const std::string& f : pieces) xml += "    <Piece Source=\"" + xml_escape(f) + "\"/>\n";
+  xml += std::string("  </") + type + ">\n</VTKFile>\n";
+  write_atomically(path, xml, what);
+}
+}  // namespace
+
+void write_particles_pvtu(const std::string& path, const std::vector<std::string>& pieces) {
+  write_summary(path, "PUnstructuredGrid",
+                {{true, "id", "Int64", 1}, {true, "radius", "Float64", 1}, {true, "velocity", "Float64", 3},
+                 {true, "angular_velocity", "Float64", 3}, {true, "force", "Float64", 3},
+                 {true, "material", "Int32", 1}},
+                pieces, "VTK particle summary file");
+}
+
+void write_contacts_pvtp(const std::string& path, const std::vector<std::string>& pieces) {
+  write_summary(path, "PPolyData",
+                {{false, "normal_force", "Float64", 3}, {false, "tangential_force", "Float64", 3},
+                 {false, "normal_force_magnitude", "Float64", 1}, {false, "tangential_force_magnitude", "Float64", 1}},
+                pieces, "VTK contact summary file");
+}
+
 PvdSeries::PvdSeries(std::string pvd_path) : path_(std::move(pvd_path)) {}
 
 void PvdSeries::add(double time, const std::string& file_relative_to_pvd, int part) {

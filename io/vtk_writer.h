@@ -29,6 +29,13 @@ void write_contacts_vtp(const std::string& path, const std::vector<ContactForceR
 void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh,
                     const std::vector<Vec3>& force_per_triangle);
 
+// Summary files of a dataset written as one piece per process: `path` (.pvtu or .pvtp) lists
+// `pieces` (file names relative to its folder) with the arrays the writers above give
+// particles (write_particles_pvtu) and contact forces (write_contacts_pvtp). ParaView and
+// VTK's vtkXMLPUnstructuredGridReader / vtkXMLPPolyDataReader read them as one dataset.
+void write_particles_pvtu(const std::string& path, const std::vector<std::string>& pieces);
+void write_contacts_pvtp(const std::string& path, const std::vector<std::string>& pieces);
+
 // ParaView collection file. Each add() rewrites the whole .pvd atomically, so a killed run
 // leaves a valid file listing every dataset added so far.
 class PvdSeries {

@@ -71,7 +71,8 @@ def read_network(path, half_slice, above_mean):
     from vtk.util.numpy_support import vtk_to_numpy
     if not os.path.exists(path):
         raise RunError(f"{path}: no such file")
-    reader = vtk.vtkXMLPolyDataReader()
+    # A distributed run's frame is a .pvtp summary of one piece per process.
+    reader = vtk.vtkXMLPPolyDataReader() if path.endswith(".pvtp") else vtk.vtkXMLPolyDataReader()
     reader.SetFileName(path)
     reader.Update()
     data = reader.GetOutput()

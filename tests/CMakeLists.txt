@@ -678,7 +678,7 @@ set_tests_properties(dem_mpi.np3 PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
 
 # The settle executable on 1, 2 and 3 ranks (3 oversubscribed): the distributed runs write the
 # serial run's time series to round-off (every value within 1e-9 relative), and the 2-rank
-# series (gathered to rank 0) loads in VTK.
+# series (one piece per rank under each frame's .pvtu / .pvtp, 300 particles in each) loads in VTK.
 foreach(np 1 2 3)
   file(WRITE ${GB_TEST_WORK}/settle_dense_np${np}.prm
        "include ${GB_IN}/settle_dense.prm\nsubsection Output\n  set folder = settle_dense_np${np}_out\n  set overwrite = true\nend\n")
@@ -701,7 +701,7 @@ foreach(np 1 2 3)
 endforeach()
 foreach(series particles scene)
   add_test(NAME settle.mpi.np2_vtk_loads.${series}
-           COMMAND check_vtk_series ${GB_TEST_WORK}/settle_dense_np2_out/${series}.pvd 5)
+           COMMAND check_vtk_series ${GB_TEST_WORK}/settle_dense_np2_out/${series}.pvd 5 300)
   set_tests_properties(settle.mpi.np2_vtk_loads.${series} PROPERTIES LABELS mpi FIXTURES_REQUIRED settle_dense_np2)
 endforeach()
 # direct_shear on 2 and 3 ranks (restarts across rank counts, a serial specimen sheared on 2).

@@ -17,6 +17,8 @@
 #include <vtkVariant.h>
 #include <vtkXMLDataElement.h>
 #include <vtkXMLDataParser.h>
+#include <vtkXMLPPolyDataReader.h>
+#include <vtkXMLPUnstructuredGridReader.h>
 #include <vtkXMLPolyDataReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
@@ -249,6 +251,59 @@ TEST_F(OutputTest, ParticlesVtuOverwritesAndHandlesEmpty) {
   ASSERT_NE(grid, nullptr);
   EXPECT_EQ(grid->GetNumberOfPoints(), 0);
   EXPECT_EQ(grid->GetNumberOfCells(), 0);
+}
+
+// A frame written in pieces (one per process of a distributed run) and its summary file read
+// by VTK's parallel readers as one dataset: every piece's points and arrays, in piece order.
+TEST_F(OutputTest, PiecesAndSummaryReadAsOneDataset) {
+  const ParticleData p = make_particles();  // 5 owned (and a ghost, not written)
+  ParticleData q;
+  q.add(1234567890123LL, {0.5, 0.25, 0.125}, 2e-3, 7800.0, 3, {}, {});
+  write_particles_vtu((dir_ / "particles_p0_000002.vtu").string(), p);
+  write_particles_vtu((dir_ / "particles_p1_000002.vtu").string(), q);
+  write_particles_pvtu((dir_ / "particles_000002.pvtu").string(), {"particles_p0_000002.vtu", "particles_p1_000002.vtu"});
+  vtkNew<vtkXMLPUnstructuredGridReader> ur;
+  vtkNew<ErrorObserver> errors;
+  ur->AddObserver(vtkCommand::ErrorEvent, errors);
+  ur->AddObserver(vtkCommand::WarningEvent, errors);
+  ur->SetFileName((dir_ / "particles_000002.pvtu").c_str());
+  ur->Update();
+  EXPECT_EQ(errors->count, 0) << errors->message;
+  vtkUnstructuredGrid* grid = ur->GetOutput();
+  ASSERT_EQ(grid->GetNumberOfPoints(), 6);
+  ASSERT_EQ(grid->GetNumberOfCells(), 6);
+  vtkPointData* pd = grid->GetPointData();
+  for (const char* name : {"id", "radius", "velocity", "angular_velocity", "force", "material"})
+    EXPECT_NE(pd->GetArray(name), nullptr) << name;
+  EXPECT_EQ(pd->GetArray("id")->GetVariantValue(5).ToTypeInt64(), 1234567890123LL);
+  EXPECT_EQ(pd->GetArray("radius")->GetTuple1(5), 2e-3);
+  EXPECT_EQ(pd->GetArray("material")->GetTuple1(5), 3.0);
+  EXPECT_EQ(grid->GetPoint(5)[2], 0.125);
+  EXPECT_EQ(grid->GetPoint(0)[0], p.x[0]);
+
+  const std::vector<ContactForceRecord> a = {{{0, 0, 0}, {1e-3, 0, 0}, {-12.5, 0, 0}, {0, 0.3, -0.4}}};
+  const std::vector<ContactForceRecord> b = {{{1, 2, 3}, {1, 2, 3.002}, {0, 0, 4}, {0, 0, 0}},
+                                             {{1, 1, 1}, {1, 1, 1.001}, {3, 0, 4}, {0, 0, 0}}};
+  write_contacts_vtp((dir_ / "contacts_p0_000002.vtp").string(), a);
+  write_contacts_vtp((dir_ / "contacts_p1_000002.vtp").string(), b);
+  write_contacts_pvtp((dir_ / "contacts_000002.pvtp").string(), {"contacts_p0_000002.vtp", "contacts_p1_000002.vtp"});
+  vtkNew<vtkXMLPPolyDataReader> pr;
+  vtkNew<ErrorObserver> perrors;
+  pr->AddObserver(vtkCommand::ErrorEvent, perrors);
+  pr->AddObserver(vtkCommand::WarningEvent, perrors);
+  pr->SetFileName((dir_ / "contacts_000002.pvtp").c_str());
+  pr->Update();
+  EXPECT_EQ(perrors->count, 0) << perrors->message;
+  vtkPolyData* poly = pr->GetOutput();
+  ASSERT_EQ(poly->GetNumberOfCells(), 3);
+  ASSERT_EQ(poly->GetNumberOfPoints(), 6);
+  vtkDataArray* fn = poly->GetCellData()->GetArray("normal_force_magnitude");
+  ASSERT_NE(fn, nullptr);
+  EXPECT_EQ(fn->GetTuple1(0), 12.5);
+  EXPECT_EQ(fn->GetTuple1(1), 4.0);
+  EXPECT_EQ(fn->GetTuple1(2), 5.0);
+  EXPECT_NE(poly->GetCellData()->GetArray("tangential_force"), nullptr);
+  EXPECT_FALSE(has_tmp_files(dir_));
 }
 
 TEST_F(OutputTest, ContactsVtpRoundTrip) {

@@ -29,14 +29,17 @@ const std::vector<std::string> kRunOutputs = {
     "sheared.data",        "mohr_coulomb.txt",    "fit.csv",            "fit_summary.csv",
     "report.md",           "baseline_50kPa.csv",  "best_12.5kPa.csv",   "vtk/particles_000001.vtu",
     "vtk/contacts_000001.vtp", "vtk/wall_top_plate_000002.vtp", "vtk/fe_cap_plate_000003.vtu",
-    "sigma_50kPa/shear.csv", "sigma_50kPa/vtk/particles_000000.vtu"};
+    "sigma_50kPa/shear.csv", "sigma_50kPa/vtk/particles_000000.vtu",
+    // a distributed run's frame: the summaries and one piece per process
+    "vtk/particles_000004.pvtu", "vtk/particles_p1_000004.vtu", "vtk/contacts_000004.pvtp",
+    "vtk/contacts_p0_000004.vtp"};
 
 // A user's files beside them: tables and series of other names, a log, inputs, files in
 // vtk/ and sigma_*/ that are no frames or outputs, and a folder of the user's own.
 const std::vector<std::string> kUserFiles = {
     "notes.csv",  "data.csv",       "shear_old.csv",    "results.pvd",    "run.log",
     "saved.ckpt", "input.prm",      "beads.data",       "baseline_lab.csv", "mesh.vtu",
-    "vtk/readme.txt", "vtk/mine.vtu", "sigma_50kPa/notes.csv", "mine/shear.csv"};
+    "vtk/readme.txt", "vtk/mine.vtu", "vtk/mine.pvtu", "sigma_50kPa/notes.csv", "mine/shear.csv"};
 
 class OutputFolder : public ::testing::Test {
  protected:

@@ -67,9 +67,10 @@ if(TARGET direct_shear)
                          direct_shear.mpi.np${np}_shear_within_seed_scatter PROPERTIES LABELS mpi
                          FIXTURES_REQUIRED "ds_mpi_np${np};ds_restart_frame")
   endforeach()
+  # The frames are one piece per rank (.pvtu / .pvtp); each particle frame holds all 320.
   foreach(series particles scene)
     add_test(NAME direct_shear.mpi.np2_vtk_loads.${series}
-             COMMAND check_vtk_series ${GB_TEST_WORK}/ds_mpi_np2/${series}.pvd 2)
+             COMMAND check_vtk_series ${GB_TEST_WORK}/ds_mpi_np2/${series}.pvd 2 320)
     set_tests_properties(direct_shear.mpi.np2_vtk_loads.${series} PROPERTIES LABELS mpi
                          FIXTURES_REQUIRED ds_mpi_np2)
   endforeach()

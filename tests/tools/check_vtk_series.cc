@@ -1,6 +1,8 @@
 // Loads every dataset of a .pvd time series with VTK's XML readers and reports what it holds.
-// Exits non-zero if the series is empty, a file fails to load, or a particle file is empty.
-//   check_vtk_series series.pvd [min_datasets]
+// Exits non-zero if the series is empty, a file fails to load, or a particle file is empty
+// (with `particles`, if a particle file, .vtu or a distributed run's .pvtu, does not hold
+// exactly that many points).
+//   check_vtk_series series.pvd [min_datasets [particles]]
 #include <vtkCommand.h>
 #include <vtkDataSet.h>
 #include <vtkPolyData.h>
@@ -8,6 +10,8 @@
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkCellData.h>
+#include <vtkXMLPPolyDataReader.h>
+#include <vtkXMLPUnstructuredGridReader.h>
 #include <vtkXMLPolyDataReader.h>
 #include <vtkXMLUnstructuredGridReader.h>
 
@@ -48,6 +52,7 @@ int main(int argc, char** argv) {
   }
   const std::string pvd = argv[1];
   const long min_sets = argc > 2 ? std::atol(argv[2]) : 1;
+  const long particles = argc > 3 ? std::atol(argv[3]) : 0;
   std::ifstream in(pvd);
   if (!in) {
     std::cerr << pvd << ": cannot open\n";
@@ -64,14 +69,24 @@ int main(int argc, char** argv) {
     vtkIdType points = 0, cells = 0;
     int arrays = 0;
     bool ok;
-    if (file.size() > 4 && file.substr(file.size() - 4) == ".vtu")
-      ok = load<vtkXMLUnstructuredGridReader>(file, points, cells, arrays) && points > 0;
+    const auto ends = [&](const char* ext) {
+      const std::string e = ext;
+      return file.size() > e.size() && file.compare(file.size() - e.size(), e.size(), e) == 0;
+    };
+    const auto counted = [&]() { return particles > 0 ? points == particles : points > 0; };
+    if (ends(".pvtu"))  // a distributed run's frame: one piece per process
+      ok = load<vtkXMLPUnstructuredGridReader>(file, points, cells, arrays) && counted();
+    else if (ends(".pvtp"))
+      ok = load<vtkXMLPPolyDataReader>(file, points, cells, arrays);
+    else if (ends(".vtu"))
+      ok = load<vtkXMLUnstructuredGridReader>(file, points, cells, arrays) && counted();
     else
       ok = load<vtkXMLPolyDataReader>(file, points, cells, arrays);
     ++n;
     if (!ok) {
       ++bad;
-      std::cerr << "FAILED to load " << file << "\n";
+      std::cerr << "FAILED to load " << file << " (" << points << " points"
+                << (particles > 0 ? ", expected " + std::to_string(particles) : std::string()) << ")\n";
     } else if (n <= 3) {
       std::cout << file << ": " << points << " points, " << cells << " cells, " << arrays
                 << " arrays\n";
