@@ -9,7 +9,7 @@
 # and FOLDER/plate_study.png.
 #
 #   scripts/plate_study.sh [--plates LIST] [--stresses LIST] [--seeds LIST] [--density D|L]
-#                          [--jobs N] [FOLDER]                  (default: runs/plate_study)
+#                          [--jobs N] [--record FILE] [FOLDER]  (default: runs/plate_study)
 #
 # --plates LIST    comma-separated plate types among N, R1.5, R4.8, T1.5, T4.8, S, F
 #                  (default: all seven)
@@ -18,6 +18,10 @@
 # --density D|L    dense (default; preparation friction 0, Table 3.6) or loose (Table 3.7;
 #                  the pour keeps the particle friction, scenarios/direct_shear/plate_study_loose.prm)
 # --jobs N         1 (default) or 2 runs at a time
+# --record FILE    the cells' results, one CSV row per finished cell (default FOLDER/cells.csv):
+#                  a cell with a row there is not run again, and the report is made from it.
+#                  data/studies/plate_study_D.csv is the project's record of the dense grid
+#                  (docs/studies.md); a record made with another base file is refused.
 #
 # The size is the base parameter file's: scenarios/direct_shear/plate_study.prm (the quick
 # specimen, 2,000 spheres in the 26 mm box; docs/studies.md says why). GB_PLATE_BASE replaces
@@ -33,6 +37,7 @@ seeds="1,2,3"
 density=D
 jobs=1
 folder=""
+record=""
 prog=plate_study.sh
 while [ $# -gt 0 ]; do
   case $1 in
@@ -41,8 +46,9 @@ while [ $# -gt 0 ]; do
     --seeds) seeds=${2:?"$prog: --seeds needs a value"}; shift 2 ;;
     --density) density=${2:?"$prog: --density needs a value"}; shift 2 ;;
     --jobs) jobs=${2:?"$prog: --jobs needs a value"}; shift 2 ;;
-    -h|--help) sed -n '2,28p' "${BASH_SOURCE[0]}"; exit 0 ;;
-    -*) echo "$prog: unknown option '$1' (allowed: --plates, --stresses, --seeds, --density, --jobs)" >&2; exit 2 ;;
+    --record) record=${2:?"$prog: --record needs a value"}; shift 2 ;;
+    -h|--help) sed -n '2,33p' "${BASH_SOURCE[0]}"; exit 0 ;;
+    -*) echo "$prog: unknown option '$1' (allowed: --plates, --stresses, --seeds, --density, --jobs, --record)" >&2; exit 2 ;;
     *) folder=$1; shift ;;
   esac
 done
@@ -71,6 +77,18 @@ case $jobs in 1|2) ;; *) echo "$prog: --jobs must be 1 or 2, got '$jobs'" >&2; e
 base=${GB_PLATE_BASE:-$GB_ROOT/scenarios/direct_shear/plate_study.prm}
 [ -f "$base" ] || { echo "$prog: base parameter file '$base' not found" >&2; exit 2; }
 folder=$(realpath -m "${folder:-$GB_ROOT/runs/plate_study}")
+record=$(realpath -m "${record:-$folder/cells.csv}")
+# The record names its base file by content, so that cells of another specimen never mix in.
+base_sum=$(sha256sum "$base" | cut -c1-16)
+[ "$density" = L ] && base_sum="$base_sum loose $(sha256sum "$GB_ROOT/scenarios/direct_shear/plate_study_loose.prm" | cut -c1-16)"
+record_head="# plate_study.sh cells; base $(basename "$base") sha256 $base_sum"
+record_cols="plate,normal_stress_kPa,density,seed,peak_kPa,e0,final_vertical_mm,dilation_mm,wall_s,commit"
+if [ -f "$record" ]; then
+  if [ "$(head -n1 "$record")" != "$record_head" ]; then
+    echo "$prog: --record: '$record' holds cells of another base file (its first line: '$(head -n1 "$record")'; this run's: '$record_head'); name another record file" >&2
+    exit 2
+  fi
+fi
 if [ -n "${GB_DIRECT_SHEAR:-}" ]; then
   GB_STAGE_DS=$GB_DIRECT_SHEAR  # a given executable (the tests): nothing installed or built
 else
@@ -80,7 +98,9 @@ else
   GB_STAGE_DS="$build/scenarios/direct_shear/direct_shear"
 fi
 GB_STAGE_FOLDER="$folder"
-mkdir -p "$folder"
+mkdir -p "$folder" "$(dirname "$record")"
+[ -f "$record" ] || printf '%s\n%s\n' "$record_head" "$record_cols" > "$record"
+commit=$(git -C "$GB_ROOT" rev-parse --short HEAD 2>/dev/null || echo unknown)
 
 loose=""
 [ "$density" = L ] && loose="include $GB_ROOT/scenarios/direct_shear/plate_study_loose.prm"
@@ -92,13 +112,20 @@ for p in "${plate_list[@]}"; do
     done
   done
 done
+# recorded KEY: the record has a row for the cell KEY (plate,stress,density,seed).
+recorded() { awk -F, -v k="$1" '$1","$2","$3","$4 == k { found = 1 } END { exit !found }' "$record"; }
 # cell PLATE|STRESS|SEED: one run.
 cell() {
   local p=${1%%|*} rest=${1#*|}
   local s=${rest%%|*} seed=${rest#*|}
-  local pa
+  local pa name=$p-$s-$density-s$seed
+  if recorded "$p,$s,$density,$seed"; then
+    echo "== $name: recorded earlier in $record"
+    return 0
+  fi
   pa=$(awk -v s="$s" 'BEGIN { printf "%.10g", s * 1000 }')
-  gb_stage "$p-$s-$density-s$seed" "$base" "$loose
+  local start=$SECONDS rc=0
+  gb_stage "$name" "$base" "$loose
 subsection Plates
   set top = $p
   set bottom = $p
@@ -108,7 +135,19 @@ subsection Particles
 end
 subsection Preparation
   set normal stress = $pa
-end"
+end" || rc=$?
+  # Wall time of every call that worked on the cell (an interrupted cell has several).
+  echo $((SECONDS - start)) >> "$folder/$name.wall"
+  [ "$rc" -eq 0 ] || return "$rc"
+  local summary wall
+  summary=$(/usr/bin/python3 "$GB_ROOT/scripts/plate_table.py" --summarise "$folder/$name/shear.csv") || return 2
+  wall=$(awk '{ t += $1 } END { print t }' "$folder/$name.wall")
+  # One row per cell, appended under a lock (two queues may finish at once).
+  (
+    flock 9
+    recorded "$p,$s,$density,$seed" || echo "$p,$s,$density,$seed,$summary,$wall,$commit" >> "$record"
+  ) 9>> "$record"
+  echo "== $name: recorded in $record"
 }
 echo "== $prog: ${#cells[@]} runs (${plates} x ${stresses} kPa x seeds ${seeds}, density $density) in $folder"
 if [ "$jobs" = 2 ]; then
@@ -125,6 +164,6 @@ if [ "$jobs" = 2 ]; then
 else
   for c in "${cells[@]}"; do cell "$c" || exit $?; done
 fi
-/usr/bin/python3 "$GB_ROOT/scripts/plate_table.py" "$folder" --density "$density" \
+/usr/bin/python3 "$GB_ROOT/scripts/plate_table.py" "$record" --density "$density" \
   --lab "$GB_ROOT/data/lab_tables.csv" --out "$folder/plate_study.md" --plot "$folder/plate_study.png"
 echo "$prog: done; $folder/plate_study.md, $folder/plate_study.png"

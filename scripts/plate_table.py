@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Summary of the boundary-plate study (scripts/plate_study.sh).
 
-Reads FOLDER/<plate>-<stress>-<D|L>-s<seed>/shear.csv of every finished run and writes a
-Markdown report: per cell (plate, stress) the peak shear stress with its scatter over seeds
+Reads the study's record (one CSV row per finished cell, written by plate_study.sh) and writes
+a Markdown report: per cell (plate, stress) the peak shear stress with its scatter over seeds
 (mean, sample sd, n), the void ratio at the start of shearing, the dilation at the end, the lab
 row of Table 3.6 (dense) or 3.7 (loose) and where DEM lies against it (inside, above or below
 the lab range, and (DEM mean - lab mid) / combined scatter, where the combined scatter is
@@ -10,13 +10,13 @@ sqrt(sd_DEM^2 + (half the lab range)^2)); per plate phi' from a Mohr-Coulomb lin
 the stresses of each seed (mean and sd over seeds); the plates ranked by peak in DEM and in
 the lab, with Spearman's rank correlation and its 5-95 % range from resampling the seeds.
 
-    plate_table.py FOLDER --density D|L --lab data/lab_tables.csv --out report.md [--plot png]
+    plate_table.py RECORD.csv --density D|L --lab data/lab_tables.csv --out report.md [--plot png]
+    plate_table.py --summarise shear.csv   # one cell's peak,e0,final vertical,dilation (the record's columns)
 """
 import argparse
 import csv
 import math
 import os
-import re
 import sys
 
 import plot_common
@@ -24,7 +24,8 @@ import plot_common
 PROG = "plate_table.py"
 PLATES = ["N", "R1.5", "R4.8", "T1.5", "T4.8", "S", "F"]
 SMOOTHING_MM = 0.1  # moving-average width before the peak, as the curve features use
-RUN = re.compile(r"^(N|R1\.5|R4\.8|T1\.5|T4\.8|S|F)-([0-9.]+)-([DL])-s([0-9]+)$")
+RECORD_COLUMNS = ["plate", "normal_stress_kPa", "density", "seed", "peak_kPa", "e0",
+                  "final_vertical_mm", "dilation_mm", "wall_s", "commit"]
 BOOTSTRAP = 2000
 
 
@@ -52,6 +53,31 @@ def read_run(path):
         w = [t for xj, t in zip(x, tau) if abs(xj - xi) <= 0.5 * SMOOTHING_MM]
         smooth.append(sum(w) / len(w))
     return max(smooth), e0, v[-1], v[-1] - min(v)
+
+
+def read_record(path, density):
+    """{(plate, stress): {seed: (peak, e0, final, dilation)}} of the record's cells of DENSITY."""
+    try:
+        with open(path, newline="") as f:
+            lines = [ln for ln in f if not ln.startswith("#")]
+    except OSError as err:
+        fail(f"{path}: {err.strerror}")
+    rows = list(csv.DictReader(lines))
+    if not lines or lines[0].strip().split(",") != RECORD_COLUMNS:
+        fail(f"{path}: not a plate-study record (columns {','.join(RECORD_COLUMNS)})")
+    runs = {}
+    for k, r in enumerate(rows, start=1):
+        if r["density"] != density:
+            continue
+        if r["plate"] not in PLATES:
+            fail(f"{path}: row {k}: unknown plate '{r['plate']}'")
+        try:
+            key = (r["plate"], float(r["normal_stress_kPa"]))
+            runs.setdefault(key, {})[int(r["seed"])] = tuple(
+                float(r[c]) for c in ("peak_kPa", "e0", "final_vertical_mm", "dilation_mm"))
+        except (TypeError, ValueError) as err:
+            fail(f"{path}: row {k}: {err}")
+    return runs
 
 
 def mean_sd(values):
@@ -104,28 +130,28 @@ def read_lab(path, density):
 
 def main():
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
-    ap.add_argument("folder")
-    ap.add_argument("--density", choices=["D", "L"], required=True)
-    ap.add_argument("--lab", required=True)
-    ap.add_argument("--out", required=True)
+    ap.add_argument("record", nargs="?")
+    ap.add_argument("--summarise", metavar="SHEAR_CSV")
+    ap.add_argument("--density", choices=["D", "L"])
+    ap.add_argument("--lab")
+    ap.add_argument("--out")
     ap.add_argument("--plot")
     args = ap.parse_args()
-    if not os.path.isdir(args.folder):
-        fail(f"{args.folder}: no such folder")
-    runs = {}  # (plate, stress) -> {seed: (peak, e0, final, dilation)}
-    for name in sorted(os.listdir(args.folder)):
-        m = RUN.match(name)
-        if not m or m.group(3) != args.density or not os.path.exists(os.path.join(args.folder, name + ".done")):
-            continue
-        plate, stress, seed = m.group(1), float(m.group(2)), int(m.group(4))
-        runs.setdefault((plate, stress), {})[seed] = read_run(os.path.join(args.folder, name, "shear.csv"))
+    if args.summarise:
+        if not os.path.isfile(args.summarise):
+            fail(f"{args.summarise}: no such file")
+        print(",".join(f"{v:.6g}" for v in read_run(args.summarise)))
+        return 0
+    if not (args.record and args.density and args.lab and args.out):
+        fail("RECORD, --density, --lab and --out are needed (or --summarise SHEAR_CSV)")
+    runs = read_record(args.record, args.density)  # (plate, stress) -> {seed: (peak, e0, final, dilation)}
     if not runs:
-        fail(f"{args.folder}: no finished run of density {args.density}")
+        fail(f"{args.record}: no finished cell of density {args.density}")
     lab = read_lab(args.lab, args.density)
     plates = [p for p in PLATES if any(k[0] == p for k in runs)]
     stresses = sorted({k[1] for k in runs})
     out = [f"# Boundary-plate study ({'dense, Table 3.6' if args.density == 'D' else 'loose, Table 3.7'})", "",
-           f"Runs in `{args.folder}`. Peak: the largest shear stress after a {SMOOTHING_MM} mm moving average. "
+           f"Cells recorded in `{args.record}`. Peak: the largest shear stress after a {SMOOTHING_MM} mm moving average. "
            "sd: sample standard deviation over the seeds (n runs). Lab: the range of the replicates; "
            "z = (DEM mean - lab mid) / sqrt(sd_DEM^2 + (lab half-range)^2).", "",
            "| plate | sigma_n (kPa) | n | e0 | peak (kPa) | lab peak (kPa) | DEM against lab | z | final vertical (mm) | dilation (mm) |",
