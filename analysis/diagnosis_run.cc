@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -68,15 +69,32 @@ std::string fnv1a_hex(const std::string& s) {
   return b;
 }
 
+namespace {
+// The first executable file `name` on PATH, or "" if there is none.
+std::string on_path(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::istringstream dirs(path ? path : "");
+  for (std::string dir; std::getline(dirs, dir, ':');) {
+    const std::string f = (dir.empty() ? std::string(".") : dir) + "/" + name;
+    if (access(f.c_str(), X_OK) == 0) return f;
+  }
+  return "";
+}
+}  // namespace
+
 ProcessRunner::ProcessRunner(std::string executable, std::string baseline_prm, std::string cache_dir, int jobs,
-                             std::ostream& progress)
+                             std::ostream& progress, int ranks)
     : executable_(std::move(executable)),
       baseline_(fs::absolute(baseline_prm).lexically_normal().string()),
       baseline_text_(read_text(baseline_prm)),
       cache_(fs::absolute(cache_dir).lexically_normal().string()),
       jobs_(std::max(1, jobs)),
+      ranks_(std::max(1, ranks)),
       log_(progress) {
   if (access(executable_.c_str(), X_OK) != 0) throw InputError(executable_ + ": the scenario executable is missing or not executable");
+  if (ranks_ > 1 && on_path("mpirun").empty())
+    throw InputError("Diagnosis/ranks per simulation = " + std::to_string(ranks_) +
+                     ": no mpirun on PATH (install openmpi-bin, or set 1 to run each simulation serially)");
   fs::create_directories(cache_);
 }
 
@@ -86,6 +104,7 @@ std::string ProcessRunner::cache_key(const std::string& text) const {
   std::string t = text;
   for (const auto& [from, to] : {std::pair<std::string, std::string>{cache_, "@cache"}, {baseline_, "@baseline"}})
     for (std::size_t p = 0; (p = t.find(from, p)) != std::string::npos; p += to.size()) t.replace(p, from.size(), to);
+  if (ranks_ > 1) t += "# ranks " + std::to_string(ranks_) + "\n";
   return fnv1a_hex(baseline_text_ + t);
 }
 
@@ -135,7 +154,17 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
       const int fd = open(logf.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       if (fd >= 0) dup2(fd, 1), dup2(fd, 2);
       if (chdir(base_dir.c_str()) != 0) _exit(126);
-      execl(executable_.c_str(), executable_.c_str(), prm.c_str(), static_cast<char*>(nullptr));
+      if (ranks_ > 1) {
+        // Open MPI refuses root unless told (a root shell, containers, CI).
+        const std::string np = std::to_string(ranks_);
+        if (geteuid() == 0)
+          execlp("mpirun", "mpirun", "-np", np.c_str(), "--allow-run-as-root", executable_.c_str(), prm.c_str(),
+                 static_cast<char*>(nullptr));
+        else
+          execlp("mpirun", "mpirun", "-np", np.c_str(), executable_.c_str(), prm.c_str(), static_cast<char*>(nullptr));
+      } else {
+        execl(executable_.c_str(), executable_.c_str(), prm.c_str(), static_cast<char*>(nullptr));
+      }
       _exit(127);
     }
     if (pid < 0) throw InputError("cannot start " + executable_);

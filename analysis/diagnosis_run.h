@@ -40,14 +40,17 @@ class SimulationRunner {
   virtual std::vector<std::optional<SimCurve>> run(const std::vector<RunSpec>& runs) = 0;
 };
 
-// Runs `executable run.prm` per simulation, up to `jobs` at a time, in cache_dir/<hash>/. A run
-// whose cache_dir/<hash>.done exists is not repeated. Every specimen is prepared first by one
+// Runs `executable run.prm` per simulation, up to `jobs` at a time, in cache_dir/<hash>/, each
+// on `ranks` MPI ranks (`mpirun -np ranks executable run.prm`; 1: serial). A run
+// whose cache_dir/<hash>.done exists is not repeated. A run on several ranks is another
+// realisation than the serial one (the sums round otherwise), so the rank count is part of its
+// cache key (of runs on more than one rank; serial keys are those without it). Every specimen is prepared first by one
 // preparation path (the baseline run, with a preparation-stage run's settings, stopped just
 // after preparation) and loaded with Checkpoint/specimen by the shear run.
 class ProcessRunner : public SimulationRunner {
  public:
   ProcessRunner(std::string executable, std::string baseline_prm, std::string cache_dir, int jobs,
-                std::ostream& progress);
+                std::ostream& progress, int ranks = 1);
   std::vector<std::optional<SimCurve>> run(const std::vector<RunSpec>& runs) override;
   // The .prm text of a run (without its output folder), as hashed.
   std::string parameter_text(const RunSpec& r, const std::string& specimen) const;
@@ -74,7 +77,7 @@ class ProcessRunner : public SimulationRunner {
   // in list order otherwise; returns, per job, whether it succeeded.
   std::vector<bool> execute(const std::vector<Job>& jobs);
   std::string executable_, baseline_, baseline_text_, cache_;
-  int jobs_;
+  int jobs_, ranks_;
   std::ostream& log_;
   std::size_t started_ = 0, cached_ = 0;
 };

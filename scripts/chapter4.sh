@@ -9,7 +9,7 @@
 # displacement profiles, cf. Figs. 4.5-4.8), FOLDER/force_network.png (contacts above the mean
 # force in the mid slice at 0 and 6 mm, cf. Figs. 4.9-4.10), and each run's peak against the lab row in FOLDER/*.log.
 #
-#   scripts/chapter4.sh [--modulus-factor F] [--jobs N] [FOLDER]   (default: runs/chapter4)
+#   scripts/chapter4.sh [--modulus-factor F] [--jobs N | --ranks N] [FOLDER]   (default: runs/chapter4)
 #
 # --modulus-factor F  multiplies the Young's modulus of the particles, the box and the plates
 #                     (Table 4.2: G = 21 GPa) by F, 0 < F <= 1. The time step (0.2 x the
@@ -17,6 +17,9 @@
 #                     docs/validation.md gives what it changes. Default 1 (no scaling).
 # --jobs N            1 (default) or 2: with 2, the half-velocity shear runs beside fric0 and
 #                     fric10 once the specimen exists (one core each).
+# --ranks N           each stage as one run on N MPI ranks (mpirun -np N), one stage after
+#                     the other; N from 1 (default, serial) to the number of cores. Not with
+#                     --jobs 2.
 #
 # Many hours on one core at F = 1 (docs/validation.md gives the measured rates). Stop it at
 # any time (Ctrl-C or kill: the running stages write a checkpoint) and run the same command
@@ -29,13 +32,15 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 source "$GB_ROOT/scripts/stage.sh"
 factor=1
 jobs=1
+ranks=1
 folder=""
 while [ $# -gt 0 ]; do
   case $1 in
     --modulus-factor) factor=${2:?"chapter4.sh: --modulus-factor needs a value"}; shift 2 ;;
     --jobs) jobs=${2:?"chapter4.sh: --jobs needs a value"}; shift 2 ;;
+    --ranks) ranks=${2:?"chapter4.sh: --ranks needs a value"}; shift 2 ;;
     -h|--help) sed -n '2,25p' "${BASH_SOURCE[0]}"; exit 0 ;;
-    -*) echo "chapter4.sh: unknown option '$1' (allowed: --modulus-factor F, --jobs N)" >&2; exit 2 ;;
+    -*) echo "chapter4.sh: unknown option '$1' (allowed: --modulus-factor F, --jobs N, --ranks N)" >&2; exit 2 ;;
     *) folder=$1; shift ;;
   esac
 done
@@ -44,6 +49,15 @@ if ! awk -v f="$factor" 'BEGIN { exit !(f + 0 > 0 && f + 0 <= 1 && f ~ /^[0-9.eE
   exit 2
 fi
 case $jobs in 1|2) ;; *) echo "chapter4.sh: --jobs must be 1 or 2, got '$jobs'" >&2; exit 2 ;; esac
+cores=$(nproc)
+if ! [[ $ranks =~ ^[1-9][0-9]*$ ]] || [ "$ranks" -gt "$cores" ]; then
+  echo "chapter4.sh: --ranks must be a whole number from 1 to the $cores cores of this machine, got '$ranks'" >&2
+  exit 2
+fi
+if [ "$ranks" -gt 1 ] && [ "$jobs" = 2 ]; then
+  echo "chapter4.sh: --ranks $ranks and --jobs 2 together would need $((2 * ranks)) cores; choose one" >&2
+  exit 2
+fi
 folder=$(realpath -m "${folder:-$GB_ROOT/runs/chapter4}")
 fric0_prm=${GB_CH4_FRIC0:-$GB_ROOT/scenarios/direct_shear/chapter4_fric0.prm}
 fric10_prm=${GB_CH4_FRIC10:-$GB_ROOT/scenarios/direct_shear/chapter4_fric10.prm}
@@ -80,6 +94,7 @@ fi
 # modulus scaling added.
 GB_STAGE_DS=$ds
 GB_STAGE_FOLDER=$folder
+GB_STAGE_RANKS=$ranks
 stage() { gb_stage "$1" "$2" "$material${3:-}"; }
 
 # The preparation only: a shear displacement too short for the analysis ends the run right

@@ -3,7 +3,8 @@
 # scripts (scripts/chapter4.sh, scripts/plate_study.sh), which set
 #   GB_STAGE_DS      the direct_shear executable
 #   GB_STAGE_FOLDER  the study folder (each stage writes NAME.prm, NAME.log, NAME/, NAME.done)
-# and, optionally, GB_STAGE_QUIET=1 (output to the log only, for stages side by side).
+# and, optionally, GB_STAGE_QUIET=1 (output to the log only, for stages side by side) and
+# GB_STAGE_RANKS=N (each stage as one run on N MPI ranks, mpirun -np N; default 1, serial).
 
 # gb_stage NAME BASE.prm [extra .prm text]: returns the run's exit status (0 when done).
 gb_stage() {
@@ -25,13 +26,14 @@ EOF
     rm -rf "${folder:?}/$name"
     echo "== $name: starting (log: $folder/$name.log)"
   fi
-  local rc
+  local rc launch=()
+  [ "${GB_STAGE_RANKS:-1}" -gt 1 ] && launch=(mpirun -np "$GB_STAGE_RANKS")
   set +e
   if [ "${GB_STAGE_QUIET:-0}" = 1 ]; then
-    "$GB_STAGE_DS" "${args[@]}" >> "$folder/$name.log" 2>&1
+    "${launch[@]}" "$GB_STAGE_DS" "${args[@]}" >> "$folder/$name.log" 2>&1
     rc=$?
   else
-    "$GB_STAGE_DS" "${args[@]}" 2>&1 | tee -a "$folder/$name.log"
+    "${launch[@]}" "$GB_STAGE_DS" "${args[@]}" 2>&1 | tee -a "$folder/$name.log"
     rc=${PIPESTATUS[0]}
   fi
   set -e

@@ -192,6 +192,8 @@ if(TARGET direct_shear)
                --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --modulus-factor 2 ch4_bad_out)
   gb_bad_input(chapter4_jobs "--jobs must be 1 or 2, got '3'"
                --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --jobs 3 ch4_bad_out)
+  gb_bad_input(chapter4_ranks "--ranks must be a whole number from 1 to the [0-9]+ cores of this machine, got '0'"
+               --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --ranks 0 ch4_bad_out)
   # scripts/plate_study.sh checks its options before it installs, builds or writes anything,
   # and resumes after an interruption (on a small stand-in base).
   gb_bad_input(plate_study_unknown_plate "--plates: unknown plate type 'R2' \\(allowed: N, R1\\.5, R4\\.8, T1\\.5, T4\\.8, S, F\\)"
@@ -706,6 +708,26 @@ foreach(series particles scene)
 endforeach()
 # direct_shear on 2 and 3 ranks (restarts across rank counts, a serial specimen sheared on 2).
 include(${CMAKE_CURRENT_SOURCE_DIR}/mpi/direct_shear_mpi.cmake)
+# diagnose with every simulation on 2 ranks (Diagnosis/ranks per simulation = 2, a cache of
+# its own): the one-preparation-path check on 2-rank runs, magnitude 0 of void_ratio_offset
+# and ring_gap giving the 2-rank baseline's shear.csv byte for byte; then every run's log
+# shows it ran on 2 ranks.
+if(TARGET diagnose)
+  file(WRITE ${GB_TEST_WORK}/diagnose_mpi_preparation.prm
+       "include ${GB_TEST_WORK}/diagnose_check_preparation.prm\n"
+       "subsection Diagnosis\n  set ranks per simulation = 2\n  set jobs = 1\n"
+       "  set cache folder = ${GB_TEST_WORK}/diagnose_mpi_cache\nend\n")
+  add_test(NAME diagnose.mpi.np2_one_preparation_path
+           COMMAND sh -c "rm -rf diagnose_mpi_cache && $<TARGET_FILE:diagnose> diagnose_mpi_preparation.prm --check-preparation"
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(diagnose.mpi.np2_one_preparation_path PROPERTIES LABELS mpi TIMEOUT 600 PROCESSORS 2
+                       ENVIRONMENT "${GB_MPI_ENV}" FIXTURES_SETUP diag_mpi
+                       PASS_REGULAR_EXPRESSION "ring_gap at its baseline value .*byte for byte")
+  add_test(NAME diagnose.mpi.np2_runs_on_2_ranks
+           COMMAND sh -c "n=$(ls diagnose_mpi_cache/*.log | wc -l); r=$(grep -l 'direct_shear: 2 ranks;' diagnose_mpi_cache/*.log | wc -l); echo \"$r of $n runs on 2 ranks\"; [ $n -ge 4 ] && [ $r -eq $n ]"
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(diagnose.mpi.np2_runs_on_2_ranks PROPERTIES LABELS mpi FIXTURES_REQUIRED diag_mpi)
+endif()
 
 # The direct shear procedure has no function over 80 lines and each scenario main is under 80
 # (docs/architecture.md).

@@ -29,6 +29,9 @@ void declare_parameters(dealii::ParameterHandler& prm) {
   prm.declare_entry("grid points", "4", P::Integer(2, 50), "Magnitudes per effect, evenly spaced on its prior scale.");
   prm.declare_entry("seed", "1", P::Integer(0), "Particles/seed of the diagnosis's specimen.");
   prm.declare_entry("jobs", "2", P::Integer(1, 256), "Simulations run at the same time.");
+  prm.declare_entry("ranks per simulation", "1", P::Integer(1, 1024),
+                    "MPI ranks of each simulation (mpirun -np N direct_shear; 1: serial). jobs x ranks processes run at once; "
+                    "a run on N > 1 ranks is its own realisation, cached apart from the serial one.");
   prm.declare_entry("cache folder", "", P::Anything(), "Cache of simulation runs (empty: <output folder>/../diagnose_cache).");
   prm.declare_entry("realise", "true", P::Bool(), "Re-run the best effect at its calibrated magnitude.");
   prm.declare_entry("executable", "", P::Anything(), "direct_shear executable (empty: the one built with this program).");
@@ -145,7 +148,7 @@ int run_ensemble_blind(const std::vector<BlindListCase>& truth, const Inputs& in
   const EnsembleSettings& es = in.es;
   const std::string& out = in.out;
   dem::prepare_output_folder(out, in.overwrite);
-  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout);
+  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
   const EnsembleLibrary lib = build_ensemble_library(all_feature_keys(stresses, es.tilt), stresses, setup.effects,
                                                      setup.features, in.noise, es, runner, std::cout);
   std::vector<EnsembleBlindCase> cases;
@@ -187,7 +190,7 @@ int run_ensemble_blind(const std::vector<BlindListCase>& truth, const Inputs& in
 int run_grid_blind(const BlindSettings& b, const Inputs& in, const BlindLimits& limits) {
   const std::string& out = in.out;
   dem::prepare_output_folder(out, in.overwrite);
-  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout);
+  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
   auto cases = draw_blind_cases(in.setup.effects, b);
   std::cout << "blind: " << cases.size() << " cases over " << in.setup.effects.size()
             << " effects; the hidden draws go to " << out << "/hidden.csv, the diagnosis reads only the lab files"
@@ -254,7 +257,7 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
                      " replicate(s) at one normal stress; the ensemble method needs at least 2 per stress");
   check_ensemble_settings(es, in.where + ": Ensemble");
   dem::prepare_output_folder(in.out, in.overwrite);
-  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout);
+  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
   std::vector<std::string> keys;
   for (const auto& t : setup.targets) keys.push_back(t.key());
   // Whole-curve components need the vertical column.
@@ -285,6 +288,7 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   in.setup.grid_points = prm.get_integer("grid points");
   in.setup.seed = prm.get_integer("seed");
   in.jobs = prm.get_integer("jobs");
+  in.ranks = prm.get_integer("ranks per simulation");
   in.cache = resolve(in.dir, prm.get("cache folder"));
   in.setup.realise = prm.get_bool("realise");
   in.exe = prm.get("executable");
@@ -384,7 +388,7 @@ int check_preparation(dealii::ParameterHandler& prm, Inputs& in) {
   }
   if (checked.empty())
     throw InputError(in.where + ": Diagnosis/effects: no preparation-stage effect with a baseline value to check");
-  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout);
+  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
   const auto curves = runner.run(specs);
   std::vector<std::size_t> job_of;
   const auto jobs = runner.plan(specs, job_of);
@@ -447,7 +451,7 @@ int run_lab(dealii::ParameterHandler& prm, Inputs& in) {
   dem::prepare_output_folder(in.out, in.overwrite);
   std::cout << "diagnose: " << setup.targets.size() << " lab targets at " << setup.normal_stresses_kPa.size()
             << " normal stress(es); " << setup.effects.size() << " effects; cache " << in.cache << std::endl;
-  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout);
+  ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
   const DiagnosisOutcome o = run_diagnosis(setup, runner, std::cout);
   report(in.out, o, groups, findings, in.noise, setup.features, in.baseline, setup.effects);
   plot(in.out);

@@ -24,6 +24,7 @@ struct Inputs {
   std::string out;       // Output/folder
   bool overwrite = false;
   int jobs = 1;
+  int ranks = 1;          // Diagnosis/ranks per simulation
   bool ensemble = false;  // Diagnosis/method = ensemble
   analysis::DiagnosisSetup setup;
   analysis::EnsembleSettings es;

@@ -458,6 +458,65 @@ TEST(DiagnosisRunner, ReturnsTheTiltInTheShearPlaneFromShearCsv) {
   EXPECT_EQ(out[0]->cap_tilt_rad, (std::vector<double>{0.001, 0.002, 0.003}));
 }
 
+// Diagnosis/ranks per simulation: each run starts as `mpirun -np N executable run.prm` (a
+// stand-in mpirun first on PATH records its arguments and runs the rest), and a run on N ranks
+// has its own cache key (another realisation), while the serial key is unchanged.
+TEST(DiagnosisRunner, RanksPerSimulationLaunchUnderMpirunWithTheirOwnCacheKey) {
+  const std::string d = temp_dir("runner_ranks");
+  const std::string exe = write(d, "fake_direct_shear.sh",
+                                "#!/bin/sh\n"
+                                "folder=$(grep 'set folder' \"$1\" | tail -n 1 | sed 's/.*= *//')\n"
+                                "mkdir -p \"$folder\"\n"
+                                ": > \"$folder/specimen.ckpt\"\n"
+                                "printf 'step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm\\n"
+                                "1,0,0,0\\n2,1,10,0.01\\n3,2,12,0.02\\n' > \"$folder/shear.csv\"\n");
+  fs::permissions(exe, fs::perms::owner_all);
+  const std::string bin = d + "/bin";
+  fs::create_directories(bin);
+  const std::string mpirun = write(bin, "mpirun",
+                                   "#!/bin/sh\n"
+                                   "echo \"$@\" >> " + d + "/mpirun_calls\n"
+                                   "[ \"$1\" = -np ] || exit 3\n"
+                                   "shift 2\n"
+                                   "[ \"$1\" = --allow-run-as-root ] && shift\n"
+                                   "exec \"$@\"\n");
+  fs::permissions(mpirun, fs::perms::owner_all);
+  const std::string base = write(d, "base.prm", "subsection Box\n  set diameter = 0.02\nend\n");
+  const char* old_path = std::getenv("PATH");
+  const std::string saved = old_path ? old_path : "";
+  setenv("PATH", (bin + ":" + saved).c_str(), 1);
+  std::ostringstream log;
+  ProcessRunner serial(exe, base, d + "/cache", 1, log), two(exe, base, d + "/cache", 1, log, 2);
+  RunSpec r;
+  r.seed = 7;
+  const std::string text = serial.parameter_text(r, "");
+  EXPECT_EQ(text, two.parameter_text(r, "")) << "the run's parameters are the same";
+  EXPECT_NE(serial.cache_key(text), two.cache_key(text)) << "a 2-rank run is cached apart";
+  const auto out = two.run({r});
+  setenv("PATH", saved.c_str(), 1);
+  ASSERT_EQ(out.size(), 1u);
+  ASSERT_TRUE(out[0]) << log.str();
+  EXPECT_EQ(out[0]->shear_stress_kPa, (std::vector<double>{0, 10, 12}));
+  std::ifstream calls(d + "/mpirun_calls");
+  std::string line;
+  int n = 0;
+  while (std::getline(calls, line)) {
+    ++n;
+    EXPECT_EQ(line.rfind("-np 2 ", 0), 0u) << line;
+    EXPECT_NE(line.find(exe), std::string::npos) << line;
+  }
+  EXPECT_EQ(n, 2) << "the specimen and its shear run, each under mpirun";
+  // Without an mpirun on PATH, ranks > 1 is refused by name.
+  setenv("PATH", (d + "/nothing").c_str(), 1);
+  try {
+    ProcessRunner none(exe, base, d + "/cache", 1, log, 2);
+    ADD_FAILURE() << "no mpirun on PATH was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("Diagnosis/ranks per simulation = 2: no mpirun on PATH"), std::string::npos) << e.what();
+  }
+  setenv("PATH", saved.c_str(), 1);
+}
+
 // One preparation path (issue 13, item 2): a preparation-stage run is prepared by the same job
 // as the baseline's specimen, with its settings added, and sheared from that specimen like a
 // shear-stage run; its preparation text is the baseline's plus exactly those settings, so at
