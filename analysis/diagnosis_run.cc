@@ -154,17 +154,16 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
       const int fd = open(logf.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       if (fd >= 0) dup2(fd, 1), dup2(fd, 2);
       if (chdir(base_dir.c_str()) != 0) _exit(126);
+      // Serial: executable run.prm; on N ranks: mpirun -np N [--allow-run-as-root] executable
+      // run.prm (Open MPI refuses root unless told: a root shell, containers, CI).
+      const std::string np = std::to_string(ranks_);
+      std::vector<const char*> argv;
       if (ranks_ > 1) {
-        // Open MPI refuses root unless told (a root shell, containers, CI).
-        const std::string np = std::to_string(ranks_);
-        if (geteuid() == 0)
-          execlp("mpirun", "mpirun", "-np", np.c_str(), "--allow-run-as-root", executable_.c_str(), prm.c_str(),
-                 static_cast<char*>(nullptr));
-        else
-          execlp("mpirun", "mpirun", "-np", np.c_str(), executable_.c_str(), prm.c_str(), static_cast<char*>(nullptr));
-      } else {
-        execl(executable_.c_str(), executable_.c_str(), prm.c_str(), static_cast<char*>(nullptr));
+        argv = {"mpirun", "-np", np.c_str()};
+        if (geteuid() == 0) argv.push_back("--allow-run-as-root");
       }
+      argv.insert(argv.end(), {executable_.c_str(), prm.c_str(), nullptr});
+      execvp(argv[0], const_cast<char* const*>(argv.data()));
       _exit(127);
     }
     if (pid < 0) throw InputError("cannot start " + executable_);

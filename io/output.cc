@@ -354,6 +354,8 @@ void DemOutput::write_frame(Simulation& sim) {
   } else {
     write_particles_vtu(folder_ + "/" + pf, p);
   }
+  const std::vector<std::string> contact_pieces =
+      pieces ? piece_names(prefix_ + "contacts", frame_, dom.size(), "vtp") : std::vector<std::string>{};
   if (params_.write_contacts) {
     // The mean normal force of the sphere contacts (of all processes) for the filter.
     double sums[2] = {0.0, 0.0};
@@ -367,12 +369,9 @@ void DemOutput::write_frame(Simulation& sim) {
     std::vector<ContactForceRecord> recs;
     for (const auto& r : mine)
       if (r.wall < 0 && (!params_.contacts_above_mean_only || norm(r.normal_force) > mean)) recs.push_back(r);
-    if (pieces) {
-      const auto names = piece_names(prefix_ + "contacts", frame_, dom.size(), "vtp");
-      write_contacts_vtp(folder_ + "/vtk/" + names[static_cast<std::size_t>(rank)], recs);
-    } else {
-      write_contacts_vtp(folder_ + "/vtk/" + numbered(prefix_ + "contacts", frame_, "vtp"), recs);
-    }
+    write_contacts_vtp(folder_ + "/vtk/" + (pieces ? contact_pieces[static_cast<std::size_t>(rank)]
+                                                     : numbered(prefix_ + "contacts", frame_, "vtp")),
+                       recs);
   }
   // Collective: after it every piece of this frame is on disk.
   const std::vector<ContactForceRecord> records = sim.gather_contact_records(true);
@@ -385,7 +384,7 @@ void DemOutput::write_frame(Simulation& sim) {
   int part = 1;
   if (params_.write_contacts) {
     const std::string cf = "vtk/" + numbered(prefix_ + "contacts", frame_, pieces ? "pvtp" : "vtp");
-    if (pieces) write_contacts_pvtp(folder_ + "/" + cf, piece_names(prefix_ + "contacts", frame_, dom.size(), "vtp"));
+    if (pieces) write_contacts_pvtp(folder_ + "/" + cf, contact_pieces);
     contacts_pvd_.add(t, cf);
     scene_pvd_.add(t, cf, part++);
   }

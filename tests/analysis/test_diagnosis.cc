@@ -434,19 +434,27 @@ TEST(DiagnosisLab, TiltColumnInOtherUnitsOrUnderAnotherNameIsRefused) {
             std::string::npos);
 }
 
-// The process runner returns shear.csv's cap_tilt_y_rad (the tilt in the shear plane) as the
-// curve's cap_tilt_rad, not cap_tilt_x_rad. A stand-in executable writes the run's shear.csv.
-TEST(DiagnosisRunner, ReturnsTheTiltInTheShearPlaneFromShearCsv) {
-  const std::string d = temp_dir("runner_tilt");
+// A stand-in direct_shear in d: writes an empty specimen.ckpt and `shear_csv` (printf text) as
+// shear.csv into the run's output folder.
+std::string fake_direct_shear(const std::string& d, const std::string& shear_csv) {
   const std::string exe = write(d, "fake_direct_shear.sh",
                                 "#!/bin/sh\n"
                                 "folder=$(grep 'set folder' \"$1\" | tail -n 1 | sed 's/.*= *//')\n"
                                 "mkdir -p \"$folder\"\n"
                                 ": > \"$folder/specimen.ckpt\"\n"
-                                "printf 'step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,"
-                                "cap_tilt_x_rad,cap_tilt_y_rad\\n1,0,0,0,0.5,0.001\\n2,1,10,0.01,0.5,0.002\\n"
-                                "3,2,12,0.02,0.5,0.003\\n' > \"$folder/shear.csv\"\n");
+                                "printf '" + shear_csv + "' > \"$folder/shear.csv\"\n");
   fs::permissions(exe, fs::perms::owner_all);
+  return exe;
+}
+
+// The process runner returns shear.csv's cap_tilt_y_rad (the tilt in the shear plane) as the
+// curve's cap_tilt_rad, not cap_tilt_x_rad. A stand-in executable writes the run's shear.csv.
+TEST(DiagnosisRunner, ReturnsTheTiltInTheShearPlaneFromShearCsv) {
+  const std::string d = temp_dir("runner_tilt");
+  const std::string exe = fake_direct_shear(d,
+                                            "step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,"
+                                            "cap_tilt_x_rad,cap_tilt_y_rad\\n1,0,0,0,0.5,0.001\\n2,1,10,0.01,0.5,0.002\\n"
+                                            "3,2,12,0.02,0.5,0.003\\n");
   const std::string base = write(d, "base.prm", "subsection Box\n  set diameter = 0.02\nend\n");
   std::ostringstream log;
   ProcessRunner runner(exe, base, d + "/cache", 1, log);
@@ -463,14 +471,9 @@ TEST(DiagnosisRunner, ReturnsTheTiltInTheShearPlaneFromShearCsv) {
 // has its own cache key (another realisation), while the serial key is unchanged.
 TEST(DiagnosisRunner, RanksPerSimulationLaunchUnderMpirunWithTheirOwnCacheKey) {
   const std::string d = temp_dir("runner_ranks");
-  const std::string exe = write(d, "fake_direct_shear.sh",
-                                "#!/bin/sh\n"
-                                "folder=$(grep 'set folder' \"$1\" | tail -n 1 | sed 's/.*= *//')\n"
-                                "mkdir -p \"$folder\"\n"
-                                ": > \"$folder/specimen.ckpt\"\n"
-                                "printf 'step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm\\n"
-                                "1,0,0,0\\n2,1,10,0.01\\n3,2,12,0.02\\n' > \"$folder/shear.csv\"\n");
-  fs::permissions(exe, fs::perms::owner_all);
+  const std::string exe = fake_direct_shear(d,
+                                            "step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm\\n"
+                                            "1,0,0,0\\n2,1,10,0.01\\n3,2,12,0.02\\n");
   const std::string bin = d + "/bin";
   fs::create_directories(bin);
   const std::string mpirun = write(bin, "mpirun",
