@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
 """Resumable, chunked blind study of the ensemble diagnosis (issue 13, "Must show").
 
-    diagnose_blind_study.py draw  STUDY.prm --folder F --seed N [--effect-cases 60 --none-cases 60 ...]
-    diagnose_blind_study.py run   STUDY.prm --folder F [--chunk 10] [--max-chunks K]
-    diagnose_blind_study.py score STUDY.prm --folder F
+    diagnose_blind_study.py draw    STUDY.prm --folder F --seed N [--effect-cases 60 --pair-cases 12 --none-cases 60 ...]
+    diagnose_blind_study.py run     STUDY.prm --folder F [--chunk 10] [--max-chunks K] [--set KEY=VALUE ...]
+    diagnose_blind_study.py score   STUDY.prm --folder F
+    diagnose_blind_study.py compare STUDY.prm --folder F --other G
 
-draw writes F/cases.csv, the fixed case list, once (it refuses to overwrite one): effect cases
-cycle through the effects of STUDY.prm's Diagnosis/effects (each magnitude uniform on the
-effect's prior scale, from Python's random.Random(seed)), interleaved with no-effect cases;
-every case gets replicate seeds of its own. Draw after the method is frozen and record the
-seed; the header of cases.csv states it, the study file and the git commit.
+draw writes F/cases.csv, the fixed case list, once (it refuses to overwrite one): the single-effect
+cases cycle through the effects of STUDY.prm's Diagnosis/effects (or all of its library), each
+magnitude uniform on the effect's prior scale, from Python's random.Random(seed); --pair-cases of
+the --effect-cases are pairs of two different effects drawn uniformly, each magnitude uniform on
+its prior; the no-effect cases are interleaved evenly; every case gets replicate seeds of its
+own. Draw after the method is frozen and record the seed; the header of cases.csv states it,
+the study file and the git commit.
 
 run splits the list into chunks of --chunk cases and runs `diagnose CHUNK.prm --blind` for each
 chunk that has no F/chunk_NNN/blind_cases.csv yet, at most --max-chunks of them, then stops. A
@@ -17,8 +20,15 @@ chunk's .prm includes STUDY.prm and sets its case list, output folder and the sh
 (--cache, else STUDY.prm's, else F/cache), so the ensemble is built once and every later chunk, in
 this run or a later one, only runs its cases. An interrupted chunk is rerun from the cache.
 
+run --set "Ensemble/first seed=1001" (repeatable) adds entries to every chunk's .prm, e.g. another
+diagnosis seed on the same case list (copy F/cases.csv into another folder G and run there);
+--executable names the direct_shear program (Diagnosis/executable), so that a study is not
+continued with a rebuilt one.
+
 score reads every finished chunk's blind_cases.csv and prints the study's scores so far (the
-counts of docs/diagnosis.md, "Blind harness").
+counts of docs/diagnosis.md, "Blind harness"). compare reads the recorded cases of F and G (the
+same case list diagnosed twice, e.g. with another diagnosis seed) and prints in how many of the
+cases both recorded the answer is the same: the same verdict naming the same effects.
 """
 import argparse
 import csv
@@ -105,28 +115,41 @@ def cmd_draw(a):
     noise = f"{entries.get('Noise/stress', '0.5')}, {entries.get('Noise/vertical', '0.005')}"
     cases = []
     n_eff, n_none = a.effect_cases, a.none_cases
+    if not 0 <= a.pair_cases <= n_eff:
+        sys.exit(f'--pair-cases {a.pair_cases}: allowed 0 to --effect-cases ({n_eff})')
+    if a.pair_cases and len(names) < 2:
+        sys.exit(f'{a.study}: pairs need at least 2 effects, the study has {len(names)}')
+    # Which effect cases are pairs: spread evenly over the effect cases.
+    pair_at = {round((j + 0.5) * n_eff / a.pair_cases - 0.5) for j in range(a.pair_cases)} if a.pair_cases else set()
     total = n_eff + n_none
     # Interleave no-effect cases evenly among the effect cases (a chunk then holds both kinds).
     kinds = sorted(['e'] * n_eff + ['n'] * n_none,
                    key=lambda k, c={'e': 0, 'n': 0}: (c.__setitem__(k, c[k] + 1) or c[k]) / (n_eff if k == 'e' else n_none))
-    k_eff = 0
+    k_eff = n_single = 0
     for i, kind in enumerate(kinds):
         seeds = ' '.join(str(a.first_replicate_seed + a.replicates * i + r) for r in range(a.replicates))
         if kind == 'n':
             cases.append(f"none, -, {seeds}, {' '.join(stresses)}, {noise}")
             continue
-        e = lib[names[k_eff % len(names)]]
+        if k_eff in pair_at:
+            pa, pb = (lib[n] for n in rng.sample(names, 2))
+            ma, mb = from_unit(pa, rng.random()), from_unit(pb, rng.random())
+            cases.append(f"{pa['name']}+{pb['name']}, {ma:.6g}+{mb:.6g}, {seeds}, {' '.join(stresses)}, {noise}")
+        else:
+            e = lib[names[n_single % len(names)]]
+            n_single += 1
+            m = from_unit(e, rng.random())
+            cases.append(f"{e['name']}, {m:.6g}, {seeds}, {' '.join(stresses)}, {noise}")
         k_eff += 1
-        m = from_unit(e, rng.random())
-        cases.append(f"{e['name']}, {m:.6g}, {seeds}, {' '.join(stresses)}, {noise}")
     os.makedirs(a.folder, exist_ok=True)
     with open(out, 'w') as f:
-        f.write(f"# Blind study case list: {n_eff} effect cases and {n_none} no-effect cases of {total},\n"
+        f.write(f"# Blind study case list: {n_eff} effect cases ({a.pair_cases} of them pairs) and {n_none} no-effect\n"
+                f"# cases of {total},\n"
                 f"# drawn by scripts/diagnose_blind_study.py with seed {a.seed} (Python random.Random) after the\n"
                 f"# method was frozen at commit {commit}; study file {os.path.abspath(a.study)}.\n"
                 f"# effect, magnitude, replicate seeds, stresses (kPa), noise kPa, noise mm\n")
         f.write('\n'.join(cases) + '\n')
-    print(f'{out}: {total} cases ({n_eff} effect, {n_none} no-effect), seed {a.seed}')
+    print(f'{out}: {total} cases ({n_eff} effect of which {a.pair_cases} pairs, {n_none} no-effect), seed {a.seed}')
 
 
 def case_lines(folder):
@@ -172,6 +195,14 @@ def cmd_run(a):
         def absolute(key, default):
             v = entries.get(key, default)
             return v if os.path.isabs(v) else os.path.join(base_dir, v)
+        extra = {}
+        for kv in a.set or []:
+            if '=' not in kv or '/' not in kv.split('=', 1)[0]:
+                sys.exit(f'--set {kv!r}: expected "Subsection/entry=value"')
+            k, v = (x.strip() for x in kv.split('=', 1))
+            extra.setdefault(k.rsplit('/', 1)[0], []).append((k.rsplit('/', 1)[1], v))
+        if a.executable:
+            extra.setdefault('Diagnosis', []).append(('executable', os.path.abspath(a.executable)))
         prm = os.path.join(work, 'chunk.prm')
         with open(prm, 'w') as f:
             f.write(f"include {os.path.abspath(a.study)}\n"
@@ -180,6 +211,10 @@ def cmd_run(a):
                     f"  set cache folder = {cache}\nend\n"
                     f"subsection Blind\n  set case list = {os.path.join(work, 'cases.csv')}\nend\n"
                     f"subsection Output\n  set folder = {os.path.join(work, 'out')}\n  set overwrite = true\nend\n")
+            for sec, items in extra.items():
+                f.write(''.join(f'subsection {x}\n' for x in sec.split('/')))
+                f.write(''.join(f'  set {k} = {v}\n' for k, v in items))
+                f.write('end\n' * len(sec.split('/')))
         print(f'chunk {k}/{len(chunks)}: {len(chunk)} cases; diagnose {prm} --blind', flush=True)
         r = subprocess.run([exe, prm, '--blind'], cwd=work)
         res = os.path.join(work, 'out', 'blind_cases.csv')
@@ -204,16 +239,19 @@ def cmd_score(a):
     lines = case_lines(a.folder)
     a.chunk = chunk_size(a)
     n_chunks = (len(lines) + a.chunk - 1) // a.chunk
-    c = dict(det=0, det_right=0, undet=0, undet_right=0, pairs=0, pairs_right=0, none=0, false=0, intervals=0, covered=0)
+    c = dict(det=0, det_right=0, undet=0, undet_right=0, pairs=0, pairs_right=0, none=0, false=0, intervals=0, covered=0,
+             shrink=0, shrink_within=0)
     done = 0
-    for k in range(1, n_chunks + 1):
-        f = os.path.join(a.folder, f'chunk_{k:03d}', 'blind_cases.csv')
-        if not os.path.exists(f):
-            continue
+    for k, rows in recorded_chunks(a.folder, n_chunks):
         done += 1
-        for row in csv.DictReader(open(f)):
+        for row in rows:
             hidden, right = row['hidden'], row['right'] == '1'
             attributed = row['answer'] in ('one effect', 'a set')
+            if attributed and row['predicted_shrink_sd'] and row['realised_shrink_sd']:
+                pred, se = float(row['predicted_shrink_sd']), float(row['predicted_shrink_se'])
+                if pred > 2.0 * se:
+                    c['shrink'] += 1
+                    c['shrink_within'] += abs(float(row['realised_shrink_sd']) - pred) <= 0.15 * abs(pred)
             if hidden == 'none':
                 c['none'] += 1
                 c['false'] += not right
@@ -235,21 +273,68 @@ def cmd_score(a):
     print(f"pairs with both members in the top 2: {pct(c['pairs_right'], c['pairs'])} (target >= 70 %)")
     print(f"false attributions on no-effect cases: {pct(c['false'], c['none'])} (target <= 5 %)")
     print(f"true magnitude inside the 90 % interval: {pct(c['covered'], c['intervals'])} (target >= 80 %)")
+    print(f"realised shrink within +-15 % of the predicted (predicted > 2 se): {pct(c['shrink_within'], c['shrink'])}"
+          " (target >= 80 %)")
+
+
+def recorded_chunks(folder, n_chunks):
+    """(chunk number, rows of its blind_cases.csv) of every recorded chunk, rows numbered by the study's case."""
+    for k in range(1, n_chunks + 1):
+        f = os.path.join(folder, f'chunk_{k:03d}', 'blind_cases.csv')
+        if os.path.exists(f):
+            with open(f) as h:
+                yield k, list(csv.DictReader(h))
+
+
+def answer_of(row):
+    return (row['answer'], tuple(sorted(row['named'].split())))
+
+
+def cmd_compare(a):
+    if not a.other:
+        sys.exit('compare needs --other G (the same case list diagnosed again)')
+    lines = case_lines(a.folder)
+    if case_lines(a.other) != lines:
+        sys.exit(f'{a.other}/cases.csv: not the case list of {a.folder}/cases.csv')
+    a.chunk = chunk_size(a)
+    n_chunks = (len(lines) + a.chunk - 1) // a.chunk
+    other = dict(recorded_chunks(a.other, n_chunks))
+    same = {'detectable': [0, 0], 'all': [0, 0]}
+    for k, rows in recorded_chunks(a.folder, n_chunks):
+        if k not in other:
+            continue
+        for r, o in zip(rows, other[k]):
+            eq = answer_of(r) == answer_of(o)
+            same['all'][0] += eq
+            same['all'][1] += 1
+            if r['detectable'] == '1' and '+' not in r['hidden']:
+                same['detectable'][0] += eq
+                same['detectable'][1] += 1
+            if not eq:
+                print(f"case {a.chunk * (k - 1) + int(r['case'])}: {r['hidden']} {r['magnitude']}: "
+                      f"{r['answer']} {r['named']} / {o['answer']} {o['named']}")
+    for what, (x, y) in same.items():
+        print(f"same answer, {what} cases: {x} / {y}" + (f' = {100.0 * x / y:.1f} %' if y else '') +
+              (' (target >= 90 %)' if what == 'detectable' else ''))
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('command', choices=['draw', 'run', 'score'])
+    p.add_argument('command', choices=['draw', 'run', 'score', 'compare'])
     p.add_argument('study', help='the frozen study .prm (method = ensemble)')
     p.add_argument('--folder', required=True, help='study folder (e.g. data/diagnosis_study)')
     p.add_argument('--seed', type=int, help='draw: the seed of the draws (state it in the docs)')
     p.add_argument('--effect-cases', type=int, default=60)
+    p.add_argument('--pair-cases', type=int, default=12, help='draw: how many of the effect cases are pairs')
     p.add_argument('--none-cases', type=int, default=60)
     p.add_argument('--replicates', type=int, default=3)
     p.add_argument('--first-replicate-seed', type=int, default=100001)
     p.add_argument('--chunk', type=int, default=None, help='cases per chunk (default 10; fixed by the first run)')
     p.add_argument('--max-chunks', type=int, default=None, help='run: stop after this many new chunks')
     p.add_argument('--cache', help='run: the simulation cache (default: the study file\'s, else FOLDER/cache)')
+    p.add_argument('--set', action='append', help='run: an entry "Subsection/entry=value" for every chunk')
+    p.add_argument('--executable', help='run: the direct_shear program of the study (Diagnosis/executable)')
+    p.add_argument('--other', help='compare: the folder of the same case list diagnosed again')
     p.add_argument('--diagnose', default=os.path.join('build', 'scenarios', 'diagnose', 'diagnose'))
     a = p.parse_args()
     if a.command == 'draw':
@@ -258,8 +343,10 @@ def main():
         cmd_draw(a)
     elif a.command == 'run':
         cmd_run(a)
-    else:
+    elif a.command == 'score':
         cmd_score(a)
+    else:
+        cmd_compare(a)
 
 
 if __name__ == '__main__':
