@@ -971,7 +971,12 @@ std::vector<BlindListCase> read_blind_case_list(const std::string& path, const s
     const std::string eff(csv::trim(f[0])), mag(csv::trim(f[1]));
     if (eff != "none") {
       c.effects = words(eff, '+');
-      const auto ms = words(mag, '+');
+      // Magnitudes "m1+m2": a '+' after an exponent's 'e' (1.2e+09) belongs to the number.
+      std::vector<std::string> ms(1);
+      for (std::size_t k = 0; k < mag.size(); ++k)
+        if (mag[k] == '+' && k > 0 && mag[k - 1] != 'e' && mag[k - 1] != 'E') ms.emplace_back();
+        else ms.back() += mag[k];
+      for (auto& x : ms) x = std::string(csv::trim(x));
       if (ms.size() != c.effects.size())
         throw InputError(where + std::to_string(c.effects.size()) + " effect(s) but " + std::to_string(ms.size()) + " magnitude(s)");
       if (c.effects.size() > 2) throw InputError(where + "a case holds one effect or a pair, not " + std::to_string(c.effects.size()));

@@ -321,6 +321,20 @@ TEST(DiagnosisEnsemble, BadCaseListsAndSettingsNameFileLineAndCount) {
   expect_error("tilt, 0.5, 7, 50, 0.1, 0.001\n", "c.csv: line 1: 1 replicate seed(s); a case needs at least 2");
   expect_error("tilt, 0.5, 7 8, 75, 0.1, 0.001\n", "c.csv: line 1: stress 75 kPa: the baseline ensemble is run at 50, 100 kPa only");
   expect_error("tilt, 0.5, 7 8, 50\n", "c.csv: line 1: expected 6 fields");
+  // A '+' of an exponent is part of the number, a '+' between numbers separates a pair's.
+  const std::vector<Effect> two = {make_effect("stiff", "Material particle/Young's modulus", 1e8, 3e9, true),
+                                   make_effect("tilt", "Cap/tilt stiffness", 0.1, 1.0, true)};
+  const auto read = read_blind_case_list(write(d, "e.csv", "stiff, 1.2e+09, 1 2, 50, 0.1, 0.001\n"
+                                                           "stiff+tilt, 4.5E+08+0.25, 3 4, 50, 0.1, 0.001\n"),
+                                         two, {50});
+  ASSERT_EQ(read.size(), 2u);
+  ASSERT_EQ(read[0].magnitudes.size(), 1u);
+  EXPECT_DOUBLE_EQ(read[0].magnitudes[0], 1.2e9);
+  ASSERT_EQ(read[1].magnitudes.size(), 2u);
+  EXPECT_DOUBLE_EQ(read[1].magnitudes[0], 4.5e8);
+  EXPECT_DOUBLE_EQ(read[1].magnitudes[1], 0.25);
+  gb_test::expect_input_error([&] { read_blind_case_list(write(d, "f.csv", "stiff+tilt, 4.5e8, 3 4, 50, 0.1, 0.001\n"), two, {50}); },
+                              {"f.csv: line 1: 2 effect(s) but 1 magnitude(s)"});
   EnsembleSettings es;
   es.noise_seeds = 8;
   try {
