@@ -271,6 +271,10 @@ std::vector<std::optional<SimCurve>> ProcessRunner::run(const std::vector<RunSpe
       std::getline(head, line);
       if (line.find("cap_tilt_y_rad") != std::string::npos)
         c.cap_tilt_rad = read_shear_curve_csv(f, "shear_displacement_mm", "cap_tilt_y_rad", "").shear_stress_kPa;
+      if (line.find("void_ratio") != std::string::npos) {
+        const auto e = read_shear_curve_csv(f, "shear_displacement_mm", "void_ratio", "").shear_stress_kPa;
+        if (!e.empty()) c.void_ratio = e.front();
+      }
       out[k] = std::move(c);
     } catch (const InputError& e) {
       log_ << "diagnose: " << e.what() << std::endl;
@@ -803,8 +807,39 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
                                   std::to_string(e.noise_seeds) + " baseline seeds ran)");
   lib.noise_rows = stack(noise_rows, p);
   lib.heldout = stack(held_rows, p);
+  // The void ratio reached: the baseline's per stress over the noise seeds, and each design run's
+  // shift from it.
+  for (std::size_t j = 0; j < stresses.size(); ++j) {
+    double sum = 0.0, sum2 = 0.0;
+    std::size_t n = 0;
+    for (std::size_t s = 0; s < e.noise_seeds; ++s) {
+      const auto& cv = curves[s * stresses.size() + j];
+      if (cv && std::isfinite(cv->void_ratio)) sum += cv->void_ratio, sum2 += cv->void_ratio * cv->void_ratio, ++n;
+    }
+    const double mean = n ? sum / double(n) : std::numeric_limits<double>::quiet_NaN();
+    lib.baseline_void_ratio.push_back(mean);
+    lib.baseline_void_ratio_sd.push_back(n > 1 ? std::sqrt(std::max(0.0, (sum2 - double(n) * mean * mean) / double(n - 1)))
+                                               : std::numeric_limits<double>::quiet_NaN());
+  }
   std::size_t at = base_seeds * stresses.size();
   for (const Effect& ef : effects) {
+    std::vector<EnsembleLibrary::VoidRatioReached> reached;
+    for (std::size_t j = 0; j < e.magnitudes; ++j) {
+      EnsembleLibrary::VoidRatioReached v;
+      v.u = double(j) / double(e.magnitudes - 1);
+      double sum = 0.0, sum2 = 0.0;
+      for (std::size_t s = 0; s < e.seeds; ++s)
+        for (std::size_t i = 0; i < stresses.size(); ++i) {
+          const auto& cv = curves[at + (j * e.seeds + s) * stresses.size() + i];
+          if (!cv || !std::isfinite(cv->void_ratio) || !std::isfinite(lib.baseline_void_ratio[i])) continue;
+          const double d = cv->void_ratio - lib.baseline_void_ratio[i];
+          sum += d, sum2 += d * d, ++v.runs;
+        }
+      if (v.runs) v.mean_shift = sum / double(v.runs);
+      if (v.runs > 1) v.sd = std::sqrt(std::max(0.0, (sum2 - double(v.runs) * v.mean_shift * v.mean_shift) / double(v.runs - 1)));
+      if (v.runs) reached.push_back(v);
+    }
+    lib.void_ratio_reached.push_back(std::move(reached));
     std::vector<double> u;
     std::vector<Eigen::VectorXd> rows;
     for (std::size_t j = 0; j < e.magnitudes; ++j)
@@ -1220,6 +1255,39 @@ std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases,
     << " (target >= 80 %)\n"
     << "realised shrink within +-15 % of the predicted, attributions predicting more than 2 standard errors: "
     << rate(s.shrink_within, s.shrink_checked) << " (target >= 80 %)\n";
+  return o.str();
+}
+
+double void_ratio_shift_at(const EnsembleLibrary& lib, std::size_t k, double u) {
+  if (k >= lib.void_ratio_reached.size() || lib.void_ratio_reached[k].empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto& v = lib.void_ratio_reached[k];
+  if (u <= v.front().u) return v.front().mean_shift;
+  for (std::size_t i = 1; i < v.size(); ++i)
+    if (u <= v[i].u) {
+      const double w = (u - v[i - 1].u) / (v[i].u - v[i - 1].u);
+      return (1.0 - w) * v[i - 1].mean_shift + w * v[i].mean_shift;
+    }
+  return v.back().mean_shift;
+}
+
+std::string void_ratio_markdown(const EnsembleLibrary& lib) {
+  std::ostringstream o;
+  o << "Baseline void ratio at the start of the shear (noise seeds):";
+  bool any = false;
+  for (std::size_t j = 0; j < lib.baseline_void_ratio.size(); ++j)
+    if (std::isfinite(lib.baseline_void_ratio[j]))
+      o << (any ? "," : "") << " " << fmt(lib.baseline_void_ratio[j], 4) << " (sd " << fmt(lib.baseline_void_ratio_sd[j], 2)
+        << ") at " << fmt(lib.normal_stresses_kPa[j], 4) << " kPa",
+          any = true;
+  if (!any) return "No run recorded its void ratio.\n";
+  o << ".\n\n| effect | magnitude | void ratio shift (mean over the runs) | sd | runs |\n|---|---|---|---|---|\n";
+  for (std::size_t k = 0; k < lib.effects.size() && k < lib.void_ratio_reached.size(); ++k) {
+    const Effect* e = lib.effects[k];
+    if (!e->preparation) continue;  // shear-stage effects shear the baseline's specimens
+    for (const auto& v : lib.void_ratio_reached[k])
+      o << "| " << e->name << " | " << e->format(e->from_unit(v.u)) << " | " << fmt(v.mean_shift, 2) << " | "
+        << fmt(v.sd, 2) << " | " << v.runs << " |\n";
+  }
   return o.str();
 }
 

@@ -6,6 +6,7 @@
 // resumes where it stopped.
 #include <cstdint>
 #include <iosfwd>
+#include <limits>
 #include <optional>
 #include <string>
 #include <utility>
@@ -27,9 +28,12 @@ struct RunSpec {
 };
 
 // A simulated curve with the cap tilt in the shear plane, in the convention of the lab column
-// kTiltColumn (shear.csv's cap_tilt_y_rad; empty where the run did not record it).
+// kTiltColumn (shear.csv's cap_tilt_y_rad; empty where the run did not record it), and the
+// void ratio of its specimen at the start of the shear (shear.csv's first void_ratio; NaN where
+// the run did not record it).
 struct SimCurve : ShearCurve {
   std::vector<double> cap_tilt_rad;
+  double void_ratio = std::numeric_limits<double>::quiet_NaN();
 };
 inline SimCurve sim_curve(ShearCurve c, std::vector<double> tilt = {}) { return SimCurve{std::move(c), std::move(tilt)}; }
 
@@ -203,6 +207,15 @@ struct EnsembleLibrary {
   Eigen::VectorXd floor;    // instrument floor per observable
   std::vector<const Effect*> effects;
   std::vector<QuadraticEmulator> emulators;  // per effect
+  // The void ratio the specimens reached (issue 13, item 5): per stress the noise seeds' mean
+  // and sd at the start of the shear; per effect and design magnitude the shift from that mean,
+  // over the seeds and stresses (runs without a recorded void ratio are left out).
+  struct VoidRatioReached {
+    double u = 0.0, mean_shift = 0.0, sd = 0.0;
+    std::size_t runs = 0;
+  };
+  std::vector<double> baseline_void_ratio, baseline_void_ratio_sd;  // per stress
+  std::vector<std::vector<VoidRatioReached>> void_ratio_reached;    // per effect, per design magnitude
   std::vector<Detectability> detectability;  // per effect, 2 replicate sd
   std::size_t seeds = 0;                     // S
   std::size_t simulations = 0;
@@ -313,5 +326,13 @@ std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases,
 
 // The detectability table of a library as Markdown (effect, smallest detectable magnitude, observable).
 std::string detectability_markdown(const EnsembleLibrary& lib);
+
+// The shift of the void ratio reached at unit magnitude u of effect k of the library: linear
+// between its design magnitudes' mean shifts (NaN without recorded void ratios).
+double void_ratio_shift_at(const EnsembleLibrary& lib, std::size_t k, double u);
+
+// The void ratios reached as Markdown: the baseline's per stress (mean and seed sd), and per
+// preparation-stage effect and design magnitude the mean shift and its sd over the runs.
+std::string void_ratio_markdown(const EnsembleLibrary& lib);
 
 }  // namespace analysis

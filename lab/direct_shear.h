@@ -70,6 +70,9 @@ struct DirectShearConfig {
   int sort_interval = 1000;
   // Preparation.
   double preparation_friction = -1.0;  // inter-particle friction while pouring (<0: unchanged)
+  // When the particle friction is restored: "cap" (the cap comes down) or "shear" (the
+  // specimen consolidates with the preparation friction and is sheared with its own).
+  std::string preparation_friction_until = "cap";
   double settle_time_max = 1.0;        // s
   double settle_kinetic_energy = 1e-9; // J per particle: settled below this
   double normal_stress = 50e3;         // Pa

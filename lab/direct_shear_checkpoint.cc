@@ -93,6 +93,7 @@ void hash_configuration(HashBytes& h, const DirectShearConfig& c, double dt) {
     h.put(c.skin);
     h.put(c.sort_interval);
   }
+  if (c.preparation_friction_until != defaults.preparation_friction_until) h.put_string(c.preparation_friction_until);
   h.put_string(c.top_plate);
   h.put_string(c.bottom_plate);
   h.put_string(c.cap_tilt);

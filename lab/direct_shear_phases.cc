@@ -179,6 +179,11 @@ void DirectShear::spin_layers() {
 // and its first row and frame are written.
 void DirectShear::end_consolidation(Run& r) {
   Simulation& sim = *sim_;
+  if (cfg_.preparation_friction >= 0.0 && cfg_.preparation_friction_until == "shear") {
+    sim.set_pair_friction(m_particle_, m_particle_, cfg_.particle.friction);
+    r.log << "direct_shear: particle friction restored to " << cfg_.particle.friction << " for the shear (consolidated with "
+          << cfg_.preparation_friction << ")" << std::endl;
+  }
   save_checkpoint(r.folder + "/specimen.ckpt");
   if (cfg_.write_data_consolidated) write_specimen_data(r.folder + "/specimen.data");
   start_shear(r.log);
@@ -227,7 +232,7 @@ void DirectShear::report_progress(Run& r) const {
 void DirectShear::start_consolidation(std::ostream& log) {
   Simulation& sim = *sim_;
   const ParticleData& p = sim.particles();
-  if (cfg_.preparation_friction >= 0.0)
+  if (cfg_.preparation_friction >= 0.0 && cfg_.preparation_friction_until == "cap")
     sim.set_pair_friction(m_particle_, m_particle_, cfg_.particle.friction);
   double top = 0.0;
   for (std::size_t i = 0; i < p.n_owned(); ++i)

@@ -256,6 +256,30 @@ if(TARGET direct_shear)
            WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(direct_shear.data_file.own_output_accepted PROPERTIES FIXTURES_REQUIRED ds_data LABELS scenario)
 
+  # The void-ratio control of the preparation (issue 13, item 5): the reduced-size specimen
+  # of the diagnosis (blind_tiny.prm, 450 spheres, seed 1) consolidated with an inter-particle
+  # friction of 0.3 held until the shear is looser than the one whose friction is restored when
+  # the cap comes down. Measured 0.788 / 0.789 (seeds 1 / 2) against 0.751 / 0.736 with the
+  # friction restored at the cap and 0.749 / 0.736 frictionless: +0.04, against a seed sd of
+  # about 0.009. Bands: 0.77-0.81 and 0.72-0.765.
+  foreach(until cap shear)
+    file(WRITE ${GB_TEST_WORK}/ds_friction_until_${until}.prm
+         "include ${PROJECT_SOURCE_DIR}/scenarios/diagnose/blind_tiny.prm\n"
+         "subsection Preparation\n  set preparation friction = 0.3\n  set preparation friction until = ${until}\nend\n"
+         "subsection Shear\n  set displacement = 1e-5\nend\n"
+         "subsection Output\n  set folder = ds_friction_until_${until}_out\n  set overwrite = true\nend\n")
+    add_test(NAME direct_shear.friction_until_${until}.runs COMMAND ${DS} ds_friction_until_${until}.prm
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    set_tests_properties(direct_shear.friction_until_${until}.runs PROPERTIES FIXTURES_SETUP ds_until_${until}
+                         LABELS scenario TIMEOUT 300)
+  endforeach()
+  gb_csv_bands(direct_shear.friction_until_shear ${GB_TEST_WORK}/ds_friction_until_shear_out/shear.csv ds_until_shear
+               "looser void_ratio first 0.77 0.81")
+  gb_csv_bands(direct_shear.friction_until_cap ${GB_TEST_WORK}/ds_friction_until_cap_out/shear.csv ds_until_cap
+               "denser void_ratio first 0.72 0.765")
+  set_tests_properties(direct_shear.friction_until_shear.runs PROPERTIES
+                       PASS_REGULAR_EXPRESSION "particle friction restored to 0.0963 for the shear \\(consolidated with 0.3\\)")
+
   # The quick scenario as a regression test with tolerance bands (a few minutes).
   file(WRITE ${GB_TEST_WORK}/ds_regression.prm
        "include ${PROJECT_SOURCE_DIR}/scenarios/direct_shear/quick.prm\n"

@@ -168,7 +168,8 @@ int run_ensemble_blind(const std::vector<BlindListCase>& truth, const Inputs& in
   const std::string table = ensemble_blind_markdown(cases, s);
   std::ofstream(out + "/blind.md") << "# Blind check of the ensemble diagnosis\n\nBaseline `" << in.baseline << "`, "
                                    << lib.simulations << " ensemble simulations.\n\n" << table
-                                   << "\n## Detectability\n\n" << detectability_markdown(lib);
+                                   << "\n## Detectability\n\n" << detectability_markdown(lib)
+                                   << "\n## Void ratio reached\n\n" << void_ratio_markdown(lib);
   std::cout << "\n" << table << "\n" << detectability_markdown(lib) << "\nblind: " << runner.runs_started()
             << " simulations run, " << runner.runs_cached() << " taken from the cache; table in " << out << "/blind.md"
             << std::endl;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 
 #include "dem/errors.h"
 #include "io/number_format.h"
@@ -190,15 +191,22 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     << "; threshold from the held-out seeds: " << f3(d.threshold) << ". Baseline implausibility: "
     << f3(dc.baseline_implausibility) << " (cutoff " << kImplausibilityCutoff << "). Noise model shrinkage: "
     << f3(lib.noise.shrinkage, 2) << ".\n\n"
-    << "## Effects\n\n| effect | log evidence - log evidence(none) | min implausibility | ruled out | magnitude (mode) | 90 % interval |\n"
-       "|---|---|---|---|---|---|\n";
+    << "## Effects\n\n| effect | log evidence - log evidence(none) | min implausibility | ruled out | magnitude (mode) | 90 % interval | void ratio shift at the mode (interval) |\n"
+       "|---|---|---|---|---|---|---|\n";
   for (const auto& f : dc.fits) {
-    const Effect* e = nullptr;
-    for (const Effect* x : lib.effects)
-      if (x->name == f.effect) e = x;
+    std::size_t k = 0;
+    while (k + 1 < lib.effects.size() && lib.effects[k]->name != f.effect) ++k;
+    const Effect* e = lib.effects[k];
+    // A preparation-stage effect states the void ratio its specimens reached (the design runs'
+    // mean shift from the baseline, between design magnitudes linear).
+    const double de = e->preparation ? void_ratio_shift_at(lib, k, f.u_map) : std::numeric_limits<double>::quiet_NaN();
     r << "| " << f.effect << " | " << f3(f.log_evidence - dc.log_evidence_none) << " | " << f3(f.min_implausibility)
       << " | " << (f.min_implausibility > kImplausibilityCutoff ? "yes" : "no") << " | " << unit_magnitude(*e, f.u_map)
-      << " | " << unit_magnitude(*e, f.u_low) << " - " << unit_magnitude(*e, f.u_high) << " |\n";
+      << " | " << unit_magnitude(*e, f.u_low) << " - " << unit_magnitude(*e, f.u_high) << " | "
+      << (std::isfinite(de) ? f3(de, 2) + " (" + f3(void_ratio_shift_at(lib, k, f.u_low), 2) + " - " +
+                                  f3(void_ratio_shift_at(lib, k, f.u_high), 2) + ")"
+                            : std::string("-"))
+      << " |\n";
   }
   r << "\n## Observables\n\n| observable | lab mean | baseline ensemble mean | replicate sd (noise model) | gap (replicate sd) |\n"
        "|---|---|---|---|---|\n";
@@ -224,7 +232,8 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
       "error).\n";
   else
     r << "Not realised (no attribution, or Ensemble/realise seeds = 0).\n";
-  r << "\n## Detectability at this specimen size\n\n" << detectability_markdown(lib);
+  r << "\n## Detectability at this specimen size\n\n" << detectability_markdown(lib)
+    << "\n## Void ratio reached\n\n" << void_ratio_markdown(lib);
 }
 
 }  // namespace diagnose

@@ -71,6 +71,10 @@ const std::vector<Entry<DirectShearConfig>>& apparatus_table() {
        "Normal stress sigma_n of the servo-controlled cap (Pa)."},
       {"Preparation", "preparation friction", member(&C::preparation_friction), real(-1, 10),
        "Inter-particle friction while pouring, restored when the cap comes down (-1: unchanged)."},
+      {"Preparation", "preparation friction until", member(&C::preparation_friction_until), selection("cap|shear"),
+       "When the particle friction is restored: cap (when the cap comes down) or shear (the specimen "
+       "consolidates with the preparation friction, so a high one keeps it loose, and is sheared with "
+       "its own)."},
       {"Preparation", "settle time max", member(&C::settle_time_max), real(0, 1e3),
        "Longest pour before the cap is lowered anyway (s)."},
       {"Preparation", "settle kinetic energy", member(&C::settle_kinetic_energy), real(0, 1),

@@ -207,6 +207,13 @@ class AnalyticRunner : public SimulationRunner {
       std::vector<double> tilt;
       for (double x : c.displacement_mm) tilt.push_back(theta * x / s.x_end);
       out.push_back(sim_curve(std::move(c), std::move(tilt)));
+      // The specimen's void ratio: 0.7, seed sd 0.005 (a stream of its own), + 0.05 per unit of
+      // preparation friction.
+      std::mt19937_64 ge(r.seed + 7919);
+      std::normal_distribution<double> ne(0.0, 1.0);
+      out.back()->void_ratio = 0.7 + 0.005 * ne(ge);
+      for (const auto& [p, v] : r.settings)
+        if (p == "Preparation/friction") out.back()->void_ratio += 0.05 * std::stod(v);
     }
     return out;
   }
@@ -345,6 +352,42 @@ TEST(DiagnosisEnsemble, BadCaseListsAndSettingsNameFileLineAndCount) {
   }
 }
 
+// The void ratio the specimens reached (issue 13, item 5): the baseline's mean and seed sd, and
+// a preparation-stage effect's shift per design magnitude, against the analytic model's 0.7,
+// sd 0.005 and +0.05 per unit of preparation friction.
+TEST(DiagnosisEnsemble, ReportsTheVoidRatioEachDesignReached) {
+  Effect looser = make_effect("looser", "Preparation/friction", 0.2, 1.0, false);
+  looser.preparation = true;
+  const std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false), looser};
+  EnsembleSettings es;
+  es.components = 0;
+  AnalyticRunner runner;
+  std::ostringstream log;
+  const EnsembleLibrary lib =
+      build_ensemble_library(all_feature_keys({50}), {50}, effects, analytic_features(), analytic_noise(), es, runner, log);
+  ASSERT_EQ(lib.baseline_void_ratio.size(), 1u);
+  // 20 noise seeds: the mean within 3 standard errors (0.0034), the sd within a factor 1.6.
+  EXPECT_NEAR(lib.baseline_void_ratio[0], 0.7, 0.0034);
+  EXPECT_GT(lib.baseline_void_ratio_sd[0], 0.005 / 1.6);
+  EXPECT_LT(lib.baseline_void_ratio_sd[0], 0.005 * 1.6);
+  ASSERT_EQ(lib.void_ratio_reached.size(), 2u);
+  ASSERT_EQ(lib.void_ratio_reached[1].size(), 5u);
+  for (const auto& v : lib.void_ratio_reached[1]) {
+    // 6 seeds against the 20-seed baseline mean: standard error 0.005 sqrt(1/6 + 1/20) = 0.0023.
+    EXPECT_NEAR(v.mean_shift, 0.05 * looser.from_unit(v.u), 3 * 0.0023) << v.u;
+    EXPECT_EQ(v.runs, 6u);
+  }
+  // Shear-stage effects shear the baseline's specimens: no shift at all.
+  for (const auto& v : lib.void_ratio_reached[0]) EXPECT_NEAR(v.mean_shift, 0.0, 3 * 0.0023);
+  // Between design magnitudes linear: u = 0.375 lies midway between 0.25 and 0.5.
+  const auto& r = lib.void_ratio_reached[1];
+  EXPECT_DOUBLE_EQ(void_ratio_shift_at(lib, 1, 0.375), 0.5 * (r[1].mean_shift + r[2].mean_shift));
+  EXPECT_DOUBLE_EQ(void_ratio_shift_at(lib, 1, 1.0), r[4].mean_shift);
+  const std::string md = void_ratio_markdown(lib);
+  EXPECT_NE(md.find("| looser | 1 |"), std::string::npos) << md;
+  EXPECT_EQ(md.find("| plate_friction |"), std::string::npos) << md;
+}
+
 // Cap tilt and whole-curve components as observables, and the realised shrink, on the analytic
 // model: "eccentric" moves only the cap tilt (0.002 rad per unit against a seed sd of
 // 0.0003 rad), so it is detectable when the lab records the tilt and not otherwise.
@@ -478,6 +521,21 @@ TEST(DiagnosisRunner, ReturnsTheTiltInTheShearPlaneFromShearCsv) {
   ASSERT_TRUE(out[0]) << log.str();
   EXPECT_EQ(out[0]->shear_stress_kPa, (std::vector<double>{0, 10, 12}));
   EXPECT_EQ(out[0]->cap_tilt_rad, (std::vector<double>{0.001, 0.002, 0.003}));
+  EXPECT_TRUE(std::isnan(out[0]->void_ratio)) << "no void_ratio column";
+}
+
+// The process runner returns the void ratio at the start of the shear (shear.csv's first row).
+TEST(DiagnosisRunner, ReturnsTheVoidRatioAtTheStartOfTheShear) {
+  const std::string d = temp_dir("runner_void_ratio");
+  const std::string exe = fake_direct_shear(d,
+                                            "step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,"
+                                            "void_ratio\\n1,0,0,0,0.7493\\n2,1,10,0.01,0.7512\\n");
+  const std::string base = write(d, "base.prm", "subsection Box\n  set diameter = 0.02\nend\n");
+  std::ostringstream log;
+  ProcessRunner runner(exe, base, d + "/cache", 1, log);
+  const auto out = runner.run({RunSpec{}});
+  ASSERT_TRUE(out[0]) << log.str();
+  EXPECT_DOUBLE_EQ(out[0]->void_ratio, 0.7493);
 }
 
 // Diagnosis/ranks per simulation: each run starts as `mpirun -np N executable run.prm` (a
