@@ -927,22 +927,47 @@ std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const
                                                const std::vector<Target>& targets, const EnsembleSettings& e,
                                                SimulationRunner& runner, std::ostream& log) {
   const Answer a = d.decision.answer;
-  if (e.realise_seeds == 0 || (a != Answer::one_effect && a != Answer::set) || d.decision.set.empty()) return std::nullopt;
-  const std::string& best = d.decision.set.front();
-  const auto fit = std::find_if(d.decision.fits.begin(), d.decision.fits.end(), [&](const EffectFit& f) { return f.effect == best; });
-  const auto which = std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == best; });
-  if (fit == d.decision.fits.end() || which == lib.effects.end()) return std::nullopt;
-  const std::size_t k = static_cast<std::size_t>(which - lib.effects.begin());
-  const Effect* ef = *which;
-  const double m = ef->from_unit(fit->u_map);
+  if (e.realise_seeds == 0 || (a != Answer::one_effect && a != Answer::set && a != Answer::pair) || d.decision.set.empty())
+    return std::nullopt;
+  // The effects realised with their unit magnitudes: the best of an attribution at its mode, or
+  // both of a pair at the pair's mode.
+  std::vector<std::pair<std::size_t, double>> realised;
+  auto index_of = [&](const std::string& n) {
+    return static_cast<std::size_t>(std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == n; }) -
+                                    lib.effects.begin());
+  };
+  if (a == Answer::pair) {
+    if (d.decision.pairs.empty()) return std::nullopt;
+    const PairFit& p = *std::find_if(d.decision.pairs.begin(), d.decision.pairs.end(),
+                                     [&](const PairFit& x) { return x.a == d.decision.set[0] && x.b == d.decision.set[1]; });
+    realised = {{index_of(p.a), p.u_map}, {index_of(p.b), p.v_map}};
+  } else {
+    const std::string& best = d.decision.set.front();
+    const auto fit = std::find_if(d.decision.fits.begin(), d.decision.fits.end(), [&](const EffectFit& f) { return f.effect == best; });
+    if (fit == d.decision.fits.end()) return std::nullopt;
+    realised = {{index_of(best), fit->u_map}};
+  }
+  for (const auto& [k, u] : realised)
+    if (k >= lib.effects.size()) return std::nullopt;
   // The first realise_seeds noise seeds that ran: their baseline rows are the pairs.
   const std::size_t S = std::min(e.realise_seeds, lib.noise_row_seed.size());
   const auto& st = lib.normal_stresses_kPa;
   std::vector<RunSpec> specs;
+  std::string what;
+  for (const auto& [k, u] : realised)
+    what += (what.empty() ? "" : " with ") + lib.effects[k]->name + " at " + lib.effects[k]->format(lib.effects[k]->from_unit(u));
   for (std::size_t r = 0; r < S; ++r)
-    for (double x : st) specs.push_back(effect_run(ef, m, x, lib.first_seed + lib.noise_row_seed[r]));
-  log << "diagnose: realised shrink: " << best << " at " << ef->format(m) << " on " << S << " seeds x " << st.size()
-      << " normal stress" << (st.size() > 1 ? "es" : "") << std::endl;
+    for (double x : st) {
+      RunSpec spec = effect_run(nullptr, 0, x, lib.first_seed + lib.noise_row_seed[r]);
+      for (const auto& [k, u] : realised) {
+        const RunSpec one = effect_run(lib.effects[k], lib.effects[k]->from_unit(u), x, spec.seed);
+        spec.settings.insert(spec.settings.end(), one.settings.begin(), one.settings.end());
+        spec.own_preparation = spec.own_preparation || one.own_preparation;
+      }
+      specs.push_back(spec);
+    }
+  log << "diagnose: realised shrink: " << what << " on " << S << " seeds x " << st.size() << " normal stress"
+      << (st.size() > 1 ? "es" : "") << std::endl;
   const auto curves = runner.run(specs);
   std::vector<std::string> keys;
   for (const auto& t : targets) keys.push_back(t.key());
@@ -963,7 +988,14 @@ std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const
     return std::nullopt;
   }
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
-  const EmulatorPrediction full = lib.emulators[k].predict(fit->u_map);
+  EmulatorPrediction full = lib.emulators[realised[0].first].predict(realised[0].second);
+  if (realised.size() == 2) {
+    // The additive pair model of decide().
+    const Eigen::MatrixXd c0 = lib.noise.covariance / static_cast<double>(lib.noise.ensemble);
+    full = additive_pair([&](double u) { return lib.emulators[realised[0].first].predict(u); },
+                         [&](double v) { return lib.emulators[realised[1].first].predict(v); }, lib.noise.mean, c0)(
+        realised[0].second, realised[1].second);
+  }
   const EmulatorPrediction pred{full.mean(idx), full.covariance(idx, idx)};
   const auto p = static_cast<Eigen::Index>(idx.size());
   return shrink_estimate(d.y, sigma.diagonal().cwiseSqrt(), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
@@ -1162,7 +1194,9 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
       c.answer = d.decision.answer;
       c.set = d.decision.set;
       c.best = d.decision.fits.empty() ? "" : d.decision.fits.front().effect;
-      for (std::size_t k = 0; k < d.decision.fits.size() && k < 2; ++k) c.top2.push_back(d.decision.fits[k].effect);
+      // The two best: a pair answer's two effects, else the two best single effects by evidence.
+      if (d.decision.answer == Answer::pair) c.top2 = d.decision.set;
+      for (std::size_t k = 0; k < d.decision.fits.size() && c.top2.size() < 2; ++k) c.top2.push_back(d.decision.fits[k].effect);
       c.text = d.decision.text;
       if (c.truth.effects.size() == 1) {
         const Effect* ef = find_effect(effects, c.truth.effects[0]);
@@ -1175,7 +1209,7 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
       log << "blind: case " << i + 1 << ": " << err.what() << std::endl;
       continue;
     }
-    const bool attributed = c.answer == Answer::one_effect || c.answer == Answer::set;
+    const bool attributed = c.answer == Answer::one_effect || c.answer == Answer::set || c.answer == Answer::pair;
     const bool quiet = c.answer == Answer::no_effect_needed || c.answer == Answer::not_detectable;
     auto named = [&](const std::string& n) { return std::find(c.set.begin(), c.set.end(), n) != c.set.end(); };
     if (c.truth.effects.empty()) {
@@ -1189,7 +1223,8 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
       c.right = top(c.truth.effects[0]) && top(c.truth.effects[1]);
       sc.pairs_right += c.right;
     } else {
-      const bool hit = attributed && named(c.truth.effects[0]);
+      // A pair answer names a second effect that is not there: not a hit.
+      const bool hit = attributed && c.answer != Answer::pair && named(c.truth.effects[0]);
       c.right = c.detectable ? hit : (quiet || (c.answer == Answer::one_effect && hit));
       if (c.detectable) ++sc.detectable, sc.detectable_right += c.right;
       else ++sc.undetectable, sc.undetectable_right += c.right;

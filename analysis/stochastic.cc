@@ -198,6 +198,59 @@ EffectFit fit_effect(const std::string& name, const EmulatorFn& emulator, const 
   return f;
 }
 
+std::function<EmulatorPrediction(double, double)> additive_pair(const EmulatorFn& a, const EmulatorFn& b,
+                                                                const Eigen::VectorXd& mu0, const Eigen::MatrixXd& c0) {
+  return [a, b, mu0, c0](double u, double v) {
+    const EmulatorPrediction pa = a(u), pb = b(v);
+    return EmulatorPrediction{pa.mean + pb.mean - mu0, pa.covariance + pb.covariance + c0};
+  };
+}
+
+PairFit fit_pair(const std::string& a, const std::string& b, const std::function<EmulatorPrediction(double, double)>& emulator,
+                 const Observation& obs, std::size_t points) {
+  PairFit f;
+  f.a = a, f.b = b;
+  const std::size_t m = std::max<std::size_t>(points, 3);
+  auto at = [&](std::size_t j) { return static_cast<double>(j) / static_cast<double>(m - 1); };
+  std::vector<double> ll(m * m), w(m * m);
+  f.min_implausibility = std::numeric_limits<double>::infinity();
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < m; ++i)
+    for (std::size_t j = 0; j < m; ++j) {
+      const EmulatorPrediction p = emulator(at(i), at(j));
+      const Eigen::MatrixXd V = obs.lab_cov + p.covariance;
+      const std::size_t k = i * m + j;
+      ll[k] = log_normal_density(obs.y, p.mean, V);
+      f.min_implausibility = std::min(f.min_implausibility, implausibility(obs.y, p.mean, V));
+      // Product trapezoidal weights on [0, 1]^2.
+      const double wi = (i == 0 || i + 1 == m ? 0.5 : 1.0), wj = (j == 0 || j + 1 == m ? 0.5 : 1.0);
+      w[k] = wi * wj / static_cast<double>((m - 1) * (m - 1));
+      if (ll[k] > ll[best]) best = k;
+    }
+  f.log_evidence = log_sum_exp(ll, w);
+  f.u_map = at(best / m), f.v_map = at(best % m);
+  // Marginal posteriors on the grid (weights of the other axis), their 90 % intervals.
+  std::vector<double> mu(m, 0.0), mv(m, 0.0);
+  for (std::size_t i = 0; i < m; ++i)
+    for (std::size_t j = 0; j < m; ++j) {
+      const double p = w[i * m + j] * std::exp(ll[i * m + j] - f.log_evidence);
+      mu[i] += p, mv[j] += p;
+    }
+  auto interval = [&](const std::vector<double>& mass, double& lo, double& hi) {
+    std::vector<double> cdf(m, 0.0);
+    double acc = 0.0;
+    for (std::size_t i = 0; i < m; ++i) acc += mass[i], cdf[i] = acc;
+    auto quantile = [&](double q) {
+      const std::size_t i = static_cast<std::size_t>(std::lower_bound(cdf.begin(), cdf.end(), q * acc) - cdf.begin());
+      return at(std::min(i, m - 1));
+    };
+    lo = quantile(0.05), hi = quantile(0.95);
+  };
+  interval(mu, f.u_low, f.u_high);
+  interval(mv, f.v_low, f.v_high);
+  return f;
+}
+
 double whitened_cosine(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::MatrixXd& V) {
   const auto llt = factor(V);
   const Eigen::VectorXd wa = llt.matrixL().solve(a), wb = llt.matrixL().solve(b);
@@ -251,6 +304,7 @@ std::string answer_name(Answer a) {
     case Answer::no_effect_needed: return "no effect needed";
     case Answer::not_detectable: return "not detectable at this specimen size";
     case Answer::no_single_effect: return "no single effect explains it";
+    case Answer::pair: return "a pair";
   }
   return "";
 }
@@ -305,14 +359,35 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
         << " that held-out baseline seeds exceed at the stated false-attribution rate.";
     }
   } else if (d.survivors.empty()) {
-    d.answer = Answer::no_single_effect;
-    v << "No single effect explains it: the data depart from the baseline (log Bayes factor " << fmt(d.statistic)
-      << " above the threshold " << fmt(s.no_effect_threshold) << "), but every effect is ruled out (implausibility above "
-      << fmt(s.implausibility_cutoff) << " at every magnitude; the least implausible, "
-      << std::min_element(d.fits.begin(), d.fits.end(),
-                          [](const EffectFit& a, const EffectFit& b) { return a.min_implausibility < b.min_implausibility; })
-             ->effect
-      << ").";
+    // Pairs of the best candidates by evidence, under the additive model.
+    const std::size_t K = std::min(s.pair_candidates, d.fits.size());
+    for (std::size_t i = 0; i < K; ++i)
+      for (std::size_t j = i + 1; j < K; ++j) {
+        const std::string &a = d.fits[i].effect, &b = d.fits[j].effect;
+        d.pairs.push_back(fit_pair(a, b, additive_pair(model(a).emulator, model(b).emulator, mu0, c0), obs));
+      }
+    std::sort(d.pairs.begin(), d.pairs.end(), [](const PairFit& x, const PairFit& y) { return x.log_evidence > y.log_evidence; });
+    const auto pair = std::find_if(d.pairs.begin(), d.pairs.end(),
+                                   [&](const PairFit& p) { return p.min_implausibility <= s.implausibility_cutoff; });
+    if (pair != d.pairs.end()) {
+      d.answer = Answer::pair;
+      d.set = {pair->a, pair->b};
+      v << "A pair explains it: " << pair->a << " at " << fmt(magnitude(pair->a, pair->u_map)) << " (90 % interval "
+        << fmt(magnitude(pair->a, pair->u_low)) << " to " << fmt(magnitude(pair->a, pair->u_high)) << ") with " << pair->b
+        << " at " << fmt(magnitude(pair->b, pair->v_map)) << " (" << fmt(magnitude(pair->b, pair->v_low)) << " to "
+        << fmt(magnitude(pair->b, pair->v_high)) << "); every single effect is ruled out (implausibility above "
+        << fmt(s.implausibility_cutoff) << "), the pair's least implausibility is " << fmt(pair->min_implausibility)
+        << ", log Bayes factor " << fmt(pair->log_evidence - d.log_evidence_none) << " against no effect (additive model).";
+    } else {
+      d.answer = Answer::no_single_effect;
+      v << "No single effect explains it: the data depart from the baseline (log Bayes factor " << fmt(d.statistic)
+        << " above the threshold " << fmt(s.no_effect_threshold) << "), but every effect is ruled out (implausibility above "
+        << fmt(s.implausibility_cutoff) << " at every magnitude; the least implausible, "
+        << std::min_element(d.fits.begin(), d.fits.end(),
+                            [](const EffectFit& a, const EffectFit& b) { return a.min_implausibility < b.min_implausibility; })
+               ->effect
+        << ")" << (d.pairs.empty() ? std::string(".") : ", and so is every pair of the " + std::to_string(K) + " best.");
+    }
   } else {
     const std::string& best = d.survivors.front();
     const EffectFit& fb = fit(best);

@@ -132,6 +132,28 @@ struct EffectFit {
 EffectFit fit_effect(const std::string& name, const EmulatorFn& emulator, const Observation& obs,
                      std::size_t points = 201);
 
+// A pair of effects (issue 13, item 3) over the unit square of their two magnitudes (u of the
+// first, v of the second), under the additive model of their emulators:
+// mu_ab(u, v) = mu_a(u) + mu_b(v) - mu_0 (each effect shifts the baseline as it does alone; no
+// interaction), covariance C_a(u) + C_b(v) + C_0 (C_0: of the baseline mean mu_0). The realised
+// shrink of a pair answer runs both effects together, which tests the additivity.
+struct PairFit {
+  std::string a, b;
+  double log_evidence = 0.0;        // log of the likelihood integrated over the uniform prior on [0, 1]^2
+  double min_implausibility = 0.0;  // min over (u, v)
+  double u_map = 0.0, v_map = 0.0;  // posterior mode on the grid
+  double u_low = 0.0, u_high = 0.0, v_low = 0.0, v_high = 0.0;  // 90 % intervals of the marginals
+};
+
+// The additive pair emulator of two effects' emulators about the baseline mean mu0 (covariance c0).
+std::function<EmulatorPrediction(double, double)> additive_pair(const EmulatorFn& a, const EmulatorFn& b,
+                                                                const Eigen::VectorXd& mu0, const Eigen::MatrixXd& c0);
+
+// Evidence of a pair by the two-dimensional trapezoidal rule on points x points grid points,
+// the posterior mode, the marginals' 90 % intervals and the minimum implausibility.
+PairFit fit_pair(const std::string& a, const std::string& b, const std::function<EmulatorPrediction(double, double)>& emulator,
+                 const Observation& obs, std::size_t points = 41);
+
 // Cosine of two signatures (shifts of the feature vector) after whitening by V = L L^T:
 // (L^{-1} a) . (L^{-1} b) / (|L^{-1} a| |L^{-1} b|), in [-1, 1].
 double whitened_cosine(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const Eigen::MatrixXd& V);
@@ -171,9 +193,12 @@ struct DecisionSettings {
   double collinear_cosine = kCollinearCosine;
   double no_effect_threshold = 0.0;  // on the statistic T = max_k log Z_k - log Z_0
   double detect_k = 2.0;             // detectable: some observable moves by detect_k replicate sd
+  // Where no single effect survives, the pairs of this many effects best by evidence are fitted
+  // under the additive model (0: no pairs).
+  std::size_t pair_candidates = 4;
 };
 
-enum class Answer { one_effect, set, no_effect_needed, not_detectable, no_single_effect };
+enum class Answer { one_effect, set, no_effect_needed, not_detectable, no_single_effect, pair };
 std::string answer_name(Answer a);
 
 struct Decision {
@@ -183,7 +208,8 @@ struct Decision {
   double statistic = 0.0;          // T = max_k log Z_k - log Z_0 (log Bayes factor of the best)
   double baseline_implausibility = 0.0;
   std::vector<std::string> survivors;  // effects not ruled out, by evidence
-  std::vector<std::string> set;        // the answer's effects (one, or a collinear set)
+  std::vector<std::string> set;        // the answer's effects (one, a collinear set, or a pair)
+  std::vector<PairFit> pairs;          // fitted pairs (only where no single effect survives), by evidence
   std::string text;                    // the verdict in words
 };
 
@@ -191,7 +217,11 @@ struct Decision {
 // out; the survivors are ranked by evidence; the statistic T is compared with the threshold of
 // "no effect needed"; the survivors whose whitened signature (shift from the baseline at their
 // posterior mode) is collinear with the best one form the set. The baseline is an emulator at
-// no effect (baseline_mean, baseline_cov: covariance of the baseline ensemble mean).
+// no effect (baseline_mean, baseline_cov: covariance of the baseline ensemble mean). Where the
+// data depart from the baseline and every single effect is ruled out, the pairs of the
+// s.pair_candidates effects best by evidence are fitted (additive_pair); the best pair that is
+// not ruled out by the same cutoff is the answer "a pair" (set: its two effects), else the
+// answer stays "no single effect explains it".
 Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& baseline_mean,
                 const Eigen::MatrixXd& baseline_cov, const Observation& obs, const DecisionSettings& s);
 

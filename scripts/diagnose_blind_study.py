@@ -246,7 +246,7 @@ def cmd_score(a):
         done += 1
         for row in rows:
             hidden, right = row['hidden'], row['right'] == '1'
-            attributed = row['answer'] in ('one effect', 'a set')
+            attributed = row['answer'] in ('one effect', 'a set', 'a pair')
             if attributed and row['predicted_shrink_sd'] and row['realised_shrink_sd']:
                 pred, se = float(row['predicted_shrink_sd']), float(row['predicted_shrink_se'])
                 if pred > 2.0 * se:
@@ -262,7 +262,7 @@ def cmd_score(a):
                 det = row['detectable'] == '1'
                 c['det' if det else 'undet'] += 1
                 c['det_right' if det else 'undet_right'] += right
-                if attributed and hidden in row['named'].split():
+                if attributed and row['answer'] != 'a pair' and hidden in row['named'].split():
                     u = to_unit(lib[hidden], float(row['magnitude']))
                     c['intervals'] += 1
                     c['covered'] += float(row['interval_low']) <= u <= float(row['interval_high'])

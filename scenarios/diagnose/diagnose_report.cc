@@ -208,6 +208,23 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
                             : std::string("-"))
       << " |\n";
   }
+  if (!dc.pairs.empty()) {
+    // Fitted only where no single effect survives (additive model of the two emulators).
+    r << "\n## Pairs (additive model; fitted because every single effect is ruled out)\n\n"
+         "| pair | log evidence - log evidence(none) | min implausibility | ruled out | magnitudes (mode) | 90 % intervals |\n"
+         "|---|---|---|---|---|---|\n";
+    auto effect = [&](const std::string& n) {
+      return *std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == n; });
+    };
+    for (const PairFit& p : dc.pairs) {
+      const Effect *a = effect(p.a), *b = effect(p.b);
+      r << "| " << p.a << " + " << p.b << " | " << f3(p.log_evidence - dc.log_evidence_none) << " | "
+        << f3(p.min_implausibility) << " | " << (p.min_implausibility > kImplausibilityCutoff ? "yes" : "no") << " | "
+        << unit_magnitude(*a, p.u_map) << ", " << unit_magnitude(*b, p.v_map) << " | " << unit_magnitude(*a, p.u_low)
+        << " - " << unit_magnitude(*a, p.u_high) << ", " << unit_magnitude(*b, p.v_low) << " - "
+        << unit_magnitude(*b, p.v_high) << " |\n";
+    }
+  }
   r << "\n## Observables\n\n| observable | lab mean | baseline ensemble mean | replicate sd (noise model) | gap (replicate sd) |\n"
        "|---|---|---|---|---|\n";
   for (std::size_t t = 0; t < targets.size(); ++t) {
@@ -228,7 +245,8 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     r << "Overall gap (root mean square over the observables, replicate sd): " << f3(shrink->before)
       << " before; predicted shrink " << f3(shrink->predicted) << " +- " << f3(shrink->predicted_se)
       << " (emulator); realised shrink " << f3(shrink->realised) << " +- " << f3(shrink->realised_se) << " (" << shrink->seeds
-      << " seeds re-run with " << dc.set.front() << " at its mode, paired with the same baseline seeds; jackknife standard "
+      << " seeds re-run with " << (dc.answer == Answer::pair ? dc.set[0] + " and " + dc.set[1] + " together" : dc.set.front())
+      << " at its mode, paired with the same baseline seeds; jackknife standard "
       "error).\n";
   else
     r << "Not realised (no attribution, or Ensemble/realise seeds = 0).\n";

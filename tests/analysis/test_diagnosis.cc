@@ -302,8 +302,13 @@ TEST(DiagnosisEnsemble, AnalyticModelCaseListIsScoredOnDetectability) {
   EXPECT_EQ(s.none, 2u);
   EXPECT_EQ(s.false_attributions, 0u) << table;
   // The pair moves the dilation (tilt) and the peak and residual (plate friction): no single
-  // effect's emulator reaches both, and the answer says so.
-  EXPECT_EQ(cases[6].answer, Answer::no_single_effect) << table;
+  // effect's emulator reaches both, every single effect is ruled out, and the additive pair of
+  // the two is the answer (the realised shrink of both together: within 15 % of the predicted).
+  EXPECT_EQ(cases[6].answer, Answer::pair) << table;
+  EXPECT_EQ(cases[6].set, (std::vector<std::string>{"tilt", "plate_friction"})) << table;
+  EXPECT_EQ(s.pairs_right, 1u) << table;
+  ASSERT_TRUE(cases[6].shrink) << table;
+  EXPECT_NEAR(cases[6].shrink->realised, cases[6].shrink->predicted, 0.15 * cases[6].shrink->predicted) << table;
   // The 90 % intervals: 2 of the 4 hold the truth; the others miss it by at most 0.02 of the
   // prior range (the quadratic emulators' lack of fit near the kink where the dilation rate of
   // the analytic model reaches 0). Required: every miss within 0.05.

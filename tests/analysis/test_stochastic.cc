@@ -264,6 +264,34 @@ TEST(StochasticEvidence, MatchesTheClosedFormOfALinearGaussianModel) {
   EXPECT_NEAR(f.u_map, m, 1e-3);
 }
 
+// A pair under the additive model: two linear effects on two independent observables,
+// mu(u, v) = (a u, b v), variance s^2 each, uniform prior on the unit square. The evidence is the
+// product of two one-dimensional closed forms, Z = prod_i [Phi((c_i - y_i) / s) - Phi(-y_i / s)] / c_i,
+// and the marginal of u is the normal (y_1 / a, s / a) truncated to [0, 1].
+TEST(StochasticPair, EvidenceAndIntervalsMatchTheClosedFormOfAnAdditiveLinearPair) {
+  const double a = 4, b = 6, s = 0.3;
+  VectorXd y(2);
+  y << 1.6, 4.2;  // u = 0.4, v = 0.7
+  const auto ea = known([&](double u) { VectorXd m(2); m << a * u, 0; return m; }, MatrixXd::Zero(2, 2));
+  const auto eb = known([&](double v) { VectorXd m(2); m << 0, b * v; return m; }, MatrixXd::Zero(2, 2));
+  const auto pair = additive_pair(ea, eb, VectorXd::Zero(2), MatrixXd::Zero(2, 2));
+  // The additive model: the sum of the two shifts, the sum of the covariances.
+  EXPECT_NEAR(pair(0.5, 0.5).mean(0), 2.0, 1e-12);
+  EXPECT_NEAR(pair(0.5, 0.5).mean(1), 3.0, 1e-12);
+  const Observation obs{y, s * s * MatrixXd::Identity(2, 2)};
+  const PairFit f = fit_pair("a", "b", pair, obs, 201);
+  const double za = (Phi((a - y(0)) / s) - Phi(-y(0) / s)) / a, zb = (Phi((b - y(1)) / s) - Phi(-y(1) / s)) / b;
+  EXPECT_NEAR(f.log_evidence, std::log(za * zb), 2e-3);
+  EXPECT_NEAR(f.u_map, 0.4, 0.005);
+  EXPECT_NEAR(f.v_map, 0.7, 0.005);
+  // Interval of the marginal: 0.4 -+ 1.645 s / a (the truncation is 5 sd away); grid 0.005.
+  EXPECT_NEAR(f.u_low, 0.4 - 1.645 * s / a, 0.006);
+  EXPECT_NEAR(f.u_high, 0.4 + 1.645 * s / a, 0.006);
+  EXPECT_NEAR(f.v_low, 0.7 - 1.645 * s / b, 0.006);
+  EXPECT_NEAR(f.v_high, 0.7 + 1.645 * s / b, 0.006);
+  EXPECT_LT(f.min_implausibility, 0.2);
+}
+
 // Two features, a nonlinear effect, correlated noise: the case for coverage and ranking.
 VectorXd curved(double u) {
   VectorXd m(2);
@@ -404,6 +432,48 @@ TEST(StochasticDecision, TheFourAnswersOnTheAnalyticLibrary) {
   const Decision dp = decide(L.effects, L.mu0, L.c0, {L.effects[0].emulator(0.7).mean, L.lab}, s);
   EXPECT_EQ(dp.answer, Answer::set);
   EXPECT_NE(dp.text.find("One of: plate, ring"), std::string::npos) << dp.text;
+}
+
+// Where two effects act together (tilt and plate on the analytic library), no single effect
+// explains the data and the pair is the answer; a shift that no pair makes stays unexplained.
+TEST(StochasticPair, APairIsAnsweredOnlyWhereNoSingleEffectSurvives) {
+  std::mt19937_64 g(29);
+  const Library L;
+  std::vector<double> null;
+  for (int k = 0; k < 999; ++k) null.push_back(attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)));
+  DecisionSettings s;
+  s.no_effect_threshold = null_threshold(null, 0.05);
+  int pair_ok = 0, covered = 0, single_stays = 0;
+  const int draws = 40;
+  for (int k = 0; k < draws; ++k) {
+    // Plate at u = 0.6 and tilt at u = 0.9: 2.4 + 2.4 sd and 4 sd of one specimen.
+    const VectorXd truth = L.effects[0].emulator(0.6).mean + L.effects[2].emulator(0.9).mean - L.mu0;
+    const Decision d = decide(L.effects, L.mu0, L.c0, L.data(g, truth), s);
+    // Plate and ring are collinear: either of them with tilt is the pair.
+    const bool tilt_in = std::find(d.set.begin(), d.set.end(), "tilt") != d.set.end();
+    if (d.answer == Answer::pair && tilt_in) {
+      ++pair_ok;
+      const PairFit& p = d.pairs.front();
+      const bool tilt_first = p.a == "tilt";
+      const double lo = tilt_first ? p.u_low : p.v_low, hi = tilt_first ? p.u_high : p.v_high;
+      covered += lo <= 0.9 && 0.9 <= hi;
+    }
+    // A single effect alone is still answered as one (no pair is fitted when it survives).
+    const Decision dt = decide(L.effects, L.mu0, L.c0, L.data(g, L.effects[2].emulator(0.8).mean), s);
+    single_stays += dt.answer == Answer::one_effect && dt.pairs.empty();
+  }
+  EXPECT_GE(pair_ok, 36);
+  EXPECT_GE(covered, 30);  // the tilt's 90 % interval, ~36 of 40 expected
+  EXPECT_GE(single_stays, 38);
+  // The answer's text names both and says the model.
+  const VectorXd truth = L.effects[0].emulator(0.6).mean + L.effects[2].emulator(0.9).mean - L.mu0;
+  const Decision d = decide(L.effects, L.mu0, L.c0, {truth, L.lab}, s);
+  ASSERT_EQ(d.answer, Answer::pair) << d.text;
+  EXPECT_NE(d.text.find("A pair explains it"), std::string::npos) << d.text;
+  EXPECT_NE(d.text.find("additive model"), std::string::npos) << d.text;
+  // No pairs: the answer stays "no single effect explains it".
+  s.pair_candidates = 0;
+  EXPECT_EQ(decide(L.effects, L.mu0, L.c0, {truth, L.lab}, s).answer, Answer::no_single_effect);
 }
 
 TEST(StochasticDetectability, SmallestMagnitudeOfAQuadraticShift) {
