@@ -670,6 +670,28 @@ std::vector<EffectModel> models(const EnsembleLibrary& lib, const std::vector<Ei
 }
 
 // Threshold of T from the held-out baseline seeds in sets of n, over the observables idx.
+// The discrepancy of the observables idx: the relative offsets times the baseline mean, and
+// the diagonal covariance of the discrepancy (zero where the settings name no feature of an
+// observable).
+std::pair<Eigen::VectorXd, Eigen::MatrixXd> discrepancy_terms(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx,
+                                                              const EnsembleSettings& e) {
+  const auto p = static_cast<Eigen::Index>(idx.size());
+  Eigen::VectorXd offset = Eigen::VectorXd::Zero(p);
+  Eigen::MatrixXd D = Eigen::MatrixXd::Zero(p, p);
+  for (Eigen::Index k = 0; k < p; ++k) {
+    const std::string f = feature_of_key(lib.keys[static_cast<std::size_t>(idx[static_cast<std::size_t>(k)])]);
+    for (const auto& d : e.discrepancy)
+      if (d.feature == f) {
+        const double m = lib.noise.mean(idx[static_cast<std::size_t>(k)]);
+        offset(k) = d.offset * m;
+        D(k, k) = d.sd * d.sd * m * m;
+      }
+  }
+  return {offset, D};
+}
+
+// The null data sets are held-out baseline means plus, with a discrepancy, a draw of it (the
+// data are the model's plus the discrepancy; the offset is taken off the data beforehand).
 double ensemble_threshold(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx, std::size_t n,
                           const EnsembleSettings& e) {
   const auto sets = heldout_means(lib.heldout(Eigen::all, idx), n, e.max_null_sets);
@@ -677,8 +699,17 @@ double ensemble_threshold(const EnsembleLibrary& lib, const std::vector<Eigen::I
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
   const Eigen::VectorXd mu0 = lib.noise.mean(idx);
   const Eigen::MatrixXd c0 = sigma / static_cast<double>(lib.noise.ensemble);
+  const Eigen::MatrixXd D = discrepancy_terms(lib, idx, e).second;
+  const Eigen::VectorXd dsd = D.diagonal().cwiseSqrt();
+  std::mt19937_64 rng(kNoiseStream + 17);
+  std::normal_distribution<double> g(0.0, 1.0);
   std::vector<double> t;
-  for (const auto& y : sets) t.push_back(attribution_statistic(mods, mu0, c0, {y, sigma / static_cast<double>(n)}));
+  for (const auto& y : sets) {
+    Eigen::VectorXd yd = y;
+    if (!e.discrepancy.empty())
+      for (Eigen::Index k = 0; k < yd.size(); ++k) yd(k) += dsd(k) * g(rng);
+    t.push_back(attribution_statistic(mods, mu0, c0, {yd, sigma / static_cast<double>(n) + D}));
+  }
   return null_threshold(t, e.false_rate);
 }
 
@@ -693,6 +724,33 @@ std::vector<Eigen::Index> key_indices(const EnsembleLibrary& lib, const std::vec
 }
 
 }  // namespace
+
+std::vector<EnsembleSettings::Discrepancy> parse_discrepancy(const std::string& text, const std::string& where) {
+  std::vector<EnsembleSettings::Discrepancy> out;
+  std::stringstream items(text);
+  std::string item;
+  const auto& known = curve_feature_names();
+  while (std::getline(items, item, ',')) {
+    std::istringstream w(item);
+    std::string name, a, b, extra;
+    if (!(w >> name)) continue;
+    EnsembleSettings::Discrepancy d;
+    d.feature = name;
+    if (!(w >> a >> b) || (w >> extra) || !csv::parse_double(a, d.offset) || !csv::parse_double(b, d.sd))
+      throw InputError(where + ": '" + std::string(csv::trim(item)) +
+                       "' is not 'feature offset sd' (relative to the baseline mean, e.g. 'peak -0.05 0.03')");
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+      throw InputError(where + ": unknown feature '" + name + "'. known: " + list);
+    }
+    if (!(d.sd >= 0) || !(d.offset > -1))
+      throw InputError(where + ": " + name + ": offset " + fmt(d.offset) + " and sd " + fmt(d.sd) +
+                       ": the offset must exceed -1 and the sd be at least 0 (fractions of the baseline mean)");
+    out.push_back(d);
+  }
+  return out;
+}
 
 void check_ensemble_settings(const EnsembleSettings& e, const std::string& where) {
   if (e.noise_seeds < kMinNoiseEnsemble)
@@ -918,8 +976,12 @@ EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vecto
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
   DecisionSettings ds;
   ds.no_effect_threshold = out.threshold;
+  // With a model discrepancy the data are compared as the model would show them: the offset
+  // taken off, the discrepancy's variance added to the lab mean's.
+  const auto [offset, D] = discrepancy_terms(lib, idx, e);
+  out.offset = offset;
   out.decision = decide(models(lib, idx), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
-                        {out.y, sigma / static_cast<double>(n)}, ds);
+                        {out.y - offset, sigma / static_cast<double>(n) + D}, ds);
   return out;
 }
 
@@ -998,7 +1060,8 @@ std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const
   }
   const EmulatorPrediction pred{full.mean(idx), full.covariance(idx, idx)};
   const auto p = static_cast<Eigen::Index>(idx.size());
-  return shrink_estimate(d.y, sigma.diagonal().cwiseSqrt(), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
+  const Eigen::VectorXd y = d.offset.size() == d.y.size() ? Eigen::VectorXd(d.y - d.offset) : d.y;
+  return shrink_estimate(y, sigma.diagonal().cwiseSqrt(), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
                          pred, stack(base_rows, p), stack(eff_rows, p));
 }
 

@@ -180,7 +180,21 @@ struct EnsembleSettings {
   std::size_t components = kDefaultPrincipalComponents;  // principal components per stress (0: none)
   std::size_t realise_seeds = 8;    // seeds of the realised shrink (0: not realised); at most noise_seeds
   bool tilt = false;                // blind cases: the synthetic lab records the cap tilt
+  // Model discrepancy (Kennedy & O'Hagan 2001) of a model that differs from the laboratory's
+  // specimen in a known way (e.g. its size), per curve feature at every stress: the lab value
+  // is taken as the model's times (1 + offset) with an independent sd of `sd` times the
+  // baseline mean (issue 13, item 11). Empty: none.
+  struct Discrepancy {
+    std::string feature;
+    double offset = 0.0, sd = 0.0;  // relative to the baseline ensemble mean of the observable
+  };
+  std::vector<Discrepancy> discrepancy;
 };
+
+// Reads "feature offset sd, ..." (e.g. "peak -0.05 0.03"): relative offsets and sds of curve
+// features. Throws InputError naming `where` for an unknown feature, a malformed item, an sd
+// below 0 or an offset at or below -1.
+std::vector<EnsembleSettings::Discrepancy> parse_discrepancy(const std::string& text, const std::string& where);
 
 // Throws InputError (naming `where`, e.g. "run.prm: Ensemble") for settings the method refuses:
 // fewer noise seeds than the noise model's minimum, fewer magnitudes than the emulator's, fewer
@@ -233,6 +247,7 @@ struct EnsembleDiagnosis {
   Decision decision;
   double threshold = 0.0;  // of the statistic T, from the held-out baseline seeds
   Eigen::VectorXd y;       // lab means of the observables
+  Eigen::VectorXd offset;  // the discrepancy's offset, taken off y in the comparison (zero: none)
   std::size_t replicates = 0;
 };
 

@@ -50,12 +50,17 @@ void declare_parameters(dealii::ParameterHandler& prm) {
                     "Whitened principal-component scores of the resampled stress and vertical curves per normal stress, beside the features (0: none).");
   prm.declare_entry("realise seeds", "8", P::Integer(0, 100000),
                     "Seeds on which an attributed effect is re-run at its calibrated magnitude for the realised shrink (0: not realised; at most the noise seeds).");
+  prm.declare_entry("discrepancy", "", P::Anything(),
+                    "Model discrepancy per curve feature at every stress, 'feature offset sd, ...' as fractions of the "
+                    "baseline mean (e.g. 'peak -0.05 0.03': the lab's peak is the model's 5 % lower, +- 3 %); empty: none.");
   prm.declare_entry("cap tilt", "false", P::Bool(), "Blind cases: the synthetic lab records the cap tilt (cap_tilt_rad) and the tilt features are observables.");
   prm.leave_subsection();
   prm.enter_subsection("Lab");
   prm.declare_entry("curves", "", P::Anything(), "Comma-separated lab curve CSV files, one per replicate (relative to this file).");
   prm.declare_entry("normal stresses", "50", P::Anything(), "Normal stress (kPa) of all curves, or one per curve.");
   prm.declare_entry("table rows", "", P::Anything(), "Table-only lab data: comma-separated designations of data/lab_tables.csv (e.g. N-50-D).");
+  prm.declare_entry("table replicates", "3", P::Integer(2, 1000),
+                    "Method ensemble: replicate tests behind each table row (Table 3.6: three per stress).");
   prm.declare_entry("table material", "ball_bearings", P::Selection("ball_bearings|sand"), "Material of the table rows.");
   prm.declare_entry("table", "", P::Anything(), "Lab table CSV (empty: data/lab_tables.csv of the source tree).");
   prm.declare_entry("findings", "", P::Anything(),
@@ -218,7 +223,7 @@ int run_grid_blind(const BlindSettings& b, const Inputs& in, const BlindLimits& 
 // Targets of the lab table rows (peak, and phi_peak where the row has it); adds their normal
 // stresses to the setup.
 void add_table_targets(const std::string& where, const std::vector<std::string>& rows, const std::string& material,
-                       const std::string& table, Inputs& in) {
+                       const std::string& table, std::size_t replicates, Inputs& in) {
   DiagnosisSetup& setup = in.setup;
   const auto lab = read_lab_table(table);
   for (const auto& name : rows) {
@@ -232,11 +237,15 @@ void add_table_targets(const std::string& where, const std::vector<std::string>&
     t.mean = 0.5 * (row->peak_shear_stress_min_kPa + row->peak_shear_stress_max_kPa);
     t.sd = std::max(0.5 * (row->peak_shear_stress_max_kPa - row->peak_shear_stress_min_kPa), in.noise.stress_kPa);
     t.scatter_source = "table range (half)";
+    // The ensemble method takes the row's mean of its replicates; their scatter is the noise
+    // model's (the range of 3 cannot estimate it).
+    if (in.ensemble) t.n = replicates;
     setup.targets.push_back(t);
     if (std::find(setup.normal_stresses_kPa.begin(), setup.normal_stresses_kPa.end(), t.normal_stress_kPa) ==
         setup.normal_stresses_kPa.end())
       setup.normal_stresses_kPa.push_back(t.normal_stress_kPa);
-    if (row->phi_average_deg && row->phi_low_deg && row->phi_high_deg) {
+    // phi' is the peaks' Mohr-Coulomb fit: the ensemble method observes the peaks themselves.
+    if (!in.ensemble && row->phi_average_deg && row->phi_low_deg && row->phi_high_deg) {
       Target p;
       p.feature = "phi_peak";
       p.mean = *row->phi_average_deg;
@@ -253,9 +262,11 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
   EnsembleSettings& es = in.es;
   es.replicates = SIZE_MAX;
   for (const auto& g : groups) es.replicates = std::min(es.replicates, g.files.size());
+  for (const auto& t : setup.targets) es.replicates = std::min(es.replicates, t.n);  // table rows
   if (es.replicates < 2)
     throw InputError(in.where + ": Lab/curves: " + std::to_string(es.replicates) +
                      " replicate(s) at one normal stress; the ensemble method needs at least 2 per stress");
+  if (groups.empty()) es.components = 0;  // table rows: no curves to score
   check_ensemble_settings(es, in.where + ": Ensemble");
   dem::prepare_output_folder(in.out, in.overwrite);
   ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
@@ -270,7 +281,7 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
   setup.targets.insert(setup.targets.end(), pcs.begin(), pcs.end());
   const EnsembleDiagnosis d = diagnose_ensemble(lib, setup.targets, es);
   const auto shrink = realise_ensemble(lib, d, setup.targets, es, runner, std::cout);
-  ensemble_report(in.out, lib, d, setup.targets, in.baseline, shrink);
+  ensemble_report(in.out, lib, d, setup.targets, in.baseline, shrink, es.discrepancy);
   std::cout << "\n" << d.decision.text << "\ndiagnose: report " << in.out << "/report.md (" << runner.runs_started()
             << " simulations run, " << runner.runs_cached() << " cached)" << std::endl;
   return 0;
@@ -306,6 +317,7 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.components = prm.get_integer("principal components");
   es.realise_seeds = prm.get_integer("realise seeds");
   es.tilt = prm.get_bool("cap tilt");
+  es.discrepancy = parse_discrepancy(prm.get("discrepancy"), file + ": Ensemble/discrepancy");
   prm.leave_subsection();
   if (in.baseline.empty()) throw InputError(file + ": Diagnosis/baseline is empty; give the baseline direct_shear .prm");
   if (!fs::exists(in.baseline)) throw InputError(file + ": Diagnosis/baseline = '" + in.baseline + "': no such file");
@@ -424,6 +436,7 @@ int run_lab(dealii::ParameterHandler& prm, Inputs& in) {
   const std::vector<double> declared = stress_list(prm.get("normal stresses"), where + ": Lab/normal stresses", false);
   const auto rows = split(prm.get("table rows"), ',');
   const std::string material = prm.get("table material");
+  const std::size_t table_replicates = static_cast<std::size_t>(prm.get_integer("table replicates"));
   std::string table = resolve(in.dir, prm.get("table"));
   std::vector<DirectionalFinding> findings;
   for (const auto& f : split(prm.get("findings"), ';')) {
@@ -436,8 +449,8 @@ int run_lab(dealii::ParameterHandler& prm, Inputs& in) {
   }
   prm.leave_subsection();
   if (curves.empty() && rows.empty()) throw InputError(where + ": give Lab/curves or Lab/table rows");
-  if (in.ensemble && !rows.empty())
-    throw InputError(where + ": Lab/table rows: the ensemble method needs replicate curves (use method = grid for table rows)");
+  if (in.ensemble && !rows.empty() && !curves.empty())
+    throw InputError(where + ": Lab/table rows and Lab/curves: the ensemble method takes one or the other");
   std::vector<LabGroup> groups;
   if (!curves.empty()) {
     groups = read_lab_groups(curves, declared);
@@ -446,7 +459,7 @@ int run_lab(dealii::ParameterHandler& prm, Inputs& in) {
   }
   if (!rows.empty()) {
     if (table.empty()) table = dem::resource_path("data/lab_tables.csv");
-    add_table_targets(where, rows, material, table, in);
+    add_table_targets(where, rows, material, table, table_replicates, in);
   }
   if (in.ensemble) return run_ensemble_lab(groups, in);
   dem::prepare_output_folder(in.out, in.overwrite);

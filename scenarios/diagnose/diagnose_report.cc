@@ -177,9 +177,21 @@ void report(const std::string& folder, const DiagnosisOutcome& o, const std::vec
   r << "\n## Plots\n\n![curves](curves.png)\n\n![gaps](gaps.png)\n";
 }
 
+namespace {
+std::string discrepancy_text(const std::vector<EnsembleSettings::Discrepancy>& ds) {
+  if (ds.empty()) return "";
+  std::string s = "Model discrepancy (Ensemble/discrepancy; the lab value as the model's times 1 + offset, +- sd, of the "
+                  "baseline mean, at every stress; the offset is taken off the lab means and the variance added to theirs):";
+  for (std::size_t k = 0; k < ds.size(); ++k)
+    s += (k ? "; " : " ") + ds[k].feature + " offset " + f3(ds[k].offset) + ", sd " + f3(ds[k].sd);
+  return s + ".\n\n";
+}
+}  // namespace
+
 void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, const EnsembleDiagnosis& d,
                      const std::vector<Target>& targets, const std::string& baseline,
-                     const std::optional<ShrinkEstimate>& shrink) {
+                     const std::optional<ShrinkEstimate>& shrink,
+                     const std::vector<EnsembleSettings::Discrepancy>& es_discrepancy) {
   const Decision& dc = d.decision;
   std::ofstream r(folder + "/report.md");
   r << "# Sim-to-real gap diagnosis (ensemble method)\n\nBaseline: `" << baseline << "`; " << lib.simulations
@@ -191,6 +203,7 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     << "; threshold from the held-out seeds: " << f3(d.threshold) << ". Baseline implausibility: "
     << f3(dc.baseline_implausibility) << " (cutoff " << kImplausibilityCutoff << "). Noise model shrinkage: "
     << f3(lib.noise.shrinkage, 2) << ".\n\n"
+    << discrepancy_text(es_discrepancy)
     << "## Effects\n\n| effect | log evidence - log evidence(none) | min implausibility | ruled out | magnitude (mode) | 90 % interval | void ratio shift at the mode (interval) |\n"
        "|---|---|---|---|---|---|---|\n";
   for (const auto& f : dc.fits) {

@@ -27,6 +27,7 @@ void plot(const std::string& folder);
 // report.md of an ensemble diagnosis.
 void ensemble_report(const std::string& folder, const analysis::EnsembleLibrary& lib, const analysis::EnsembleDiagnosis& d,
                      const std::vector<analysis::Target>& targets, const std::string& baseline,
-                     const std::optional<analysis::ShrinkEstimate>& shrink);
+                     const std::optional<analysis::ShrinkEstimate>& shrink,
+                     const std::vector<analysis::EnsembleSettings::Discrepancy>& discrepancy = {});
 
 }  // namespace diagnose

@@ -393,6 +393,44 @@ TEST(DiagnosisEnsemble, ReportsTheVoidRatioEachDesignReached) {
   EXPECT_EQ(md.find("| plate_friction |"), std::string::npos) << md;
 }
 
+// Model discrepancy (issue 13, item 11): lab data whose peaks are the model's + 10 % at no effect
+// are attributed without it and need no effect once the discrepancy (offset +0.1, sd 0.01)
+// is stated; bad discrepancy entries name the entry and the item.
+TEST(DiagnosisEnsemble, AStatedDiscrepancyTakesAKnownModelOffsetOffTheData) {
+  const std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                                       make_effect("lateral", "Box/lateral", 0.1, 1.0, false)};
+  EnsembleSettings es;
+  es.components = 0;
+  AnalyticRunner runner;
+  std::ostringstream log;
+  const EnsembleLibrary lib =
+      build_ensemble_library(all_feature_keys({50}), {50}, effects, analytic_features(), analytic_noise(), es, runner, log);
+  std::vector<Target> lab;
+  for (std::size_t k = 0; k < lib.keys.size(); ++k) {
+    Target t;
+    t.normal_stress_kPa = 50;
+    t.feature = lib.keys[k].substr(0, lib.keys[k].find(" @ "));
+    t.mean = lib.noise.mean(static_cast<Eigen::Index>(k)) * (t.feature == "peak" ? 1.1 : 1.0);
+    t.n = 3;
+    lab.push_back(t);
+  }
+  const EnsembleDiagnosis without = diagnose_ensemble(lib, lab, es);
+  EXPECT_TRUE(without.decision.answer != Answer::no_effect_needed && without.decision.answer != Answer::not_detectable)
+      << without.decision.text;
+  es.discrepancy = parse_discrepancy("peak 0.1 0.01", "run.prm: Ensemble/discrepancy");
+  ASSERT_EQ(es.discrepancy.size(), 1u);
+  const EnsembleDiagnosis with = diagnose_ensemble(lib, lab, es);
+  EXPECT_EQ(with.decision.answer, Answer::no_effect_needed) << with.decision.text;
+  const auto peak = static_cast<Eigen::Index>(std::find(lib.keys.begin(), lib.keys.end(), "peak @ 50 kPa") - lib.keys.begin());
+  EXPECT_NEAR(with.offset(peak), 0.1 * lib.noise.mean(peak), 1e-12);
+  gb_test::expect_input_error([] { parse_discrepancy("peak 0.1", "run.prm: Ensemble/discrepancy"); },
+                              {"run.prm: Ensemble/discrepancy: 'peak 0.1' is not 'feature offset sd'"});
+  gb_test::expect_input_error([] { parse_discrepancy("peek 0.1 0.02", "run.prm: Ensemble/discrepancy"); },
+                              {"run.prm: Ensemble/discrepancy: unknown feature 'peek'. known: initial_stiffness, peak,"});
+  gb_test::expect_input_error([] { parse_discrepancy("peak 0.1 -0.02", "run.prm: Ensemble/discrepancy"); },
+                              {"peak: offset 0.1 and sd -0.02: the offset must exceed -1 and the sd be at least 0"});
+}
+
 // Cap tilt and whole-curve components as observables, and the realised shrink, on the analytic
 // model: "eccentric" moves only the cap tilt (0.002 rad per unit against a seed sd of
 // 0.0003 rad), so it is detectable when the lab records the tilt and not otherwise.
