@@ -672,19 +672,24 @@ std::vector<EffectModel> models(const EnsembleLibrary& lib, const std::vector<Ei
 // Threshold of T from the held-out baseline seeds in sets of n, over the observables idx.
 // The discrepancy of the observables idx: the relative offsets times the baseline mean, and
 // the diagonal covariance of the discrepancy (zero where the settings name no feature of an
-// observable).
+// observable); a reference model's correction adds its offset and variance.
 std::pair<Eigen::VectorXd, Eigen::MatrixXd> discrepancy_terms(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx,
                                                               const EnsembleSettings& e) {
   const auto p = static_cast<Eigen::Index>(idx.size());
   Eigen::VectorXd offset = Eigen::VectorXd::Zero(p);
   Eigen::MatrixXd D = Eigen::MatrixXd::Zero(p, p);
+  if (lib.reference_offset.size() == static_cast<Eigen::Index>(lib.keys.size()))
+    for (Eigen::Index k = 0; k < p; ++k) {
+      offset(k) += lib.reference_offset(idx[static_cast<std::size_t>(k)]);
+      D(k, k) += lib.reference_variance(idx[static_cast<std::size_t>(k)]);
+    }
   for (Eigen::Index k = 0; k < p; ++k) {
     const std::string f = feature_of_key(lib.keys[static_cast<std::size_t>(idx[static_cast<std::size_t>(k)])]);
     for (const auto& d : e.discrepancy)
       if (d.feature == f) {
         const double m = lib.noise.mean(idx[static_cast<std::size_t>(k)]);
-        offset(k) = d.offset * m;
-        D(k, k) = d.sd * d.sd * m * m;
+        offset(k) += d.offset * m;
+        D(k, k) += d.sd * d.sd * m * m;
       }
   }
   return {offset, D};
@@ -706,8 +711,8 @@ double ensemble_threshold(const EnsembleLibrary& lib, const std::vector<Eigen::I
   std::vector<double> t;
   for (const auto& y : sets) {
     Eigen::VectorXd yd = y;
-    if (!e.discrepancy.empty())
-      for (Eigen::Index k = 0; k < yd.size(); ++k) yd(k) += dsd(k) * g(rng);
+    for (Eigen::Index k = 0; k < yd.size(); ++k)
+      if (dsd(k) > 0) yd(k) += dsd(k) * g(rng);
     t.push_back(attribution_statistic(mods, mu0, c0, {yd, sigma / static_cast<double>(n) + D}));
   }
   return null_threshold(t, e.false_rate);
@@ -918,6 +923,37 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
   for (const auto& m : mods)
     lib.detectability.push_back(smallest_detectable(m.emulator, lib.noise.mean, lib.noise.sd(), 2.0, lib.keys));
   return lib;
+}
+
+void correct_to_reference(EnsembleLibrary& lib, const std::string& name, std::size_t seeds, SimulationRunner& runner,
+                          std::ostream& log) {
+  const auto& st = lib.normal_stresses_kPa;
+  std::vector<RunSpec> specs;
+  for (std::size_t s = 0; s < seeds; ++s)
+    for (double x : st) specs.push_back(effect_run(nullptr, 0, x, lib.first_seed + s));
+  log << "diagnose: reference model " << name << ": " << seeds << " baseline seeds x " << st.size() << " normal stress"
+      << (st.size() > 1 ? "es" : "") << std::endl;
+  const auto curves = runner.run(specs);
+  std::vector<Eigen::VectorXd> rows;
+  for (std::size_t s = 0; s < seeds; ++s) {
+    // The instrument noise stream of the library's baseline seed s.
+    const auto c = noisy_curves(curves, s * st.size(), st, lib.instrument, kNoiseStream + s * st.size());
+    if (!c) continue;
+    if (auto v = observe(*c, lib.keys, lib.features, lib.bases, lib.span_mm)) rows.push_back(*v);
+  }
+  if (rows.size() < 2)
+    throw InputError("the reference model " + name + ": " + std::to_string(rows.size()) + " of " + std::to_string(seeds) +
+                     " baseline seeds ran; its offset needs at least 2");
+  const auto p = static_cast<Eigen::Index>(lib.keys.size());
+  const Eigen::MatrixXd R = stack(rows, p);
+  const Eigen::VectorXd mean = R.colwise().mean().transpose();
+  const Eigen::MatrixXd centred = R.rowwise() - mean.transpose();
+  const Eigen::VectorXd var = centred.colwise().squaredNorm().transpose() / static_cast<double>(R.rows() - 1);
+  lib.reference_offset = mean - lib.noise.mean;
+  lib.reference_variance = var / static_cast<double>(R.rows()) +
+                           lib.noise.covariance.diagonal() / static_cast<double>(lib.noise.ensemble);
+  lib.reference_model = name;
+  lib.reference_seeds = static_cast<std::size_t>(R.rows());
 }
 
 std::vector<Target> pc_targets(const EnsembleLibrary& lib, const std::vector<LabGroup>& groups) {

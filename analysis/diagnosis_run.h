@@ -230,6 +230,13 @@ struct EnsembleLibrary {
   };
   std::vector<double> baseline_void_ratio, baseline_void_ratio_sd;  // per stress
   std::vector<std::vector<VoidRatioReached>> void_ratio_reached;    // per effect, per design magnitude
+  // Correction to a reference model (issue 13, items 10 and 11; empty: none): per observable
+  // the offset of the reference baseline's seed mean from this library's baseline mean, and the
+  // variance of that offset. The lab data are compared with this library's emulators plus the
+  // offset (correct_to_reference).
+  Eigen::VectorXd reference_offset, reference_variance;
+  std::string reference_model;
+  std::size_t reference_seeds = 0;
   std::vector<Detectability> detectability;  // per effect, 2 replicate sd
   std::size_t seeds = 0;                     // S
   std::size_t simulations = 0;
@@ -242,6 +249,16 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
                                        const std::vector<Effect>& effects, const FeatureSettings& fs,
                                        const MeasurementNoise& noise, const EnsembleSettings& e,
                                        SimulationRunner& runner, std::ostream& log);
+
+// Corrects a library to a reference model that the lab specimen resembles better (a larger
+// specimen of the same physics): runs the reference baseline (`runner`'s baseline) on `seeds`
+// seeds (the library's first seeds) at the library's stresses, observes them as the library's
+// baseline is observed (same instrument noise streams and curve bases), and sets the
+// library's reference offset to their mean minus the library's baseline mean, with variance
+// s^2 / seeds + Sigma_ii / N (an additive multi-fidelity correction with a constant offset,
+// Kennedy & O'Hagan 2000, rho = 1). Throws InputError with fewer than 2 reference seeds run.
+void correct_to_reference(EnsembleLibrary& lib, const std::string& name, std::size_t seeds, SimulationRunner& runner,
+                          std::ostream& log);
 
 struct EnsembleDiagnosis {
   Decision decision;

@@ -53,6 +53,10 @@ void declare_parameters(dealii::ParameterHandler& prm) {
   prm.declare_entry("discrepancy", "", P::Anything(),
                     "Model discrepancy per curve feature at every stress, 'feature offset sd, ...' as fractions of the "
                     "baseline mean (e.g. 'peak -0.05 0.03': the lab's peak is the model's 5 % lower, +- 3 %); empty: none.");
+  prm.declare_entry("reference baseline", "", P::Anything(),
+                    "Lab diagnoses: a reference model (a larger specimen of the baseline's physics, relative to this file) "
+                    "whose baseline seeds correct the library by their offset from the baseline's (empty: none).");
+  prm.declare_entry("reference seeds", "8", P::Integer(2, 100000), "Baseline seeds of the reference model per normal stress.");
   prm.declare_entry("cap tilt", "false", P::Bool(), "Blind cases: the synthetic lab records the cap tilt (cap_tilt_rad) and the tilt features are observables.");
   prm.leave_subsection();
   prm.enter_subsection("Lab");
@@ -275,8 +279,12 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
   // Whole-curve components need the vertical column.
   for (const auto& g : groups)
     if (g.curves.front().vertical_mm.empty()) es.components = 0;
-  const EnsembleLibrary lib =
+  EnsembleLibrary lib =
       build_ensemble_library(keys, setup.normal_stresses_kPa, setup.effects, setup.features, in.noise, es, runner, std::cout);
+  if (!in.reference.empty()) {
+    ProcessRunner reference(in.exe, in.reference, in.cache, in.jobs, std::cout, in.ranks);
+    correct_to_reference(lib, fs::path(in.reference).filename().string(), in.reference_seeds, reference, std::cout);
+  }
   const auto pcs = pc_targets(lib, groups);
   setup.targets.insert(setup.targets.end(), pcs.begin(), pcs.end());
   const EnsembleDiagnosis d = diagnose_ensemble(lib, setup.targets, es);
@@ -318,6 +326,10 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.realise_seeds = prm.get_integer("realise seeds");
   es.tilt = prm.get_bool("cap tilt");
   es.discrepancy = parse_discrepancy(prm.get("discrepancy"), file + ": Ensemble/discrepancy");
+  in.reference = resolve(in.dir, prm.get("reference baseline"));
+  in.reference_seeds = static_cast<std::size_t>(prm.get_integer("reference seeds"));
+  if (!in.reference.empty() && !fs::exists(in.reference))
+    throw InputError(file + ": Ensemble/reference baseline = '" + in.reference + "': no such file");
   prm.leave_subsection();
   if (in.baseline.empty()) throw InputError(file + ": Diagnosis/baseline is empty; give the baseline direct_shear .prm");
   if (!fs::exists(in.baseline)) throw InputError(file + ": Diagnosis/baseline = '" + in.baseline + "': no such file");

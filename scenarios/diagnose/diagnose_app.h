@@ -26,6 +26,8 @@ struct Inputs {
   int jobs = 1;
   int ranks = 1;          // Diagnosis/ranks per simulation
   bool ensemble = false;  // Diagnosis/method = ensemble
+  std::string reference;  // Ensemble/reference baseline (empty: none)
+  std::size_t reference_seeds = 8;
   analysis::DiagnosisSetup setup;
   analysis::EnsembleSettings es;
   analysis::MeasurementNoise noise;

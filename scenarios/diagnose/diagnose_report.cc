@@ -238,14 +238,24 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
         << unit_magnitude(*b, p.v_high) << " |\n";
     }
   }
-  r << "\n## Observables\n\n| observable | lab mean | baseline ensemble mean | replicate sd (noise model) | gap (replicate sd) |\n"
-       "|---|---|---|---|---|\n";
+  const bool ref = lib.reference_offset.size() == static_cast<Eigen::Index>(lib.keys.size());
+  if (ref)
+    r << "\n## Reference model\n\nThe library is corrected to `" << lib.reference_model << "` by the offset of its "
+      << lib.reference_seeds << " baseline seeds per stress from the baseline's mean (added to every emulator; its "
+         "variance, the two means' standard errors, added to the lab mean's). Columns below.\n";
+  r << "\n## Observables\n\n| observable | lab mean | baseline ensemble mean | replicate sd (noise model) | gap (replicate sd) |"
+    << (ref ? " reference offset (sd) | gap after the offset (replicate sd) |" : "") << "\n|---|---|---|---|---|"
+    << (ref ? "---|---|" : "") << "\n";
   for (std::size_t t = 0; t < targets.size(); ++t) {
     const auto it = std::find(lib.keys.begin(), lib.keys.end(), targets[t].key());
     const auto k = static_cast<Eigen::Index>(it - lib.keys.begin());
     const double sd = std::sqrt(lib.noise.covariance(k, k));
     r << "| " << targets[t].key() << " (" << feature_unit(targets[t].feature) << ") | " << f3(targets[t].mean, 4) << " | "
-      << f3(lib.noise.mean(k), 4) << " | " << f3(sd) << " | " << f3((targets[t].mean - lib.noise.mean(k)) / sd) << " |\n";
+      << f3(lib.noise.mean(k), 4) << " | " << f3(sd) << " | " << f3((targets[t].mean - lib.noise.mean(k)) / sd) << " |";
+    if (ref)
+      r << " " << f3(lib.reference_offset(k), 3) << " (" << f3(std::sqrt(lib.reference_variance(k)), 2) << ") | "
+        << f3((targets[t].mean - lib.noise.mean(k) - lib.reference_offset(k)) / sd) << " |";
+    r << "\n";
   }
   r << "\nObservables: the curve features; the cap-tilt features (rad, positive when the cap's edge toward which the "
        "lower box moves goes down) where the lab gives " << kTiltColumn << "; pc1, pc2, ...: whitened principal-component "

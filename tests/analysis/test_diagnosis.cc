@@ -186,6 +186,7 @@ TEST(DiagnosisCache, KeyIgnoresWhereCacheAndBaselineLie) {
 // and each seed shifts the specimen a little (a realisation).
 class AnalyticRunner : public SimulationRunner {
  public:
+  double peak_shift = 0.0;  // kPa on the peak and the residual (a "reference model": 2 in one test)
   std::vector<std::optional<SimCurve>> run(const std::vector<RunSpec>& runs) override {
     std::vector<std::optional<SimCurve>> out;
     for (const RunSpec& r : runs) {
@@ -193,6 +194,7 @@ class AnalyticRunner : public SimulationRunner {
       std::mt19937_64 g(r.seed);
       std::normal_distribution<double> n(0.0, 1.0);
       s.P += 0.3 * n(g), s.k += 3 * n(g), s.c += 0.002 * n(g), s.r += 0.005 * n(g), s.R += 0.3 * n(g);
+      s.P += peak_shift, s.R += peak_shift;
       // Cap tilt growing linearly with the displacement to theta at the end (rad).
       double theta = 0.002 + 0.0003 * n(g);
       for (const auto& [p, v] : r.settings) {
@@ -429,6 +431,49 @@ TEST(DiagnosisEnsemble, AStatedDiscrepancyTakesAKnownModelOffsetOffTheData) {
                               {"run.prm: Ensemble/discrepancy: unknown feature 'peek'. known: initial_stiffness, peak,"});
   gb_test::expect_input_error([] { parse_discrepancy("peak 0.1 -0.02", "run.prm: Ensemble/discrepancy"); },
                               {"peak: offset 0.1 and sd -0.02: the offset must exceed -1 and the sd be at least 0"});
+}
+
+// A reference model (issue 13, items 10 and 11): the analytic model with its peak and residual
+// 2 kPa higher stands for a larger specimen. Its 8 baseline seeds give the offset (2 kPa within
+// 3 standard errors of the 8-seed mean, 0.3 / sqrt(8) + 0.3 / sqrt(20) = 0.17 kPa), and lab data
+// at the reference baseline need no effect once the library is corrected; uncorrected they are
+// attributed.
+TEST(DiagnosisEnsemble, AReferenceModelCorrectsTheLibraryByItsBaselineOffset) {
+  const std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                                       make_effect("lateral", "Box/lateral", 0.1, 1.0, false)};
+  EnsembleSettings es;
+  es.components = 0;
+  AnalyticRunner runner;
+  std::ostringstream log;
+  EnsembleLibrary lib =
+      build_ensemble_library(all_feature_keys({50}), {50}, effects, analytic_features(), analytic_noise(), es, runner, log);
+  const EnsembleLibrary plain = lib;
+  AnalyticRunner reference;
+  reference.peak_shift = 2.0;
+  correct_to_reference(lib, "larger.prm", 8, reference, log);
+  const auto key = [&](const std::string& k) {
+    return static_cast<Eigen::Index>(std::find(lib.keys.begin(), lib.keys.end(), k) - lib.keys.begin());
+  };
+  EXPECT_EQ(lib.reference_seeds, 8u);
+  EXPECT_NEAR(lib.reference_offset(key("peak @ 50 kPa")), 2.0, 3 * 0.17);
+  EXPECT_NEAR(lib.reference_offset(key("residual @ 50 kPa")), 2.0, 3 * 0.17);
+  EXPECT_NEAR(std::sqrt(lib.reference_variance(key("peak @ 50 kPa"))), 0.3 * std::sqrt(1.0 / 8 + 1.0 / 20), 0.1);
+  // Lab data: the reference model's baseline means (the offset added to the library's mean).
+  std::vector<Target> lab;
+  for (std::size_t k = 0; k < lib.keys.size(); ++k) {
+    Target t;
+    t.normal_stress_kPa = 50;
+    t.feature = lib.keys[k].substr(0, lib.keys[k].find(" @ "));
+    t.mean = lib.noise.mean(static_cast<Eigen::Index>(k)) +
+             (t.feature == "peak" || t.feature == "residual" ? 2.0 : 0.0);
+    t.n = 3;
+    lab.push_back(t);
+  }
+  const EnsembleDiagnosis corrected = diagnose_ensemble(lib, lab, es);
+  EXPECT_EQ(corrected.decision.answer, Answer::no_effect_needed) << corrected.decision.text;
+  const EnsembleDiagnosis uncorrected = diagnose_ensemble(plain, lab, es);
+  EXPECT_TRUE(uncorrected.decision.answer == Answer::one_effect || uncorrected.decision.answer == Answer::set)
+      << uncorrected.decision.text;
 }
 
 // Cap tilt and whole-curve components as observables, and the realised shrink, on the analytic
