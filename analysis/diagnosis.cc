@@ -156,9 +156,13 @@ std::vector<double> tilt_feature_values(const ShearCurve& c, const std::vector<d
 
 std::vector<double> resampled_curve(const ShearCurve& c, double span, std::size_t points, double smoothing) {
   const auto& x = c.displacement_mm;
-  // A curve written to a file with fewer digits than the ensemble's own records (the blind
-  // harness writes 9) may end short of the span by its rounding: 1 part in 10^6 is allowed.
-  if (x.size() < 2 || x.back() < span * (1.0 - 1e-6))
+  // A run stops within a time step of its shear displacement, and a curve written with fewer
+  // digits (the blind harness writes 9) may end short of the span by its rounding: a run with a
+  // smaller time step (stiffer particles) ends closer to the target than the baseline's
+  // shortest (2.000006 against 2.000065 mm at E = 2 GPa on blind_tiny.prm). 1 part in 10^3 of
+  // the span is allowed (2 um at 2 mm, a tenth of a record interval); the grid's last point
+  // then takes the curve's last value.
+  if (x.size() < 2 || x.back() < span * (1.0 - 1e-3))
     throw InputError("a curve ending at " + fmt(x.empty() ? 0.0 : x.back()) + " mm is shorter than the " + fmt(span) +
                      " mm of the principal-component grid (the baseline ensemble's common span)");
   if (c.vertical_mm.size() != x.size())

@@ -742,6 +742,9 @@ TEST(DiagnosisFeatures, ResampledCurveAcceptsTheSpanRoundedToNineDigits) {
   ASSERT_EQ(r.size(), 80u);
   EXPECT_NEAR(r[39], 10.0, 1e-6);
   EXPECT_NEAR(r[19], 5.0, 1e-6);
+  // A stiffer run's curve ends closer to the target than the baseline's shortest.
+  c.displacement_mm.back() = 2.000006082;
+  EXPECT_NEAR(resampled_curve(c, 2.000065356, 40, 0.0)[39], 10.0, 1e-6);
   c.displacement_mm.back() = 1.99;
   EXPECT_THROW(resampled_curve(c, 2.000015515, 40, 0.0), InputError);
 }
