@@ -239,8 +239,8 @@ def cmd_score(a):
     lines = case_lines(a.folder)
     a.chunk = chunk_size(a)
     n_chunks = (len(lines) + a.chunk - 1) // a.chunk
-    c = dict(det=0, det_right=0, undet=0, undet_right=0, pairs=0, pairs_right=0, none=0, false=0, intervals=0, covered=0,
-             shrink=0, shrink_within=0)
+    c = dict(det=0, det_right=0, undet=0, undet_right=0, pairs=0, pairs_right=0, pairs_det=0, pairs_det_right=0,
+             none=0, false=0, intervals=0, covered=0, shrink=0, shrink_within=0)
     done = 0
     for k, rows in recorded_chunks(a.folder, n_chunks):
         done += 1
@@ -258,6 +258,9 @@ def cmd_score(a):
             elif '+' in hidden:
                 c['pairs'] += 1
                 c['pairs_right'] += right
+                if row['detectable'] == '1':
+                    c['pairs_det'] += 1
+                    c['pairs_det_right'] += right
             else:
                 det = row['detectable'] == '1'
                 c['det' if det else 'undet'] += 1
@@ -270,7 +273,8 @@ def cmd_score(a):
     print(f'chunks recorded: {done} of {n_chunks}')
     print(f"detectable single-effect cases named: {pct(c['det_right'], c['det'])} (target >= 90 %)")
     print(f"below detectability, answered right: {pct(c['undet_right'], c['undet'])}")
-    print(f"pairs with both members in the top 2: {pct(c['pairs_right'], c['pairs'])} (target >= 70 %)")
+    print(f"detectable pairs with both members in the top 2: {pct(c['pairs_det_right'], c['pairs_det'])} (target >= 70 %);"
+          f" all pairs: {pct(c['pairs_right'], c['pairs'])}")
     print(f"false attributions on no-effect cases: {pct(c['false'], c['none'])} (target <= 5 %)")
     print(f"true magnitude inside the 90 % interval: {pct(c['covered'], c['intervals'])} (target >= 80 %)")
     print(f"realised shrink within +-15 % of the predicted (predicted > 2 se): {pct(c['shrink_within'], c['shrink'])}"
