@@ -5,6 +5,7 @@
     diagnose_blind_study.py run     STUDY.prm --folder F [--chunk 10] [--max-chunks K] [--set KEY=VALUE ...]
     diagnose_blind_study.py score   STUDY.prm --folder F
     diagnose_blind_study.py compare STUDY.prm --folder F --other G
+    diagnose_blind_study.py table   STUDY.prm --folder F
 
 draw writes F/cases.csv, the fixed case list, once (it refuses to overwrite one): the single-effect
 cases cycle through the effects of STUDY.prm's Diagnosis/effects (or all of its library), each
@@ -28,7 +29,8 @@ continued with a rebuilt one.
 score reads every finished chunk's blind_cases.csv and prints the study's scores so far (the
 counts of docs/diagnosis.md, "Blind harness"). compare reads the recorded cases of F and G (the
 same case list diagnosed twice, e.g. with another diagnosis seed) and prints in how many of the
-cases both recorded the answer is the same: the same verdict naming the same effects.
+cases both recorded the answer is the same: the same verdict naming the same effects. table
+prints the recorded cases as a Markdown table.
 """
 import argparse
 import csv
@@ -290,6 +292,26 @@ def recorded_chunks(folder, n_chunks):
                 yield k, list(csv.DictReader(h))
 
 
+def cmd_table(a):
+    """The recorded cases as one Markdown table (docs/diagnosis.md)."""
+    lines = case_lines(a.folder)
+    a.chunk = chunk_size(a)
+    n_chunks = (len(lines) + a.chunk - 1) // a.chunk
+    print('| case | hidden | magnitude | largest shift (replicate sd) | detectable | answer | named | right |'
+          ' predicted shrink | realised shrink |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    f = lambda x, d=3: f'{float(x):.{d}g}' if x else '-'
+    for k, rows in recorded_chunks(a.folder, n_chunks):
+        for r in rows:
+            n = a.chunk * (k - 1) + int(r['case'])
+            pred = f"{f(r['predicted_shrink_sd'])} +- {f(r['predicted_shrink_se'], 2)}" if r['predicted_shrink_sd'] else '-'
+            real = f"{f(r['realised_shrink_sd'])} +- {f(r['realised_shrink_se'], 2)}" if r['realised_shrink_sd'] else '-'
+            mag = '+'.join(f(m, 4) for m in r['magnitude'].split('+')) if r['magnitude'] else '-'
+            print(f"| {n} | {r['hidden']} | {mag} | {f(r['largest_shift_replicate_sd'])} | "
+                  f"{'yes' if r['detectable'] == '1' else 'no'} | {r['answer']} | {r['named'] or '-'} | "
+                  f"{'yes' if r['right'] == '1' else 'no'} | {pred} | {real} |")
+
+
 def answer_of(row):
     return (row['answer'], tuple(sorted(row['named'].split())))
 
@@ -324,7 +346,7 @@ def cmd_compare(a):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('command', choices=['draw', 'run', 'score', 'compare'])
+    p.add_argument('command', choices=['draw', 'run', 'score', 'compare', 'table'])
     p.add_argument('study', help='the frozen study .prm (method = ensemble)')
     p.add_argument('--folder', required=True, help='study folder (e.g. data/diagnosis_study)')
     p.add_argument('--seed', type=int, help='draw: the seed of the draws (state it in the docs)')
@@ -349,6 +371,8 @@ def main():
         cmd_run(a)
     elif a.command == 'score':
         cmd_score(a)
+    elif a.command == 'table':
+        cmd_table(a)
     else:
         cmd_compare(a)
 
