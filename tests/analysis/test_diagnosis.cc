@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <sstream>
@@ -395,27 +396,40 @@ TEST(DiagnosisEnsemble, ReportsTheVoidRatioEachDesignReached) {
   EXPECT_EQ(md.find("| plate_friction |"), std::string::npos) << md;
 }
 
-// Model discrepancy (issue 13, item 11): lab data whose peaks are the model's + 10 % at no effect
-// are attributed without it and need no effect once the discrepancy (offset +0.1, sd 0.01)
-// is stated; bad discrepancy entries name the entry and the item.
-TEST(DiagnosisEnsemble, AStatedDiscrepancyTakesAKnownModelOffsetOffTheData) {
-  const std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
-                                       make_effect("lateral", "Box/lateral", 0.1, 1.0, false)};
-  EnsembleSettings es;
+// The analytic library of plate friction and a lateral spring at 50 kPa, features only.
+EnsembleLibrary plate_and_lateral_library(EnsembleSettings& es) {
+  const static std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                                              make_effect("lateral", "Box/lateral", 0.1, 1.0, false)};
   es.components = 0;
   AnalyticRunner runner;
   std::ostringstream log;
-  const EnsembleLibrary lib =
-      build_ensemble_library(all_feature_keys({50}), {50}, effects, analytic_features(), analytic_noise(), es, runner, log);
+  return build_ensemble_library(all_feature_keys({50}), {50}, effects, analytic_features(), analytic_noise(), es, runner, log);
+}
+
+// Lab targets of 3 replicates at a library's baseline mean, each feature times factor(feature)
+// plus shift(feature).
+std::vector<Target> lab_at_baseline(const EnsembleLibrary& lib, const std::function<double(const std::string&)>& factor,
+                                    const std::function<double(const std::string&)>& shift) {
   std::vector<Target> lab;
   for (std::size_t k = 0; k < lib.keys.size(); ++k) {
     Target t;
     t.normal_stress_kPa = 50;
     t.feature = lib.keys[k].substr(0, lib.keys[k].find(" @ "));
-    t.mean = lib.noise.mean(static_cast<Eigen::Index>(k)) * (t.feature == "peak" ? 1.1 : 1.0);
+    t.mean = lib.noise.mean(static_cast<Eigen::Index>(k)) * factor(t.feature) + shift(t.feature);
     t.n = 3;
     lab.push_back(t);
   }
+  return lab;
+}
+
+// Model discrepancy (issue 13, item 11): lab data whose peaks are the model's + 10 % at no effect
+// are attributed without it and need no effect once the discrepancy (offset +0.1, sd 0.01)
+// is stated; bad discrepancy entries name the entry and the item.
+TEST(DiagnosisEnsemble, AStatedDiscrepancyTakesAKnownModelOffsetOffTheData) {
+  EnsembleSettings es;
+  const EnsembleLibrary lib = plate_and_lateral_library(es);
+  const auto lab = lab_at_baseline(
+      lib, [](const std::string& f) { return f == "peak" ? 1.1 : 1.0; }, [](const std::string&) { return 0.0; });
   const EnsembleDiagnosis without = diagnose_ensemble(lib, lab, es);
   EXPECT_TRUE(without.decision.answer != Answer::no_effect_needed && without.decision.answer != Answer::not_detectable)
       << without.decision.text;
@@ -439,15 +453,10 @@ TEST(DiagnosisEnsemble, AStatedDiscrepancyTakesAKnownModelOffsetOffTheData) {
 // at the reference baseline need no effect once the library is corrected; uncorrected they are
 // attributed.
 TEST(DiagnosisEnsemble, AReferenceModelCorrectsTheLibraryByItsBaselineOffset) {
-  const std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
-                                       make_effect("lateral", "Box/lateral", 0.1, 1.0, false)};
   EnsembleSettings es;
-  es.components = 0;
-  AnalyticRunner runner;
-  std::ostringstream log;
-  EnsembleLibrary lib =
-      build_ensemble_library(all_feature_keys({50}), {50}, effects, analytic_features(), analytic_noise(), es, runner, log);
+  EnsembleLibrary lib = plate_and_lateral_library(es);
   const EnsembleLibrary plain = lib;
+  std::ostringstream log;
   AnalyticRunner reference;
   reference.peak_shift = 2.0;
   correct_to_reference(lib, "larger.prm", 8, reference, log);
@@ -459,16 +468,9 @@ TEST(DiagnosisEnsemble, AReferenceModelCorrectsTheLibraryByItsBaselineOffset) {
   EXPECT_NEAR(lib.reference_offset(key("residual @ 50 kPa")), 2.0, 3 * 0.17);
   EXPECT_NEAR(std::sqrt(lib.reference_variance(key("peak @ 50 kPa"))), 0.3 * std::sqrt(1.0 / 8 + 1.0 / 20), 0.1);
   // Lab data: the reference model's baseline means (the offset added to the library's mean).
-  std::vector<Target> lab;
-  for (std::size_t k = 0; k < lib.keys.size(); ++k) {
-    Target t;
-    t.normal_stress_kPa = 50;
-    t.feature = lib.keys[k].substr(0, lib.keys[k].find(" @ "));
-    t.mean = lib.noise.mean(static_cast<Eigen::Index>(k)) +
-             (t.feature == "peak" || t.feature == "residual" ? 2.0 : 0.0);
-    t.n = 3;
-    lab.push_back(t);
-  }
+  const auto lab = lab_at_baseline(
+      lib, [](const std::string&) { return 1.0; },
+      [](const std::string& f) { return f == "peak" || f == "residual" ? 2.0 : 0.0; });
   const EnsembleDiagnosis corrected = diagnose_ensemble(lib, lab, es);
   EXPECT_EQ(corrected.decision.answer, Answer::no_effect_needed) << corrected.decision.text;
   const EnsembleDiagnosis uncorrected = diagnose_ensemble(plain, lab, es);

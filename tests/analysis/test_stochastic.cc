@@ -391,13 +391,19 @@ TEST(StochasticThreshold, HeldOutThresholdGivesTheStatedFalseAttributionRate) {
   EXPECT_NEAR(double(attributed) / fresh, 0.05, 0.02);
 }
 
-TEST(StochasticDecision, TheFourAnswersOnTheAnalyticLibrary) {
-  std::mt19937_64 g(18);
-  const Library L;
+// Decision settings with the 5 % no-effect threshold of 999 null data sets of the library.
+DecisionSettings five_percent_settings(const Library& L, std::mt19937_64& g) {
   std::vector<double> null;
   for (int k = 0; k < 999; ++k) null.push_back(attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)));
   DecisionSettings s;
   s.no_effect_threshold = null_threshold(null, 0.05);
+  return s;
+}
+
+TEST(StochasticDecision, TheFourAnswersOnTheAnalyticLibrary) {
+  std::mt19937_64 g(18);
+  const Library L;
+  DecisionSettings s = five_percent_settings(L, g);
   // No effect: "no effect needed" or "not detectable", not an attribution, in 95 % of 200
   // draws (the threshold's rate; standard error 1.5 %, so at least 90 % is required).
   int none_ok = 0;
@@ -439,10 +445,7 @@ TEST(StochasticDecision, TheFourAnswersOnTheAnalyticLibrary) {
 TEST(StochasticPair, APairIsAnsweredOnlyWhereNoSingleEffectSurvives) {
   std::mt19937_64 g(29);
   const Library L;
-  std::vector<double> null;
-  for (int k = 0; k < 999; ++k) null.push_back(attribution_statistic(L.effects, L.mu0, L.c0, L.data(g, L.mu0)));
-  DecisionSettings s;
-  s.no_effect_threshold = null_threshold(null, 0.05);
+  DecisionSettings s = five_percent_settings(L, g);
   int pair_ok = 0, covered = 0, single_stays = 0;
   const int draws = 40;
   for (int k = 0; k < draws; ++k) {
