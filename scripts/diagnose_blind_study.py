@@ -306,7 +306,8 @@ def cmd_table(a):
             n = a.chunk * (k - 1) + int(r['case'])
             pred = f"{f(r['predicted_shrink_sd'])} +- {f(r['predicted_shrink_se'], 2)}" if r['predicted_shrink_sd'] else '-'
             real = f"{f(r['realised_shrink_sd'])} +- {f(r['realised_shrink_se'], 2)}" if r['realised_shrink_sd'] else '-'
-            mag = '+'.join(f(m, 4) for m in r['magnitude'].split('+')) if r['magnitude'] else '-'
+            # '+' separates a pair's magnitudes, but not after an exponent's e (1.2e+09)
+            mag = '+'.join(f(m, 4) for m in re.split(r'(?<![eE])\+', r['magnitude'])) if r['magnitude'] else '-'
             print(f"| {n} | {r['hidden']} | {mag} | {f(r['largest_shift_replicate_sd'])} | "
                   f"{'yes' if r['detectable'] == '1' else 'no'} | {r['answer']} | {r['named'] or '-'} | "
                   f"{'yes' if r['right'] == '1' else 'no'} | {pred} | {real} |")
