@@ -317,6 +317,12 @@ def answer_of(row):
     return (row['answer'], tuple(sorted(row['named'].split())))
 
 
+def attribution_of(row):
+    """The effects an answer names; () for the answers that name none ('no effect needed',
+    'not detectable at this specimen size', 'no single effect explains it')."""
+    return tuple(sorted(row['named'].split()))
+
+
 def cmd_compare(a):
     if not a.other:
         sys.exit('compare needs --other G (the same case list diagnosed again)')
@@ -327,22 +333,28 @@ def cmd_compare(a):
     n_chunks = (len(lines) + a.chunk - 1) // a.chunk
     other = dict(recorded_chunks(a.other, n_chunks))
     same = {'detectable': [0, 0], 'all': [0, 0]}
+    attributed = {'detectable': [0, 0], 'all': [0, 0]}  # the same effects named (or none)
     for k, rows in recorded_chunks(a.folder, n_chunks):
         if k not in other:
             continue
         for r, o in zip(rows, other[k]):
             eq = answer_of(r) == answer_of(o)
-            same['all'][0] += eq
-            same['all'][1] += 1
-            if r['detectable'] == '1' and '+' not in r['hidden']:
-                same['detectable'][0] += eq
-                same['detectable'][1] += 1
+            eq_named = attribution_of(r) == attribution_of(o)
+            kinds = ['all'] + (['detectable'] if r['detectable'] == '1' and '+' not in r['hidden'] else [])
+            for what in kinds:
+                same[what][0] += eq
+                same[what][1] += 1
+                attributed[what][0] += eq_named
+                attributed[what][1] += 1
             if not eq:
                 print(f"case {a.chunk * (k - 1) + int(r['case'])}: {r['hidden']} {r['magnitude']}: "
                       f"{r['answer']} {r['named']} / {o['answer']} {o['named']}")
     for what, (x, y) in same.items():
         print(f"same answer, {what} cases: {x} / {y}" + (f' = {100.0 * x / y:.1f} %' if y else '') +
               (' (target >= 90 %)' if what == 'detectable' else ''))
+    for what, (x, y) in attributed.items():
+        print(f"same effects named (none counts as one answer), {what} cases: {x} / {y}" +
+              (f' = {100.0 * x / y:.1f} %' if y else ''))
 
 
 def main():
