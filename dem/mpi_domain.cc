@@ -192,6 +192,8 @@ void MpiDomain::partition(ParticleData& p, ParticlePayload* payload) {
     *payload = std::move(kept);
   }
   p.keep_owned(keep);
+  // This rank's share, with room for the ghosts (a quarter of it), not the whole specimen's.
+  p.fit_capacity(p.n_owned() + p.n_owned() / 4);
 }
 
 std::vector<double> MpiDomain::gather(const std::vector<double>& mine) {
@@ -265,25 +267,34 @@ void MpiDomain::migrate(ParticleData& p, ParticlePayload& payload) {
     CommTimer timer(*this);
     recv = all_to_all(impl_->comm, send, counts);
   }
-  // Kept particles and their payload, in order; then the received ones.
+  // Kept particles and their payload, in order (moved forward within the payload's own
+  // buffer: a record only moves towards the front); then the received ones.
   p.keep_owned(keep);
-  ParticlePayload kept;
+  std::size_t end = 0, kept = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!keep[i]) continue;
-    kept.data.insert(kept.data.end(), payload.begin(i), payload.begin(i) + payload.length(i));
-    kept.close_particle();
+    // offset[kept + 1] is overwritten only when every record before i was kept, i.e. with
+    // its own value, so offset[i] and offset[i + 1] are still the old ones here.
+    const std::size_t from = payload.offset[i], len = payload.length(i);
+    if (end != from)
+      std::copy(payload.data.begin() + static_cast<std::ptrdiff_t>(from),
+                payload.data.begin() + static_cast<std::ptrdiff_t>(from + len),
+                payload.data.begin() + static_cast<std::ptrdiff_t>(end));
+    end += len;
+    payload.offset[++kept] = end;
   }
+  payload.data.resize(end);
+  payload.offset.resize(kept + 1);
   std::size_t at = 0;
   while (at < recv.size()) {
     p.append_packed(&recv[at], false);
     at += ParticleData::kPackedValues;
     const auto len = static_cast<std::size_t>(recv[at++]);
-    kept.data.insert(kept.data.end(), recv.begin() + static_cast<std::ptrdiff_t>(at),
-                     recv.begin() + static_cast<std::ptrdiff_t>(at + len));
-    kept.close_particle();
+    payload.data.insert(payload.data.end(), recv.begin() + static_cast<std::ptrdiff_t>(at),
+                        recv.begin() + static_cast<std::ptrdiff_t>(at + len));
+    payload.close_particle();
     at += len;
   }
-  payload = std::move(kept);
 }
 
 void MpiDomain::build_ghosts(ParticleData& p, double width) {

@@ -99,9 +99,18 @@ void NeighborList::build(const ParticleData& p, const std::vector<std::uint32_t>
   for (std::size_t i = 0; i < n_all; ++i) r_max_ = std::max(r_max_, p.radius[i]);
   grid_.build(p, 2.0 * r_max_ + skin_);
 
+  const std::size_t expected = neighbors_.size() + neighbors_.size() / 8 + 16;
+  if (!carry_history) {
+    // Nothing is read from the old list: release it before the new one is allocated, so
+    // that the two are never held together (a distributed build holds the history payload).
+    std::vector<std::uint32_t>().swap(offsets_);
+    std::vector<std::uint32_t>().swap(neighbors_);
+    std::vector<double>().swap(history_);
+    std::vector<std::uint8_t>().swap(touching_);
+  }
   std::vector<std::uint32_t> offsets(n_own + 1, 0);
   std::vector<std::uint32_t> nbrs;
-  nbrs.reserve(neighbors_.size() + neighbors_.size() / 8 + 16);
+  nbrs.reserve(expected);
   std::size_t longest = 0;
   const auto& cstart = grid_.start();
   const auto& citems = grid_.items();

@@ -117,6 +117,16 @@ void ParticleData::keep_owned(const std::vector<std::uint8_t>& keep) {
   n_owned_ = kept.size();
 }
 
+void ParticleData::fit_capacity(std::size_t capacity) {
+  auto fit = [capacity](auto& a) { a.shrink_capacity(capacity); };
+  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
+                  &radius, &mass, &inv_mass, &inv_inertia})
+    fit(*a);
+  fit(material);
+  fit(id);
+  fit(fixed);
+}
+
 void ParticleData::drop_ghosts() {
   for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
                   &radius, &mass, &inv_mass, &inv_inertia})

@@ -65,6 +65,9 @@ class ParticleData {
   std::size_t append_packed(const double* in, bool ghost);
   // Keeps the owned particles with keep[i] != 0, in their order; ghosts are dropped.
   void keep_owned(const std::vector<std::uint8_t>& keep);
+  // Releases the arrays' spare capacity beyond `capacity` entries (or the current count,
+  // if larger): after a rank kept its share of a whole specimen.
+  void fit_capacity(std::size_t capacity);
   // Removes the ghosts.
   void drop_ghosts();
 

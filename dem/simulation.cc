@@ -168,10 +168,22 @@ void Simulation::pack_history(ParticlePayload& payload) const {
         if (nb[k] < n) ++count[nb[k] + 1];
       }
   for (std::size_t i = 0; i < n; ++i) count[i + 1] += count[i];
-  std::vector<double> entries(count[n] * entry);
-  std::vector<std::size_t> fill(count.begin(), count.end() - 1);
+  // The records are laid out first (count, room for the pair entries, the walls' records),
+  // then the entries are written into their room: one buffer, sized once, no second copy.
+  payload.clear();
+  payload.data.reserve(n * (1 + walls_.size() * (1 + static_cast<std::size_t>(hs))) + count[n] * entry);
+  payload.offset.reserve(n + 1);
+  std::vector<std::size_t> fill(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    payload.data.push_back(static_cast<double>(count[i + 1] - count[i]));
+    fill[i] = payload.data.size();
+    payload.data.resize(payload.data.size() + (count[i + 1] - count[i]) * entry);
+    for (const auto& w : walls_) w->pack_history(i, payload.data);
+    payload.close_particle();
+  }
   auto put = [&](std::size_t self, std::int64_t other, double touching, const double* h, double sign) {
-    double* e = &entries[fill[self]++ * entry];
+    double* e = &payload.data[fill[self]];
+    fill[self] += entry;
     e[0] = static_cast<double>(other);
     e[1] = touching;
     for (int c = 0; c < hs; ++c) e[2 + c] = sign * h[c];
@@ -185,17 +197,9 @@ void Simulation::pack_history(ParticlePayload& payload) const {
         put(i, p_.id[j], touch[k], h, 1.0);
         if (j < n) put(j, p_.id[i], touch[k], h, -1.0);
       }
-  payload.clear();
-  for (std::size_t i = 0; i < n; ++i) {
-    payload.data.push_back(static_cast<double>(count[i + 1] - count[i]));
-    payload.data.insert(payload.data.end(), entries.begin() + static_cast<std::ptrdiff_t>(count[i] * entry),
-                        entries.begin() + static_cast<std::ptrdiff_t>(count[i + 1] * entry));
-    for (const auto& w : walls_) w->pack_history(i, payload.data);
-    payload.close_particle();
-  }
 }
 
-void Simulation::unpack_history(const ParticlePayload& payload) {
+void Simulation::unpack_history(const ParticlePayload& payload, const std::vector<std::uint32_t>* order) {
   const std::size_t n = p_.n_owned();
   const int hs = nlist_.history_size();
   const std::size_t entry = 2 + static_cast<std::size_t>(hs);
@@ -205,7 +209,7 @@ void Simulation::unpack_history(const ParticlePayload& payload) {
   auto& touch = nlist_.touching();
   std::vector<const double*> wall_records(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const double* r = payload.begin(i);
+    const double* r = payload.begin(order ? (*order)[i] : i);
     const auto ne = static_cast<std::size_t>(r[0]);
     const double* e = r + 1;
     for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
@@ -233,15 +237,11 @@ void Simulation::rebuild_lists_distributed() {
 void Simulation::build_from_payload(ParticlePayload& payload) {
   n_global_ = static_cast<std::size_t>(domain_->sum(static_cast<std::uint64_t>(p_.n_owned())));
   const bool sort = sort_due();
+  std::vector<std::uint32_t> order;
   if (sort && p_.n_owned() > 1) {
-    const std::vector<std::uint32_t> order = nlist_.sort_order(p_);
+    // The payload stays in the old order; particle i's record is record order[i].
+    order = nlist_.sort_order(p_);
     p_.permute(order);
-    ParticlePayload sorted;
-    for (std::uint32_t o : order) {
-      sorted.data.insert(sorted.data.end(), payload.begin(o), payload.begin(o) + payload.length(o));
-      sorted.close_particle();
-    }
-    payload = std::move(sorted);
     last_sort_step_ = step_;
   }
   double r_max = 0.0;
@@ -249,7 +249,7 @@ void Simulation::build_from_payload(ParticlePayload& payload) {
   r_max = domain_->max(r_max);
   domain_->build_ghosts(p_, 2.0 * r_max + nlist_.skin());
   nlist_.build(p_, nullptr, false);
-  unpack_history(payload);
+  unpack_history(payload, order.empty() ? nullptr : &order);
   for (auto& w : walls_) w->rebuild(p_, nlist_.skin(), nlist_.history_size(), nullptr);
   force_rebuild_ = false;
 }

@@ -169,7 +169,8 @@ class Simulation {
   void load_walls_bodies_materials(std::istream& in);
   void load_clock(std::istream& in);
   void pack_history(ParticlePayload& payload) const;
-  void unpack_history(const ParticlePayload& payload);
+  // order: particle i's record is record (*order)[i] of the payload (null: record i).
+  void unpack_history(const ParticlePayload& payload, const std::vector<std::uint32_t>* order = nullptr);
   void reduce_loads(std::size_t local_pair_contacts, std::size_t ghost_pair_contacts,
                     std::size_t wall_contacts, bool detail);
   void finish_step(double max_displacement2);

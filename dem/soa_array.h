@@ -71,6 +71,16 @@ class SoaArray {
     data_ = data;
     cap_ = n;
   }
+  // Lowers the capacity to max(n, size()) (a new allocation in the same slot).
+  void shrink_capacity(std::size_t n) {
+    n = std::max(n, size_);
+    if (n >= cap_) return;
+    SoaArray b(slot_);
+    b.reserve(n);
+    if (size_) std::memcpy(b.data_, data_, size_ * sizeof(T));
+    b.size_ = size_;
+    *this = std::move(b);
+  }
   void push_back(const T& v) {
     if (size_ == cap_) reserve(std::max<std::size_t>(16, 2 * cap_));
     data_[size_++] = v;

@@ -23,12 +23,14 @@
 // and the translational kinetic energy (LIGGGHTS' compute ke) after the warm-up and at the end.
 #include <sys/resource.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <limits>
@@ -85,6 +87,14 @@ dem::TriangleMesh flat_plate(double height, double half, double cell, bool up) {
       }
     }
   return m;
+}
+
+// Resident memory of this process now (bytes; /proc/self/statm), 0 where it cannot be read.
+double resident_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  double pages = 0.0, resident = 0.0;
+  if (!(statm >> pages >> resident)) return 0.0;
+  return resident * static_cast<double>(sysconf(_SC_PAGESIZE));
 }
 
 // CPU time of this process (s): on a shared machine it is less disturbed than wall time.
@@ -151,8 +161,10 @@ void report_ranks(std::ostream& out, dem::Simulation& sim, dem::Domain& domain, 
       << "listed pairs         " << pairs_min << " - " << pairs_max << " per rank\n";
 }
 
+// start_rss: the resident memory of the process before the first case was read (the MPI
+// runtime and the libraries), to tell the simulation's own memory from theirs.
 void run_case(const BenchCase& c, long sort, double max_overlap,
-              const std::shared_ptr<dem::Domain>& domain) {
+              const std::shared_ptr<dem::Domain>& domain, double start_rss) {
   std::size_t n = 0;
   const std::unique_ptr<dem::Simulation> made = make_case(c, sort, max_overlap, domain, n);
   dem::Simulation& sim = *made;
@@ -200,6 +212,8 @@ void run_case(const BenchCase& c, long sort, double max_overlap,
   // ru_maxrss is in KiB; the largest rank's, per particle of a rank's share.
   const double peak = domain->max(static_cast<double>(ru.ru_maxrss) * 1024.0);
   const double share = static_cast<double>(n) / domain->size();
+  const double start = domain->max(start_rss);
+  const double above = domain->max(static_cast<double>(ru.ru_maxrss) * 1024.0 - start_rss);
   const double builds = domain->max(static_cast<double>(sim.neighbor_list().n_builds() - builds0));
   double pairs_listed = static_cast<double>(sim.neighbor_list().n_pairs());
   domain->sum(&pairs_listed, 1);
@@ -213,6 +227,8 @@ void run_case(const BenchCase& c, long sort, double max_overlap,
             << "particle-steps/s     " << n * steps / loop << "\n"
             << "peak memory          " << peak / (1024.0 * 1024.0) << " MiB\n"
             << "peak memory/particle " << peak / share << " bytes" << (domain->distributed() ? " (per rank)\n" : "\n")
+            << "memory before case   " << start / (1024.0 * 1024.0) << " MiB (runtime and libraries)\n"
+            << "peak above that      " << above / share << " bytes/particle" << (domain->distributed() ? " (per rank)\n" : "\n")
             << "neighbour pairs      " << pairs_listed << (domain->distributed() ? " (pairs with ghosts counted by both ranks)\n" : "\n")
             << "list builds (timed)  " << builds << "\n"
             << "contacts             " << sim.statistics().pair_contacts << " pair, "
@@ -296,9 +312,10 @@ int main(int argc, char** argv) {
     const double max_overlap = option_value(cl, "--max-overlap", dem::kDefaultMaxOverlapFraction, 0.0, 1.0,
                                             "a fraction of the smaller radius in [0, 1]");
     const std::shared_ptr<dem::Domain> domain = dem::make_domain();
+    const double start_rss = resident_bytes();
     for (std::size_t k = 0; k < cases.size(); ++k) {
       if (k > 0 && domain->rank() == 0) std::cout << "\n";
-      run_case(cases[k], sort, max_overlap, domain);
+      run_case(cases[k], sort, max_overlap, domain, start_rss);
     }
     return dem::kExitSuccess;
   });
