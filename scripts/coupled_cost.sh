@@ -14,7 +14,7 @@
 # INTERVAL: coupling intervals to measure (default: 10 25). Environment: GB_COST_DISP (shear
 # displacement per run, m; default 4e-5, about 8,000 steps), GB_COST_CELL (FE cell size, m;
 # default 0.003), GB_COST_LAYERS (cells through the thickness; default 2), GB_BUILD (build
-# folder; default build).
+# folder; default build), GB_RANKS (MPI ranks of every run; default 1, started without mpirun).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 specimen=$(realpath "${1:?usage: coupled_cost.sh SPECIMEN.ckpt [INTERVAL ...]}")
@@ -26,6 +26,12 @@ ds="$root/${GB_BUILD:-build}/scenarios/direct_shear/direct_shear"
 disp=${GB_COST_DISP:-4e-5}
 cell=${GB_COST_CELL:-0.003}
 layers=${GB_COST_LAYERS:-2}
+ranks=${GB_RANKS:-1}
+launch=()
+if [ "$ranks" != 1 ]; then
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+  launch=(mpirun -np "$ranks")
+fi
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
@@ -48,15 +54,16 @@ subsection Output
   set progress interval = 0
 end
 $extra
+${GB_COST_EXTRA:-}
 EOF
-  "$ds" "$work/$name.prm" > "$work/$name.log" 2>&1 || { echo "coupled_cost.sh: $name failed:" >&2; tail -3 "$work/$name.log" >&2; exit 1; }
+  "${launch[@]}" "$ds" "$work/$name.prm" > "$work/$name.log" 2>&1 || { echo "coupled_cost.sh: $name failed:" >&2; tail -3 "$work/$name.log" >&2; exit 1; }
   local rate
   rate=$(sed -n 's/.*shear [0-9.]* s ([0-9]* steps, \([0-9]*\) steps\/s).*/\1/p' "$work/$name.log")
   [ -n "$rate" ] || { echo "coupled_cost.sh: $name: no shear timing in the log" >&2; exit 1; }
   echo "$rate"
 }
 
-echo "specimen $specimen, shear $disp m per run, FE cells $cell m x $layers layers, $(nproc) cores"
+echo "specimen $specimen, shear $disp m per run, FE cells $cell m x $layers layers, $ranks rank(s), $(nproc) cores"
 boundary() {  # plate material, coupling interval
   printf 'subsection Boundary\n  set model = compliant\n  set plate material = %s\n  set thickness = 0.005\n  set cell size = %s\n  set layers = %s\n  set coupling interval = %s\nend\n' \
     "$1" "$cell" "$layers" "$2"
