@@ -46,6 +46,13 @@ PlateCoupling::PlateCoupling(fem::ElasticPlate& plate, dem::Simulation& sim, std
 }
 
 bool PlateCoupling::step(dem::Simulation& sim) {
+  if (!accumulate(sim)) return false;
+  solve();
+  finish(sim);
+  return true;
+}
+
+bool PlateCoupling::accumulate(dem::Simulation& sim) {
   const auto& f = mesh_wall_->vertex_forces();  // no dynamic_cast on the per-step path
   const dem::RigidBody& b = sim.body(body_);
   for (std::size_t v = 0; v < f.size(); ++v) load_sum_[v] += f[v];
@@ -58,31 +65,37 @@ bool PlateCoupling::step(dem::Simulation& sim) {
     work_ += power * sim.dt();
   }
   if (++count_ < interval_) return false;
-  couple(sim);
   count_ = 0;
-  return true;
-}
-
-void PlateCoupling::couple(dem::Simulation& sim) {
-  dem::RigidBody& b = sim.body(body_);
+  // The mean load of the interval, in the plate frame.
   const std::size_t n = load_sum_.size();
   const auto& rigid = b.body_vertices(attach_);
-  std::vector<Vec3> f(n);
+  pending_f_.assign(n, Vec3{});
   last_load_ = last_load_moment_ = Vec3{};
   for (std::size_t v = 0; v < n; ++v) {
     const Vec3 mean = load_sum_[v] / static_cast<double>(interval_);
     last_load_ += mean;
     // Moment about the world origin at the undeformed vertex (the FE reference configuration).
     last_load_moment_ += cross(b.position() + mat_vec(b.rotation(), rigid[v]), mean);
-    f[v] = flip(mat_t_vec(b.rotation(), mean), flipped_);  // world -> body -> plate frame
+    pending_f_[v] = flip(mat_t_vec(b.rotation(), mean), flipped_);  // world -> body -> plate frame
     load_sum_[v] = Vec3{};
   }
+  return true;
+}
+
+void PlateCoupling::solve() {
   const auto t0 = std::chrono::steady_clock::now();
-  const fem::PlateSolveInfo& info = plate_.solve(f);
+  plate_.solve(pending_f_);
   solve_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void PlateCoupling::finish(dem::Simulation& sim) {
+  dem::RigidBody& b = sim.body(body_);
+  const std::size_t n = load_sum_.size();
+  const fem::PlateSolveInfo& info = plate_.last_solve();
   ++n_solves_;
   if (info.refined) ++n_refined_;
-  last_f_ = std::move(f);
+  last_f_ = std::move(pending_f_);
+  pending_f_.clear();
   energy_ = info.strain_energy;
   const std::array<double, 9> r = plate_rotation(sim);
   const Vec3 t = plate_translation(sim);

@@ -30,6 +30,14 @@ class PlateCoupling {
   // Returns true when this step was a coupling step (an FE solve).
   bool step(dem::Simulation& sim);
 
+  // step() in three parts, for plates solved on different processes at the same time
+  // (CompliantBoundary): accumulate() adds this step's loads and returns true on a coupling
+  // step; then solve() on the process that solves this plate, and finish() on every process
+  // once the plate holds the solution (ElasticPlate::set_solution_state elsewhere).
+  bool accumulate(dem::Simulation& sim);
+  void solve();
+  void finish(dem::Simulation& sim);
+
   // Work done by the particles on the surface deformation (J): sum over steps of
   // sum_v f_v . du_v/dt dt, the DEM side of the interface energy balance.
   double interface_work() const { return work_; }
@@ -58,7 +66,6 @@ class PlateCoupling {
   void load_state(std::istream& in);
 
  private:
-  void couple(dem::Simulation& sim);
 
   fem::ElasticPlate& plate_;
   const dem::MeshWall* mesh_wall_;  // the wall of index wall_, checked in the constructor
@@ -67,6 +74,7 @@ class PlateCoupling {
   int interval_, count_ = 0;
   std::vector<dem::Vec3> load_sum_;  // world frame, summed over the interval
   std::vector<dem::Vec3> last_f_;    // plate frame, the load of the last solve
+  std::vector<dem::Vec3> pending_f_;  // plate frame, the load of this coupling step's solve
   dem::Vec3 last_load_, last_reaction_, last_load_moment_, last_reaction_moment_;
   double work_ = 0.0, energy_ = 0.0, solve_seconds_ = 0.0;
   std::size_t n_solves_ = 0, n_refined_ = 0;

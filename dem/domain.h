@@ -74,6 +74,12 @@ class Domain {
   virtual void sum(double* values, std::size_t n) { (void)values; (void)n; }
   virtual double max(double v) { return v; }
   virtual std::uint64_t sum(std::uint64_t v) { return v; }
+  // Rank root's values to every process.
+  virtual void broadcast(double* values, std::size_t n, int root) {
+    (void)values;
+    (void)n;
+    (void)root;
+  }
 
   // Given the same particles on every process (the whole specimen, as every process builds
   // it), keeps this process's share and cuts the boxes by particle count; payload (if given,

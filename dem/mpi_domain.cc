@@ -140,6 +140,12 @@ MpiDomain::~MpiDomain() {
   if (!finished && impl_->comm != MPI_COMM_NULL) MPI_Comm_free(&impl_->comm);
 }
 
+void MpiDomain::broadcast(double* values, std::size_t n, int root) {
+  if (n == 0) return;
+  CommTimer timer(*this);
+  check(MPI_Bcast(values, static_cast<int>(n), MPI_DOUBLE, root, impl_->comm), "Bcast");
+}
+
 void MpiDomain::sum(double* values, std::size_t n) {
   if (n == 0) return;
   // Gathered and summed in rank order: the same bits on every rank, for any MPI library.

@@ -45,6 +45,7 @@ class MpiDomain : public Domain {
   int size() const override { return size_; }
   void sum(double* values, std::size_t n) override;
   double max(double v) override;
+  void broadcast(double* values, std::size_t n, int root) override;
   std::uint64_t sum(std::uint64_t v) override;
   void partition(ParticleData& p, ParticlePayload* payload = nullptr) override;
   std::vector<double> gather(const std::vector<double>& mine) override;

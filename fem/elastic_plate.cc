@@ -416,6 +416,11 @@ struct ElasticPlate::Impl {
   void assemble_system();
   void factorise();
   void extract_surface();
+  // surface_u from u.
+  void update_surface_u() {
+    for (std::size_t k = 0; k < surface_dofs.size(); ++k)
+      surface_u[k] = {u[surface_dofs[k][0]], u[surface_dofs[k][1]], u[surface_dofs[k][2]]};
+  }
   const PlateSolveInfo& solve_loads();
 };
 
@@ -707,8 +712,7 @@ const PlateSolveInfo& ElasticPlate::Impl::solve_loads() {
   }
   // 0.5 u . K u, with K u = residual + f (the residual is that of the final u).
   s.strain_energy = 0.5 * (u * residual + u * f);
-  for (std::size_t k = 0; k < surface_dofs.size(); ++k)
-    surface_u[k] = {u[surface_dofs[k][0]], u[surface_dofs[k][1]], u[surface_dofs[k][2]]};
+  update_surface_u();
   info = s;
   return info;
 }
@@ -799,6 +803,40 @@ const PlateSolveInfo& ElasticPlate::solve_uniform_pressure(double p) {
           m.f[dofs[i]] += -p * fv[disp].value(i, q)[2] * fv.JxW(q);
     }
   return m.solve_loads();
+}
+
+namespace {
+constexpr std::size_t kInfoValues = 15;  // PlateSolveInfo as doubles
+}  // namespace
+
+std::vector<double> ElasticPlate::solution_state() const {
+  const Impl& m = *impl_;
+  std::vector<double> out(m.u.begin(), m.u.end());
+  const PlateSolveInfo& s = m.info;
+  for (const dem::Vec3* v : {&s.applied_force, &s.applied_moment, &s.reaction_force, &s.reaction_moment})
+    out.insert(out.end(), {v->x, v->y, v->z});
+  out.insert(out.end(), {s.strain_energy, s.residual, s.refined ? 1.0 : 0.0});
+  return out;
+}
+
+void ElasticPlate::set_solution_state(const std::vector<double>& state) {
+  Impl& m = *impl_;
+  const std::size_t n = m.u.size();
+  if (state.size() != n + kInfoValues)
+    throw std::invalid_argument(m.where + ": a solution state of " + std::to_string(state.size()) +
+                                " values for " + std::to_string(n) + " DoFs");
+  std::copy(state.begin(), state.begin() + static_cast<std::ptrdiff_t>(n), m.u.begin());
+  const double* in = state.data() + n;
+  PlateSolveInfo s;
+  for (dem::Vec3* v : {&s.applied_force, &s.applied_moment, &s.reaction_force, &s.reaction_moment}) {
+    *v = {in[0], in[1], in[2]};
+    in += 3;
+  }
+  s.strain_energy = in[0];
+  s.residual = in[1];
+  s.refined = in[2] != 0.0;
+  m.info = s;
+  m.update_surface_u();
 }
 
 dem::Vec3 ElasticPlate::displacement_at(const dem::Vec3& point) const {

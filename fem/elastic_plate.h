@@ -92,6 +92,12 @@ class ElasticPlate {
   // Static solve for a uniform pressure p (Pa) on the flat base face z = 0 (pushing along -z).
   const PlateSolveInfo& solve_uniform_pressure(double p);
 
+  // The result of the last solve as doubles (the DoF values, then the PlateSolveInfo), and
+  // its inverse: a process that did not solve takes over the result of one that did (the
+  // same plate and loads on both); afterwards every query answers as after that solve.
+  std::vector<double> solution_state() const;
+  void set_solution_state(const std::vector<double>& state);
+
   // Displacement of each surface vertex from the last solve (plate frame, m).
   const std::vector<dem::Vec3>& surface_displacements() const;
   // FE displacement at a point of the body (plate frame); throws if the point is outside.

@@ -26,6 +26,7 @@ struct CompliantBoundary::Plate {
   bool top = false;
   std::unique_ptr<fem::ElasticPlate> fe;
   std::unique_ptr<PlateCoupling> coupling;
+  bool due = false;  // this step is a coupling step of the plate
 };
 
 CompliantBoundary::CompliantBoundary(const CompliantSettings& s, const dem::DirectShearConfig& cfg)
@@ -149,9 +150,34 @@ void CompliantBoundary::check_stability(const dem::DirectShear& test) {
         std::to_string(st.max_interval) + " steps here");
 }
 
+// On a coupling step the plates are solved at the same time when the run is distributed:
+// plate k (in the order of plates_) on rank k mod P, its result then broadcast from there
+// (every rank holds the same vertex loads, so the solve is the one every rank would make).
+// Serial, each plate is solved in turn; the order of the solves does not change a result.
 void CompliantBoundary::step(dem::Simulation& sim) {
-  for (auto& p : plates_)
-    if (p->coupling && p->coupling->step(sim)) check_divergence(sim, *p->coupling);
+  bool any = false;
+  for (auto& p : plates_) {
+    p->due = p->coupling && p->coupling->accumulate(sim);
+    any = any || p->due;
+  }
+  if (!any) return;
+  dem::Domain& domain = sim.domain();
+  for (std::size_t k = 0; k < plates_.size(); ++k) {
+    Plate& p = *plates_[k];
+    if (p.due && static_cast<int>(k % static_cast<std::size_t>(domain.size())) == domain.rank()) p.coupling->solve();
+  }
+  for (std::size_t k = 0; k < plates_.size(); ++k) {
+    Plate& p = *plates_[k];
+    if (!p.due) continue;
+    if (domain.distributed()) {
+      const int root = static_cast<int>(k % static_cast<std::size_t>(domain.size()));
+      std::vector<double> state = p.fe->solution_state();  // this rank's, sized for the plate
+      domain.broadcast(state.data(), state.size(), root);
+      if (root != domain.rank()) p.fe->set_solution_state(state);
+    }
+    p.coupling->finish(sim);
+    check_divergence(sim, *p.coupling);
+  }
 }
 
 void CompliantBoundary::check_divergence(const dem::Simulation& sim, const PlateCoupling& c) const {

@@ -212,11 +212,14 @@ int run_mohr_coulomb(const RunInputs& in, RunControl& control, const std::shared
   return dem::kExitSuccess;
 }
 
-// The FE solves' share of the run's wall time.
-void report_compliant(const coupling::CompliantBoundary& c, double wall) {
+// The FE solves' share of the run's wall time; distributed, the plates are solved on
+// different ranks (CompliantBoundary::step) and the time is the busiest rank's (a collective:
+// every rank calls this).
+void report_compliant(const coupling::CompliantBoundary& c, dem::Domain& domain, double wall) {
+  const double fe = domain.max(c.solve_seconds());
   std::cout << "direct_shear: compliant plates: " << c.n_solves() << " FE solves (" << c.n_refined()
-            << " with iterative refinement), " << c.solve_seconds() << " s of " << wall << " s wall time ("
-            << 100.0 * c.solve_seconds() / std::max(wall, 1e-9) << " %)" << std::endl;
+            << " with iterative refinement), " << fe << " s" << (domain.distributed() ? " (the busiest rank's)" : "")
+            << " of " << wall << " s wall time (" << 100.0 * fe / std::max(wall, 1e-9) << " %)" << std::endl;
 }
 
 constexpr const char* kUsage =
@@ -274,7 +277,8 @@ int main(int argc, char** argv) {
     const bool finished =
         test.run(in.out.folder, in.out, in.ckpt_minutes, [&] { return control.stop(); }, std::cout, restart);
     if (a.compliant && !in.boundary->material.rigid())
-      report_compliant(*a.compliant, std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count());
+      report_compliant(*a.compliant, test.simulation().domain(),
+                       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count());
     if (!finished) return dem::kExitInterrupted;
     report_curve(in.out.folder + "/shear.csv", in.cfg, in.lab_table, std::cout, false);
     std::cout << "direct_shear: done; " << in.out.folder << "/shear.csv, " << in.out.folder << "/scene.pvd" << std::endl;

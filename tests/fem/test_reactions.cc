@@ -112,3 +112,40 @@ TEST(Reactions, UniformPressureOnTheBaseFace) {
   const double uz = plate.displacement_at({0.0, 0.0, 0.0}).z;
   EXPECT_NEAR(uz, -p * 5e-3 / M, 5e-3 * p * 5e-3 / M);
 }
+
+// A plate that did not solve takes over another plate's result (what a distributed run does
+// for the plate another rank solved): every query then answers as on the plate that solved.
+TEST(Reactions, SolutionStateHandsTheResultOver) {
+  const auto spec = n_plate(12e-3);
+  const auto material = fem::ElasticMaterial::named("gypsum");
+  fem::ElasticPlate solver(spec, material, fem::PlateSupport::back_face_fixed);
+  fem::ElasticPlate other(spec, material, fem::PlateSupport::back_face_fixed);
+  const auto f = random_loads(solver.surface(), 5);
+  const fem::PlateSolveInfo& i = solver.solve(f);
+  other.set_solution_state(solver.solution_state());
+  const fem::PlateSolveInfo& o = other.last_solve();
+  EXPECT_EQ(o.strain_energy, i.strain_energy);
+  EXPECT_EQ(o.residual, i.residual);
+  EXPECT_EQ(o.refined, i.refined);
+  for (const auto& [a, b] : {std::pair{o.applied_force, i.applied_force}, {o.applied_moment, i.applied_moment},
+                             {o.reaction_force, i.reaction_force}, {o.reaction_moment, i.reaction_moment}}) {
+    EXPECT_EQ(a.x, b.x);
+    EXPECT_EQ(a.y, b.y);
+    EXPECT_EQ(a.z, b.z);
+  }
+  ASSERT_EQ(other.surface_displacements().size(), solver.surface_displacements().size());
+  double umax = 0.0;
+  for (std::size_t k = 0; k < solver.surface_displacements().size(); ++k) {
+    EXPECT_EQ(other.surface_displacements()[k].x, solver.surface_displacements()[k].x);
+    EXPECT_EQ(other.surface_displacements()[k].y, solver.surface_displacements()[k].y);
+    EXPECT_EQ(other.surface_displacements()[k].z, solver.surface_displacements()[k].z);
+    umax = std::max(umax, dem::norm(solver.surface_displacements()[k]));
+  }
+  EXPECT_GT(umax, 0.0);
+  const Vec3 inside{0.01, -0.005, -0.0025};  // mid-thickness, off centre
+  EXPECT_EQ(dem::norm(other.displacement_at(inside) - solver.displacement_at(inside)), 0.0);
+  // A state of another size is refused, naming the sizes.
+  std::vector<double> wrong = solver.solution_state();
+  wrong.pop_back();
+  EXPECT_THROW(other.set_solution_state(wrong), std::invalid_argument);
+}
