@@ -305,6 +305,26 @@ RunSpec effect_run(const Effect* e, double m, double stress, std::uint64_t seed)
   return r;
 }
 
+// The baseline run with several effects at once (each at its magnitude, in its own units):
+// their settings in order, a preparation of its own if any of them needs one.
+RunSpec combined_run(const std::vector<std::pair<const Effect*, double>>& effects, double stress,
+                     std::uint64_t seed) {
+  RunSpec r = effect_run(nullptr, 0, stress, seed);
+  for (const auto& [e, m] : effects) {
+    const RunSpec one = effect_run(e, m, stress, seed);
+    r.settings.insert(r.settings.end(), one.settings.begin(), one.settings.end());
+    r.own_preparation = r.own_preparation || one.own_preparation;
+  }
+  return r;
+}
+
+// Index of the effect named `name` in lib.effects (lib.effects.size() if none).
+std::size_t effect_index(const EnsembleLibrary& lib, const std::string& name) {
+  return static_cast<std::size_t>(
+      std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == name; }) -
+      lib.effects.begin());
+}
+
 // Curves per stress of the runs [first, first + n), or nothing if one failed.
 std::optional<std::vector<std::pair<double, ShearCurve>>> gather(const std::vector<std::optional<SimCurve>>& c,
                                                                   std::size_t first,
@@ -1030,20 +1050,16 @@ std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const
   // The effects realised with their unit magnitudes: the best of an attribution at its mode, or
   // both of a pair at the pair's mode.
   std::vector<std::pair<std::size_t, double>> realised;
-  auto index_of = [&](const std::string& n) {
-    return static_cast<std::size_t>(std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == n; }) -
-                                    lib.effects.begin());
-  };
   if (a == Answer::pair) {
     if (d.decision.pairs.empty()) return std::nullopt;
     const PairFit& p = *std::find_if(d.decision.pairs.begin(), d.decision.pairs.end(),
                                      [&](const PairFit& x) { return x.a == d.decision.set[0] && x.b == d.decision.set[1]; });
-    realised = {{index_of(p.a), p.u_map}, {index_of(p.b), p.v_map}};
+    realised = {{effect_index(lib, p.a), p.u_map}, {effect_index(lib, p.b), p.v_map}};
   } else {
     const std::string& best = d.decision.set.front();
     const auto fit = std::find_if(d.decision.fits.begin(), d.decision.fits.end(), [&](const EffectFit& f) { return f.effect == best; });
     if (fit == d.decision.fits.end()) return std::nullopt;
-    realised = {{index_of(best), fit->u_map}};
+    realised = {{effect_index(lib, best), fit->u_map}};
   }
   for (const auto& [k, u] : realised)
     if (k >= lib.effects.size()) return std::nullopt;
@@ -1054,16 +1070,10 @@ std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const
   std::string what;
   for (const auto& [k, u] : realised)
     what += (what.empty() ? "" : " with ") + lib.effects[k]->name + " at " + lib.effects[k]->format(lib.effects[k]->from_unit(u));
+  std::vector<std::pair<const Effect*, double>> at_mode;
+  for (const auto& [k, u] : realised) at_mode.emplace_back(lib.effects[k], lib.effects[k]->from_unit(u));
   for (std::size_t r = 0; r < S; ++r)
-    for (double x : st) {
-      RunSpec spec = effect_run(nullptr, 0, x, lib.first_seed + lib.noise_row_seed[r]);
-      for (const auto& [k, u] : realised) {
-        const RunSpec one = effect_run(lib.effects[k], lib.effects[k]->from_unit(u), x, spec.seed);
-        spec.settings.insert(spec.settings.end(), one.settings.begin(), one.settings.end());
-        spec.own_preparation = spec.own_preparation || one.own_preparation;
-      }
-      specs.push_back(spec);
-    }
+    for (double x : st) specs.push_back(combined_run(at_mode, x, lib.first_seed + lib.noise_row_seed[r]));
   log << "diagnose: realised shrink: " << what << " on " << S << " seeds x " << st.size() << " normal stress"
       << (st.size() > 1 ? "es" : "") << std::endl;
   const auto curves = runner.run(specs);
@@ -1222,14 +1232,10 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
   for (const auto& c : cases)
     for (std::uint64_t seed : c.truth.replicate_seeds)
       for (double st : c.truth.stresses_kPa) {
-        RunSpec r = effect_run(nullptr, 0, st, seed);
-        for (std::size_t k = 0; k < c.truth.effects.size(); ++k) {
-          const Effect* ef = find_effect(effects, c.truth.effects[k]);
-          const RunSpec one = effect_run(ef, c.truth.magnitudes[k], st, seed);
-          r.settings.insert(r.settings.end(), one.settings.begin(), one.settings.end());
-          r.own_preparation = r.own_preparation || one.own_preparation;
-        }
-        lab.push_back(r);
+        std::vector<std::pair<const Effect*, double>> hidden;
+        for (std::size_t k = 0; k < c.truth.effects.size(); ++k)
+          hidden.emplace_back(find_effect(effects, c.truth.effects[k]), c.truth.magnitudes[k]);
+        lab.push_back(combined_run(hidden, st, seed));
       }
   log << "blind: " << cases.size() << " cases, " << lab.size() << " synthetic lab runs" << std::endl;
   const auto curves = runner.run(lab);
@@ -1275,9 +1281,7 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
     const auto idx = key_indices(lib, keys);
     Eigen::VectorXd shift = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(idx.size()));
     for (std::size_t k = 0; k < c.truth.effects.size(); ++k) {
-      const std::size_t j = static_cast<std::size_t>(
-          std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == c.truth.effects[k]; }) -
-          lib.effects.begin());
+      const std::size_t j = effect_index(lib, c.truth.effects[k]);
       const Effect* ef = lib.effects[j];
       shift += lib.emulators[j].predict(ef->to_unit(c.truth.magnitudes[k])).mean(idx) - lib.noise.mean(idx);
     }
