@@ -57,9 +57,23 @@ std::size_t Simulation::add_body(std::unique_ptr<RigidBody> b) {
   return bodies_.size() - 1;
 }
 
+// Adds this process's glued particles of b to f and m: their contact forces (gravity taken
+// out) and their moments about the body's position.
+void Simulation::add_local_glued(const RigidBody& b, Vec3& f, Vec3& m) const {
+  const std::uint8_t tag = b.particle_tag();
+  const Vec3 g = settings_.gravity, ref = b.position();
+  for (std::size_t i = 0; i < p_.n_owned(); ++i) {
+    if (p_.fixed[i] != tag) continue;
+    const Vec3 fi = p_.force(i) - g * p_.mass[i];
+    f += fi;
+    m += cross(p_.position(i) - ref, fi) + p_.torque(i);
+  }
+}
+
 // The walls' loads about the body's reference point, then the glued particles' contact
-// forces (gravity taken out); distributed, the glued particles of this process are summed
-// first and then over the processes.
+// forces (gravity taken out); distributed, the glued particles' sums over the processes
+// come from the step's load reduction (reduce_loads), moved to the body's present position
+// (it has advanced since by one step), or, outside a step, from a reduction of their own.
 BodyLoad Simulation::body_load(const RigidBody& b) const {
   BodyLoad load;
   const Vec3 ref = b.position();
@@ -70,26 +84,24 @@ BodyLoad Simulation::body_load(const RigidBody& b) const {
     load.stiffness += wall.contact_stiffness();
     load.damping += wall.contact_damping();
   }
-  const std::uint8_t tag = b.particle_tag();
-  if (tag != 0) {
-    const Vec3 g = settings_.gravity;
-    const bool distributed = domain_->distributed();
-    Vec3 pf, pm;
-    Vec3& f_sum = distributed ? pf : load.force;
-    Vec3& m_sum = distributed ? pm : load.moment;
-    for (std::size_t i = 0; i < p_.n_owned(); ++i) {
-      if (p_.fixed[i] != tag) continue;
-      const Vec3 f = p_.force(i) - g * p_.mass[i];
-      f_sum += f;
-      m_sum += cross(p_.position(i) - ref, f) + p_.torque(i);
-    }
-    if (distributed) {
-      double v[6] = {pf.x, pf.y, pf.z, pm.x, pm.y, pm.z};
-      domain_->sum(v, 6);
-      load.force += Vec3{v[0], v[1], v[2]};
-      load.moment += Vec3{v[3], v[4], v[5]};
-    }
+  if (b.particle_tag() == 0) return load;
+  if (!domain_->distributed()) {
+    add_local_glued(b, load.force, load.moment);
+    return load;
   }
+  for (std::size_t k = 0; k < bodies_.size() && k < glued_.size(); ++k)
+    if (bodies_[k].get() == &b && glued_[k].valid) {
+      const GluedLoad& gl = glued_[k];
+      load.force += gl.force;
+      load.moment += gl.moment - cross(ref - gl.reference, gl.force);
+      return load;
+    }
+  Vec3 pf, pm;
+  add_local_glued(b, pf, pm);
+  double v[6] = {pf.x, pf.y, pf.z, pm.x, pm.y, pm.z};
+  domain_->sum(v, 6);
+  load.force += Vec3{v[0], v[1], v[2]};
+  load.moment += Vec3{v[3], v[4], v[5]};
   return load;
 }
 
@@ -526,6 +538,7 @@ void Simulation::pair_forces_of(const Law& law) {
 
 // Phases force clear to load reduction. hooks: run their hook points (not in setup()).
 void Simulation::compute_forces(bool hooks) {
+  for (auto& gl : glued_) gl.valid = false;
   const std::size_t n = p_.n_owned();
   const Vec3 g = settings_.gravity;
   {
@@ -579,18 +592,33 @@ void Simulation::reduce_loads(std::size_t local_pair_contacts, std::size_t ghost
   load_buffer_.push_back(static_cast<double>(local_pair_contacts - ghost_pair_contacts));
   load_buffer_.push_back(static_cast<double>(ghost_pair_contacts));
   load_buffer_.push_back(static_cast<double>(wall_contacts));
+  // The bodies' glued particles, in the same reduction.
+  glued_.resize(bodies_.size());
+  for (std::size_t k = 0; k < bodies_.size(); ++k) {
+    if (bodies_[k]->particle_tag() == 0) continue;
+    Vec3 f, m;
+    add_local_glued(*bodies_[k], f, m);
+    load_buffer_.insert(load_buffer_.end(), {f.x, f.y, f.z, m.x, m.y, m.z});
+  }
   domain_->sum(load_buffer_.data(), load_buffer_.size());
   const double* in = load_buffer_.data();
   for (auto& w : walls_) in = w->assign_load(in, detail);
   // A pair with a ghost is counted by both processes.
   stats_.pair_contacts = static_cast<std::size_t>(in[0]) + static_cast<std::size_t>(in[1]) / 2;
   stats_.wall_contacts = static_cast<std::size_t>(in[2]);
+  in += 3;
+  for (std::size_t k = 0; k < bodies_.size(); ++k) {
+    if (bodies_[k]->particle_tag() == 0) continue;
+    glued_[k] = {true, bodies_[k]->position(), {in[0], in[1], in[2]}, {in[3], in[4], in[5]}};
+    in += 6;
+  }
 }
 
 void Simulation::setup() {
   rebuild_lists();
   compute_forces(false);
   for (auto& b : bodies_) update_body(*b, false);
+  for (auto& gl : glued_) gl.valid = false;
   initialised_ = true;
 }
 
@@ -687,6 +715,7 @@ void Simulation::finish_step(double max_displacement2) {
   run_hooks(StepPhase::body_update);
   run_hooks(StepPhase::coupling);
   run_hooks(StepPhase::end_of_step);
+  for (auto& gl : glued_) gl.valid = false;  // the next drift moves the glued particles
 }
 
 void Simulation::step() { run(1); }

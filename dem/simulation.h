@@ -195,6 +195,14 @@ class Simulation {
   std::shared_ptr<Domain> domain_;
   std::size_t n_global_ = 0;
   std::vector<double> load_buffer_;  // wall loads being reduced
+  // Distributed: each body's glued-particle load, summed over the processes with the wall
+  // loads (one reduction), valid from that reduction to the end of the step.
+  struct GluedLoad {
+    bool valid = false;
+    Vec3 reference, force, moment;  // moment about reference (the body's position then)
+  };
+  std::vector<GluedLoad> glued_;
+  void add_local_glued(const RigidBody& b, Vec3& f, Vec3& m) const;
   std::vector<ContactForceRecord> records_;
   std::vector<std::uint32_t> hit_buffer_;  // touching neighbours of one particle
   std::vector<double> pair_batch_;            // touching pairs gathered for the contact law
