@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <type_traits>
 
 namespace dem {
 
@@ -16,6 +17,18 @@ void permute_array(SoaArray<T>& a, const std::vector<std::uint32_t>& new_to_old,
   scratch.resize(new_to_old.size());
   for (std::size_t k = 0; k < new_to_old.size(); ++k) scratch[k] = a[new_to_old[k]];
   std::copy(scratch.begin(), scratch.end(), a.begin());
+}
+
+// Calls f on every per-particle array of p, in the one order that checkpoints, packed states
+// and permutations use: the nineteen double arrays, then material, id and fixed.
+template <typename P, typename F>
+void each_array(P& p, F&& f) {
+  for (auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.fx, &p.fy, &p.fz,
+                  &p.tx, &p.ty, &p.tz, &p.radius, &p.mass, &p.inv_mass, &p.inv_inertia})
+    f(*a);
+  f(p.material);
+  f(p.id);
+  f(p.fixed);
 }
 }  // namespace
 
@@ -43,58 +56,32 @@ std::size_t ParticleData::add(std::int64_t pid, const Vec3& pos, double r, doubl
 }
 
 void ParticleData::reserve(std::size_t n) {
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    a->reserve(n);
-  material.reserve(n);
-  id.reserve(n);
-  fixed.reserve(n);
+  each_array(*this, [n](auto& a) { a.reserve(n); });
 }
 
 void ParticleData::clear() {
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    a->clear();
-  material.clear();
-  id.clear();
-  fixed.clear();
+  each_array(*this, [](auto& a) { a.clear(); });
   n_owned_ = 0;
 }
 
 void ParticleData::permute(const std::vector<std::uint32_t>& new_to_old) {
   if (new_to_old.size() != n_owned_)
     throw std::logic_error("ParticleData::permute: permutation size differs from owned count");
-  std::vector<double> sd;
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    permute_array(*a, new_to_old, sd);
-  std::vector<int> si;
-  permute_array(material, new_to_old, si);
-  std::vector<std::int64_t> sl;
-  permute_array(id, new_to_old, sl);
-  std::vector<std::uint8_t> su;
-  permute_array(fixed, new_to_old, su);
+  each_array(*this, [&](auto& a) {
+    std::vector<typename std::remove_reference_t<decltype(a)>::value_type> scratch;
+    permute_array(a, new_to_old, scratch);
+  });
 }
 
 void ParticleData::pack(std::size_t i, double* out) const {
   std::size_t k = 0;
-  for (const auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                        &radius, &mass, &inv_mass, &inv_inertia})
-    out[k++] = (*a)[i];
-  out[k++] = static_cast<double>(material[i]);
-  out[k++] = static_cast<double>(id[i]);
-  out[k++] = static_cast<double>(fixed[i]);
+  each_array(*this, [&](const auto& a) { out[k++] = static_cast<double>(a[i]); });
 }
 
 std::size_t ParticleData::append_packed(const double* in, bool ghost) {
   if (!ghost && n_ghost() != 0) throw std::logic_error("ParticleData::append_packed: owned after ghosts");
   std::size_t k = 0;
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    a->push_back(in[k++]);
-  material.push_back(static_cast<int>(in[k++]));
-  id.push_back(static_cast<std::int64_t>(in[k++]));
-  fixed.push_back(static_cast<std::uint8_t>(in[k++]));
+  each_array(*this, [&](auto& a) { a.push_back(static_cast<typename std::remove_reference_t<decltype(a)>::value_type>(in[k++])); });
   if (!ghost) ++n_owned_;
   return size() - 1;
 }
@@ -108,32 +95,16 @@ void ParticleData::keep_owned(const std::vector<std::uint8_t>& keep) {
     for (std::size_t k = 0; k < kept.size(); ++k) a[k] = a[kept[k]];
     a.resize(kept.size());
   };
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    compact(*a);
-  compact(material);
-  compact(id);
-  compact(fixed);
+  each_array(*this, compact);
   n_owned_ = kept.size();
 }
 
 void ParticleData::fit_capacity(std::size_t capacity) {
-  auto fit = [capacity](auto& a) { a.shrink_capacity(capacity); };
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    fit(*a);
-  fit(material);
-  fit(id);
-  fit(fixed);
+  each_array(*this, [capacity](auto& a) { a.shrink_capacity(capacity); });
 }
 
 void ParticleData::drop_ghosts() {
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    a->resize(n_owned_);
-  material.resize(n_owned_);
-  id.resize(n_owned_);
-  fixed.resize(n_owned_);
+  each_array(*this, [this](auto& a) { a.resize(n_owned_); });
 }
 
 void ParticleData::zero_forces() {
@@ -163,23 +134,13 @@ double ParticleData::total_mass() const {
 
 void ParticleData::save(std::ostream& out) const {
   bin::put(out, static_cast<std::uint64_t>(n_owned_));
-  for (const auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                        &radius, &mass, &inv_mass, &inv_inertia})
-    bin::put_array(out, *a);
-  bin::put_array(out, material);
-  bin::put_array(out, id);
-  bin::put_array(out, fixed);
+  each_array(*this, [&out](const auto& a) { bin::put_array(out, a); });
 }
 
 void ParticleData::load(std::istream& in) {
   std::uint64_t n = 0;
   bin::get(in, n);
-  for (auto* a : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx, &ty, &tz,
-                  &radius, &mass, &inv_mass, &inv_inertia})
-    bin::get_array(in, *a);
-  bin::get_array(in, material);
-  bin::get_array(in, id);
-  bin::get_array(in, fixed);
+  each_array(*this, [&in](auto& a) { bin::get_array(in, a); });
   n_owned_ = static_cast<std::size_t>(n);
   if (n_owned_ > x.size() || id.size() != x.size() || fixed.size() != x.size())
     throw InputError("checkpoint is corrupt (particle arrays)");
