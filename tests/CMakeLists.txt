@@ -194,6 +194,12 @@ if(TARGET direct_shear)
                --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --jobs 3 ch4_bad_out)
   gb_bad_input(chapter4_ranks "--ranks must be a whole number from 1 to the [0-9]+ cores of this machine, got '0'"
                --no-folder ch4_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/chapter4.sh --ranks 0 ch4_bad_out)
+  # scripts/render_frame.py names a missing run folder and a folder without scene.pvd (before
+  # it needs VTK's Python module or a display).
+  gb_bad_input(render_frame_no_folder "render_frame.py: error: no_such_run: no such folder"
+               --exit 2 -- ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/render_frame.py no_such_run --out x.png)
+  gb_bad_input(render_frame_no_scene "render_frame.py: error: .*inputs/scene.pvd: no such file"
+               --exit 2 -- ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/render_frame.py ${GB_IN} --out x.png)
   # scripts/plate_study.sh checks its options before it installs, builds or writes anything,
   # and resumes after an interruption (on a small stand-in base).
   gb_bad_input(plate_study_unknown_plate "--plates: unknown plate type 'R2' \\(allowed: N, R1\\.5, R4\\.8, T1\\.5, T4\\.8, S, F\\)"
