@@ -28,7 +28,8 @@ def fail(msg):
 
 def frames(folder):
     """{time: {part name: file}} from scene.pvd; the part name is the file name's stem
-    without its frame number (particles, contacts, wall_bottom_plate, ...)."""
+    without its frame number (particles, contacts, wall_bottom_plate, ...). A distributed
+    run lists its summaries (.pvtu, .pvtp), which name the ranks' pieces."""
     pvd = os.path.join(folder, "scene.pvd")
     if not os.path.isfile(pvd):
         fail(f"{pvd}: no such file (a direct_shear output folder holds scene.pvd)")
@@ -41,9 +42,6 @@ def frames(folder):
         f = d.get("file", "")
         stem = os.path.basename(f).rsplit(".", 1)[0]
         name = stem.rsplit("_", 1)[0] if "_" in stem else stem
-        # a distributed run's pieces: particles_p0_000010 -> particles (all pieces kept)
-        if "_p" in name and name.rsplit("_p", 1)[1].isdigit():
-            name = name.rsplit("_p", 1)[0] + "#" + name.rsplit("_p", 1)[1]
         out.setdefault(float(d.get("timestep", "0")), {})[name] = os.path.join(folder, f)
     if not out:
         fail(f"{pvd}: lists no frames")
@@ -97,7 +95,12 @@ def main():
     def read(path):
         if not os.path.isfile(path):
             fail(f"{path}: listed in scene.pvd but missing")
-        r = vtk.vtkXMLUnstructuredGridReader() if path.endswith(".vtu") else vtk.vtkXMLPolyDataReader()
+        readers = {".vtu": vtk.vtkXMLUnstructuredGridReader, ".pvtu": vtk.vtkXMLPUnstructuredGridReader,
+                   ".vtp": vtk.vtkXMLPolyDataReader, ".pvtp": vtk.vtkXMLPPolyDataReader}
+        ext = os.path.splitext(path)[1]
+        if ext not in readers:
+            fail(f"{path}: not a .vtu, .pvtu, .vtp or .pvtp file")
+        r = readers[ext]()
         r.SetFileName(path)
         r.Update()
         return r.GetOutput()
