@@ -379,8 +379,11 @@ void Simulation::pair_forces(const Law& law) {
   }
   const bool uniform = std::all_of(mat, mat + p_.size(), [&](int m) { return m == mat[0]; });
   const PairCoefficients& pc0 = materials_.pair(mat[0], mat[0]);
-  hit_buffer_.resize(nlist_.max_neighbors() + 1);
+  // Touching neighbours of one particle, then (from the middle) the pairs that came apart.
+  const std::size_t hit_room = nlist_.max_neighbors() + 1;
+  hit_buffer_.resize(2 * hit_room);
   std::uint32_t* __restrict hits = hit_buffer_.data();
+  std::uint32_t* __restrict apart = hits + hit_room;
   pair_batch_.resize(kPairColumns * kPairBatch);
   pair_batch_index_.resize(3 * kPairBatch);
   double* __restrict b = pair_batch_.data();
@@ -426,19 +429,27 @@ void Simulation::pair_forces(const Law& law) {
       if (pass1) {
         // Pass 1: find the touching neighbours (a tight loop over the Verlet list); clear
         // the history of pairs that came apart.
+        // Branch-free: about half of a dense packing's listed pairs touch, so a branch on
+        // the test would be mispredicted at every other pair. Both lists are written at
+        // every pair and their counts advance by the test's outcome.
         n_hit = 0;
-        for (std::uint32_t k = off[i]; k < off[i + 1]; ++k) {
+        std::size_t n_apart = 0;
+        const std::uint32_t k_end = off[i + 1];  // a local: the stores below may alias off
+        for (std::uint32_t k = off[i]; k < k_end; ++k) {
           const std::uint32_t j = nb[k];
           const double dx = xi - x[j], dy = yi - y[j], dz = zi - z[j];
           const double rsum = ri + rad[j];
           const bool hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
           hits[n_hit] = k;
           n_hit += hit;
-          if (!hit && touch[k]) {
-            double* h = hist + static_cast<std::size_t>(k) * hs;
-            for (int c = 0; c < hs; ++c) h[c] = 0.0;
-            touch[k] = 0;
-          }
+          apart[n_apart] = k;
+          n_apart += !hit & (touch[k] != 0);
+        }
+        for (std::size_t a = 0; a < n_apart; ++a) {
+          const std::uint32_t k = apart[a];
+          double* h = hist + static_cast<std::size_t>(k) * hs;
+          for (int c = 0; c < hs; ++c) h[c] = 0.0;
+          touch[k] = 0;
         }
         contacts += n_hit;
         q = 0;

@@ -9,7 +9,8 @@
 # and FOLDER/plate_study.png.
 #
 #   scripts/plate_study.sh [--plates LIST] [--stresses LIST] [--seeds LIST] [--density D|L]
-#                          [--jobs N] [--record FILE] [FOLDER]  (default: runs/plate_study)
+#                          [--size quick|full] [--jobs N] [--record FILE] [FOLDER]
+#                          (default FOLDER: runs/plate_study, runs/plate_study_full with --size full)
 #
 # --plates LIST    comma-separated plate types among N, R1.5, R4.8, T1.5, T4.8, S, F
 #                  (default: all seven)
@@ -17,6 +18,9 @@
 # --seeds LIST     specimen seeds, positive integers (default: 1,2,3)
 # --density D|L    dense (default; preparation friction 0, Table 3.6) or loose (Table 3.7;
 #                  the pour keeps the particle friction, scenarios/direct_shear/plate_study_loose.prm)
+# --size S         quick (default: 2,000 spheres in the 26 mm box, plate_study.prm) or full
+#                  (the laboratory's 63.5 mm box with 29,298 spheres, the same recipe,
+#                  plate_study_full.prm; about 50 min a cell on one core)
 # --jobs N         1 (default) or 2 runs at a time
 # --record FILE    the cells' results, one CSV row per finished cell (default FOLDER/cells.csv):
 #                  a cell with a row there is not run again, and the report is made from it.
@@ -24,8 +28,8 @@
 #                  (docs/studies.md); a record made with another base file is refused.
 #
 # The size is the base parameter file's: scenarios/direct_shear/plate_study.prm (the quick
-# specimen, 2,000 spheres in the 26 mm box; docs/studies.md says why). GB_PLATE_BASE replaces
-# it (a small stand-in for trying the script). Stop it at any time (Ctrl-C or kill: running
+# specimen, 2,000 spheres in the 26 mm box; docs/studies.md says why) or plate_study_full.prm
+# (--size full). GB_PLATE_BASE replaces either (a small stand-in for trying the script). Stop it at any time (Ctrl-C or kill: running
 # cells write a checkpoint) and run the same command again: finished cells are skipped, an
 # interrupted one continues with --restart. GB_BUILD names the build folder (default build);
 # GB_DIRECT_SHEAR names a direct_shear executable to use instead (nothing is then built).
@@ -35,6 +39,7 @@ plates="N,R1.5,R4.8,T1.5,T4.8,S,F"
 stresses="50,100,150"
 seeds="1,2,3"
 density=D
+size=quick
 jobs=1
 folder=""
 record=""
@@ -45,10 +50,11 @@ while [ $# -gt 0 ]; do
     --stresses) stresses=${2:?"$prog: --stresses needs a value"}; shift 2 ;;
     --seeds) seeds=${2:?"$prog: --seeds needs a value"}; shift 2 ;;
     --density) density=${2:?"$prog: --density needs a value"}; shift 2 ;;
+    --size) size=${2:?"$prog: --size needs a value"}; shift 2 ;;
     --jobs) jobs=${2:?"$prog: --jobs needs a value"}; shift 2 ;;
     --record) record=${2:?"$prog: --record needs a value"}; shift 2 ;;
-    -h|--help) sed -n '2,33p' "${BASH_SOURCE[0]}"; exit 0 ;;
-    -*) echo "$prog: unknown option '$1' (allowed: --plates, --stresses, --seeds, --density, --jobs, --record)" >&2; exit 2 ;;
+    -h|--help) sed -n '2,35p' "${BASH_SOURCE[0]}"; exit 0 ;;
+    -*) echo "$prog: unknown option '$1' (allowed: --plates, --stresses, --seeds, --density, --size, --jobs, --record)" >&2; exit 2 ;;
     *) folder=$1; shift ;;
   esac
 done
@@ -73,13 +79,21 @@ for s in "${seed_list[@]}"; do
   [[ $s =~ ^[1-9][0-9]*$ ]] || { echo "$prog: --seeds: '$s' is not a positive integer (list: '$seeds')" >&2; exit 2; }
 done
 case $density in D|L) ;; *) echo "$prog: --density must be D or L, got '$density'" >&2; exit 2 ;; esac
+case $size in quick|full) ;; *) echo "$prog: --size must be quick or full, got '$size'" >&2; exit 2 ;; esac
 case $jobs in 1|2) ;; *) echo "$prog: --jobs must be 1 or 2, got '$jobs'" >&2; exit 2 ;; esac
-base=${GB_PLATE_BASE:-$GB_ROOT/scenarios/direct_shear/plate_study.prm}
+default_base=$GB_ROOT/scenarios/direct_shear/plate_study.prm
+[ "$size" = full ] && default_base=$GB_ROOT/scenarios/direct_shear/plate_study_full.prm
+base=${GB_PLATE_BASE:-$default_base}
 [ -f "$base" ] || { echo "$prog: base parameter file '$base' not found" >&2; exit 2; }
-folder=$(realpath -m "${folder:-$GB_ROOT/runs/plate_study}")
+default_folder=$GB_ROOT/runs/plate_study
+[ "$size" = full ] && default_folder=$GB_ROOT/runs/plate_study_full
+folder=$(realpath -m "${folder:-$default_folder}")
 record=$(realpath -m "${record:-$folder/cells.csv}")
 # The record names its base file by content, so that cells of another specimen never mix in.
 base_sum=$(sha256sum "$base" | cut -c1-16)
+# plate_study_full.prm includes plate_study.prm: both files make the specimen.
+[ -z "${GB_PLATE_BASE:-}" ] && [ "$size" = full ] &&
+  base_sum="$base_sum with $(sha256sum "$GB_ROOT/scenarios/direct_shear/plate_study.prm" | cut -c1-16)"
 [ "$density" = L ] && base_sum="$base_sum loose $(sha256sum "$GB_ROOT/scenarios/direct_shear/plate_study_loose.prm" | cut -c1-16)"
 record_head="# plate_study.sh cells; base $(basename "$base") sha256 $base_sum"
 record_cols="plate,normal_stress_kPa,density,seed,peak_kPa,e0,final_vertical_mm,dilation_mm,wall_s,commit"

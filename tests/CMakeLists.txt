@@ -208,6 +208,8 @@ if(TARGET direct_shear)
                --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --stresses 50,100kPa plate_bad_out)
   gb_bad_input(plate_study_empty_stress "--stresses: '' is not a normal stress in kPa"
                --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --stresses 50,,150 plate_bad_out)
+  gb_bad_input(plate_study_size "--size must be quick or full, got 'huge'"
+               --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --size huge plate_bad_out)
   add_test(NAME plate_study.resumes
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_plate_study_resume.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/plate_study_resume)
