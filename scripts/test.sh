@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Whole test suite: installs what is missing, builds (Release), runs every test with ctest,
 # then
-#  - the sanitizer stage: rebuilds the DEM (engine, io, lab) and analysis unit tests with
-#    AddressSanitizer + UndefinedBehaviorSanitizer (-O1 -g1, GB_SANITIZE_FLAGS) and runs them;
-#    GB_SANITIZE=full also builds the FE and coupling unit tests and the direct_shear
-#    executable that way and runs those tests and short end-to-end direct shear runs (the soft
-#    restart specimen with the tilt and frame springs, stopped and restarted, and sheared on
-#    compliant plates) under them (docs/validation.md, Sanitizers); skip the stage with GB_SANITIZE=0;
+#  - the sanitizer stage: rebuilds the DEM (engine, io, lab), analysis, FE and coupling unit
+#    tests and the direct_shear executable with AddressSanitizer + UndefinedBehaviorSanitizer
+#    (-O1 -g1, GB_SANITIZE_FLAGS) and runs those tests and short end-to-end direct shear runs
+#    (the soft restart specimen with the tilt and frame springs, stopped and restarted, and
+#    sheared on compliant plates) under them, without five long physics tests that the Release
+#    suite runs (docs/validation.md, Sanitizers); GB_SANITIZE=full runs those five too; skip
+#    the stage with GB_SANITIZE=0;
 #  - a short fuzz run of every file reader (tests/fuzz; libFuzzer with clang, installed when
 #    missing, else a mutation loop under the sanitizers; GB_FUZZ_SECONDS per target, default
 #    10; skip with GB_FUZZ=0).
@@ -34,22 +35,20 @@ if [ "${GB_SANITIZE:-1}" != "0" ]; then
   # before the build, which lists the tests by running the binaries.
   export ASAN_OPTIONS=detect_leaks=0:abort_on_error=0:halt_on_error=1
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
-  if [ "${GB_SANITIZE:-1}" != "full" ]; then
-    # Default: the DEM (engine, io, lab) and analysis unit tests, without three long physics
-    # tests of the frame springs (lab/, about 120 s of test time under the sanitizers; the
-    # frame's checkpoint test stays, and GB_SANITIZE=full runs the springs end to end).
-    cmake --build "$san" -j "$(nproc)" --target dem_tests analysis_tests
-    (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L dem \
-      -E '^DirectShearFrame\.(UpperBoxMovesByShearForceOverStiffness|ServoHoldsNormalStressThroughFrameSpring|ZeroStiffnessIsTheRigidFrame)$')
-    echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
-  else
-    # Full: also the FE plates' and the coupling's unit tests and direct_shear, all at -O1 -g1
-    # (GB_SANITIZE_FLAGS; only the project's sources are instrumented).
-    cmake --build "$san" -j "$(nproc)" --target dem_tests analysis_tests fem_tests coupling_tests direct_shear
-    echo "== sanitizer stage: build $(( $(date +%s) - t0 )) s"
-    # Unit tests only: the scenario and bad-input tests, and the runs they need as fixtures
-    # (the compliant restart chain among them), run in the Release build above.
-    (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L "dem|fem|coupling" -LE "scenario|bad_input")
+  # Five long physics tests, run in the Release suite, stay out of the default stage (about
+  # 900 s of CPU under the sanitizers): the three frame-spring runs of lab/ (their checkpoint
+  # test stays) and the two coupling runs whose code paths the shorter coupling tests and the
+  # compliant end-to-end run below cover. GB_SANITIZE=full runs them as well.
+  long='^(DirectShearFrame\.(UpperBoxMovesByShearForceOverStiffness|ServoHoldsNormalStressThroughFrameSpring|ZeroStiffnessIsTheRigidFrame)|Coupling\.(InterfaceEnergyBalanceOverLoadUnloadCycle|SphereOnBlockFollowsHertzPlusFeCompliance))$'
+  [ "${GB_SANITIZE:-1}" = "full" ] && long='^$'
+  # The DEM, analysis, FE and coupling unit tests and direct_shear, all at -O1 -g1
+  # (GB_SANITIZE_FLAGS; only the project's sources are instrumented).
+  cmake --build "$san" -j "$(nproc)" --target dem_tests analysis_tests fem_tests coupling_tests direct_shear
+  echo "== sanitizer stage: build $(( $(date +%s) - t0 )) s"
+  # Unit tests only: the scenario and bad-input tests, and the runs they need as fixtures
+  # (the compliant restart chain among them), run in the Release build above.
+  (cd "$san" && ctest --output-on-failure -j "$(nproc)" -L "dem|fem|coupling" -LE "scenario|bad_input" -E "$long")
+  (
     # End to end: the soft restart specimen (tests/inputs/ds_restart_soft.prm, 320 spheres)
     # with the tilt spring and both frame springs, poured, consolidated and sheared 0.2 mm
     # with a displacement profile, stopped 1000 steps into the shear (checkpoint written)
@@ -130,8 +129,8 @@ PRM
     (cd "$work" && "$ds" ds_sanitize_compliant_rigid.prm)
     (cd "$work" && "$ds" ds_sanitize_compliant.prm)
     echo "== sanitizer stage: end-to-end runs $(( $(date +%s) - t1 )) s"
-    echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
-  fi
+  )
+  echo "== sanitizer stage: $(( $(date +%s) - t0 )) s"
 fi
 if [ "${GB_FUZZ:-1}" != "0" ]; then
   t0=$(date +%s)
