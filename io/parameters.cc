@@ -117,6 +117,30 @@ std::string statement(const std::string& line) {
 
 constexpr int kMaxIncludeDepth = 16;
 
+// Entries that name a file to read. In an included file a relative name is taken from that
+// file's folder, as an include is: the line reaches deal.II with the name made absolute. (The
+// file given on the command line keeps its relative names; each executable takes them from
+// that file's folder.)
+bool names_an_input_file(const std::string& entry) {
+  static const char* const kEntries[] = {"data file", "mesh file", "stl file", "specimen",
+                                         "curve file", "shape file", "lab table"};
+  for (const char* e : kEntries)
+    if (entry == e) return true;
+  return false;
+}
+
+// "set NAME = VALUE" of an included file with a relative VALUE for an entry that names a
+// file: the same line with the VALUE taken from dir (the included file's folder).
+std::string with_absolute_file(const std::string& st, const std::string& line, const std::string& dir) {
+  const std::size_t eq = st.find('=');
+  if (eq == std::string::npos) return line;
+  const std::string name = statement(st.substr(4, eq - 4));
+  const std::string value = statement(st.substr(eq + 1));
+  if (!names_an_input_file(name) || value.empty() || value.front() == '/') return line;
+  const std::filesystem::path full = std::filesystem::absolute(dir + value).lexically_normal();
+  return "set " + name + " = " + full.string();
+}
+
 // Appends the lines of path to text, with "include" lines replaced by the included file's
 // lines (a relative name is taken from the including file's folder, at every level; deal.II
 // itself would look in the working directory). Counts the 'set' lines.
@@ -152,8 +176,9 @@ void expand_includes(const std::string& path, const std::string& included_from, 
       expand_includes(name, from, depth + 1, text, lines, n_set);
       continue;
     }
-    if (st.compare(0, 4, "set ") == 0 || st.compare(0, 4, "SET ") == 0) ++n_set;
-    text += line;
+    const bool set = st.compare(0, 4, "set ") == 0 || st.compare(0, 4, "SET ") == 0;
+    n_set += set;
+    text += set && depth > 0 ? with_absolute_file(st, line, dir) : line;
     text += '\n';
     lines.push_back({path, number});
   }

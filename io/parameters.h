@@ -52,7 +52,9 @@ struct OutputParameters {
 // Reads a .prm file into prm. Throws InputError with a one-line message naming the file,
 // the line and the entry (unknown entry, value out of range, unreadable file, a file that
 // sets no entry at all). "include other.prm" with a relative name is taken from the folder of
-// the file holding the include line, at every level of nesting.
+// the file holding the include line, at every level of nesting; so is a relative file name
+// set in an included file (the entries data file, mesh file, stl file, specimen, curve file,
+// shape file, lab table), while those of the file given here stay relative to its folder.
 void read_parameter_file(dealii::ParameterHandler& prm, const std::string& path);
 
 // Parses a comma-separated list of plain numbers (an empty text is an empty list). Throws

@@ -241,8 +241,9 @@ if(TARGET direct_shear)
   # specimen (tests/inputs/ds_core_specimen.data, LAMMPS data file), consolidated at 50 kPa and
   # sheared 0.2 mm (a few seconds). It writes its specimen as data files, which direct_shear
   # takes back (--preview builds the box around them and checks every sphere against the walls).
+  # The data file is named relative to the included file (tests/inputs), not to this one.
   file(WRITE ${GB_TEST_WORK}/ds_data_specimen.prm
-       "include ${GB_IN}/ds_data_specimen.prm\nsubsection Specimen\n  set data file = ${GB_IN}/ds_core_specimen.data\nend\n"
+       "include ${GB_IN}/ds_data_specimen.prm\n"
        "subsection Output\n  set folder = ds_data_specimen_out\n  set overwrite = true\nend\n")
   file(WRITE ${GB_TEST_WORK}/ds_data_readback.prm
        "include ${GB_IN}/ds_data_specimen.prm\nsubsection Specimen\n"
