@@ -12,6 +12,12 @@ the lab, with Spearman's rank correlation and its 5-95 % range from resampling t
 
     plate_table.py RECORD.csv --density D|L --lab data/lab_tables.csv --out report.md [--plot png]
     plate_table.py --summarise shear.csv   # one cell's peak,e0,final vertical,dilation (the record's columns)
+
+--compare OTHER.csv [--label NAME --compare-label NAME] adds, for the cells that both records
+hold, a table of the two side by side (e.g. full size against quick size): peak, e0 and
+dilation of each with their seed sd, the difference of the peaks and its z =
+difference / sqrt(sd_1^2 / n_1 + sd_2^2 / n_2); the plot then shows the other record's cells
+beside this one's.
 """
 import argparse
 import csv
@@ -128,6 +134,24 @@ def read_lab(path, density):
     return lab
 
 
+def compare_table(runs, other, label, other_label):
+    """Markdown rows: the cells of both records side by side, with the difference of the peaks."""
+    rows = ["", f"| plate | sigma_n (kPa) | n {label} / {other_label} | peak {label} (kPa) | peak {other_label} (kPa) | "
+            f"difference (kPa) | z of the difference | e0 {label} / {other_label} | dilation {label} / {other_label} (mm) |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    for key in sorted(set(runs) & set(other), key=lambda k: (PLATES.index(k[0]), k[1])):
+        a, b = list(runs[key].values()), list(other[key].values())
+        pa, sa, na = mean_sd([v[0] for v in a])
+        pb, sb, nb = mean_sd([v[0] for v in b])
+        ea, eb = mean_sd([v[1] for v in a])[0], mean_sd([v[1] for v in b])[0]
+        da, db = mean_sd([v[3] for v in a])[0], mean_sd([v[3] for v in b])[0]
+        se = math.sqrt((sa ** 2 / na if na > 1 else 0.0) + (sb ** 2 / nb if nb > 1 else 0.0))
+        z = f"{(pa - pb) / se:+.2f}" if se > 0 else "-"
+        rows.append(f"| {key[0]} | {key[1]:g} | {na} / {nb} | {pa:.2f} +- {sa:.2f} | {pb:.2f} +- {sb:.2f} | "
+                    f"{pa - pb:+.2f} | {z} | {ea:.3f} / {eb:.3f} | {da:.3f} / {db:.3f} |")
+    return rows
+
+
 def main():
     ap = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     ap.add_argument("record", nargs="?")
@@ -136,6 +160,9 @@ def main():
     ap.add_argument("--lab")
     ap.add_argument("--out")
     ap.add_argument("--plot")
+    ap.add_argument("--compare", metavar="OTHER_RECORD")
+    ap.add_argument("--label", default="this record")
+    ap.add_argument("--compare-label", default="other record")
     args = ap.parse_args()
     if args.summarise:
         if not os.path.isfile(args.summarise):
@@ -212,6 +239,10 @@ def main():
         hi = boot[int(0.95 * len(boot)) - 1] if boot else float("nan")
         order = lambda vals: ", ".join(p for _, p in sorted(zip(vals, ps)))
         out.append(f"| {s:g} | {len(ps)} | {order(dem)} | {order(labmid)} | {rho:+.2f} | {lo:+.2f} to {hi:+.2f} |")
+    other = {}
+    if args.compare:
+        other = read_record(args.compare, args.density)
+        out += compare_table(runs, other, args.label, args.compare_label)
     with open(args.out, "w") as f:
         f.write("\n".join(out) + "\n")
     print(f"wrote {args.out}")
@@ -226,10 +257,12 @@ def main():
                     lo = float(lab[(p, s)]["peak_shear_stress_min_kPa"])
                     hi = float(lab[(p, s)]["peak_shear_stress_max_kPa"])
                     ax.fill_between([k - 0.3, k + 0.3], lo, hi, color="0.8", label="lab range" if k == 0 else None)
-                if (p, s) in runs:
-                    m, sd, n = mean_sd([v[0] for v in runs[(p, s)].values()])
-                    ax.errorbar(k, m, yerr=sd if n > 1 else None, fmt="o", color="C0", capsize=3,
-                                label="DEM (mean +- sd over seeds)" if k == 0 else None)
+                for rec, dx, colour, name in ((runs, 0.0, "C0", args.label), (other, 0.15, "C1", args.compare_label)):
+                    if (p, s) in rec:
+                        m, sd, n = mean_sd([v[0] for v in rec[(p, s)].values()])
+                        ax.errorbar(k + dx, m, yerr=sd if n > 1 else None, fmt="o", color=colour, capsize=3,
+                                    label=(f"DEM, {name} (mean +- sd over seeds)" if other else
+                                           "DEM (mean +- sd over seeds)") if k == 0 else None)
             ax.set_xticks(range(len(plates)), plates)
             ax.set_title(f"{s:g} kPa")
             ax.set_ylabel("peak shear stress (kPa)")

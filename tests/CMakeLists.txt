@@ -210,6 +210,12 @@ if(TARGET direct_shear)
                --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --stresses 50,,150 plate_bad_out)
   gb_bad_input(plate_study_size "--size must be quick or full, got 'huge'"
                --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --size huge plate_bad_out)
+  # plate_table.py --compare: a record against itself differs by nothing, cell by cell (the
+  # N-50 row of the shipped dense record: 28.39 +- 0.28 kPa over 3 seeds on both sides).
+  add_test(NAME plate_table.compare
+           COMMAND sh -c "${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/plate_table.py ${PROJECT_SOURCE_DIR}/data/studies/plate_study_D.csv --density D --lab ${PROJECT_SOURCE_DIR}/data/lab_tables.csv --out plate_compare.md --compare ${PROJECT_SOURCE_DIR}/data/studies/plate_study_D.csv --label a --compare-label b && grep -q '^| N | 50 | 3 / 3 | 28.39 +- 0.28 | 28.39 +- 0.28 | +0.00 | +0.00 | 0.683 / 0.683 |' plate_compare.md"
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(plate_table.compare PROPERTIES LABELS scenario TIMEOUT 120)
   add_test(NAME plate_study.resumes
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_plate_study_resume.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/plate_study_resume)
