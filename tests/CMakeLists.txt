@@ -210,6 +210,18 @@ if(TARGET direct_shear)
                --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --stresses 50,,150 plate_bad_out)
   gb_bad_input(plate_study_size "--size must be quick or full, got 'huge'"
                --no-folder plate_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/plate_study.sh --size huge plate_bad_out)
+  # scripts/boundary_study.sh checks its options before it installs, builds or writes anything,
+  # and resumes after an interruption (a 200-sphere stand-in on FE-surface plates, about 30 s).
+  gb_bad_input(boundary_study_unknown_case "--cases: unknown case 'wood-free' \\(allowed: MATERIAL-CAP"
+               --no-folder boundary_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/boundary_study.sh --cases rigid-free,wood-free boundary_bad_out)
+  gb_bad_input(boundary_study_seed_list "--seeds: '2x' is not a positive integer"
+               --no-folder boundary_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/boundary_study.sh --seeds 1,2x boundary_bad_out)
+  gb_bad_input(boundary_study_size "--size must be quick or full, got 'huge'"
+               --no-folder boundary_bad_out -- bash ${PROJECT_SOURCE_DIR}/scripts/boundary_study.sh --size huge boundary_bad_out)
+  add_test(NAME boundary_study.resumes
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_boundary_study_resume.sh ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/boundary_study_resume)
+  set_tests_properties(boundary_study.resumes PROPERTIES LABELS scenario TIMEOUT 900)
   # plate_table.py --compare: a record against itself differs by nothing, cell by cell (the
   # N-50 row of the shipped dense record: 28.39 +- 0.28 kPa over 3 seeds on both sides).
   add_test(NAME plate_table.compare
