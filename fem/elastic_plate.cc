@@ -317,7 +317,7 @@ ElasticMaterial ElasticMaterial::named(const std::string& name) {
   } else if (name == "gypsum") {  // printed gypsum, Kittu Ch. 5
     m.youngs_modulus = 2900e6, m.poisson_ratio = 0.27, m.density = 1600.0;
   } else if (name == "photopolymer") {
-    m.youngs_modulus = 2000e6, m.poisson_ratio = 0.38, m.density = 1180.0;
+    m.youngs_modulus = 2000e6, m.poisson_ratio = 0.39, m.density = 1200.0;  // Kittu Ch. 5; E assumed
   } else {
     throw std::invalid_argument("material '" + name +
                                 "' is unknown; allowed: rigid, steel, aluminium, gypsum, "

@@ -27,7 +27,7 @@ struct ElasticMaterial {
 
   bool rigid() const;
   // "rigid", "steel" (200 GPa, 0.3, 7850), "aluminium" (70 GPa, 0.33, 2700),
-  // "gypsum" (printed gypsum: 2900 MPa, 0.27, 1600), "photopolymer" (2000 MPa, 0.38, 1180;
+  // "gypsum" (printed gypsum: 2900 MPa, 0.27, 1600), "photopolymer" (2000 MPa assumed, 0.39, 1200;
   // override E / nu / density for a given resin). Throws std::invalid_argument naming the
   // allowed names otherwise.
   static ElasticMaterial named(const std::string& name);
