@@ -69,11 +69,7 @@ run_cases=(rigid-fixed)
 for c in "${case_list[@]}"; do
   [[ " ${run_cases[*]} " == *" $c "* ]] || run_cases+=("$c")
 done
-IFS=, read -ra seed_list <<< "$seeds"
-[ ${#seed_list[@]} -gt 0 ] || { echo "$prog: --seeds: empty list" >&2; exit 2; }
-for s in "${seed_list[@]}"; do
-  [[ $s =~ ^[1-9][0-9]*$ ]] || { echo "$prog: --seeds: '$s' is not a positive integer (list: '$seeds')" >&2; exit 2; }
-done
+gb_check_seeds "$prog" "$seeds"
 case $size in quick|full) ;; *) echo "$prog: --size must be quick or full, got '$size'" >&2; exit 2 ;; esac
 case $jobs in 1|2) ;; *) echo "$prog: --jobs must be 1 or 2, got '$jobs'" >&2; exit 2 ;; esac
 if [ -n "$compare" ] && [ ! -f "$compare" ]; then
@@ -96,18 +92,8 @@ if [ -z "${GB_BOUNDARY_BASE:-}" ]; then
 fi
 record_head="# boundary_study.sh runs; base $(basename "$base") sha256 $base_sum"
 record_cols="case,size,seed,peak_kPa,e0,final_vertical_mm,dilation_mm,max_tilt_rad,wall_s,commit"
-if [ -f "$record" ] && [ "$(head -n1 "$record")" != "$record_head" ]; then
-  echo "$prog: --record: '$record' holds runs of another base file (its first line: '$(head -n1 "$record")'; this run's: '$record_head'); name another record file" >&2
-  exit 2
-fi
-if [ -n "${GB_DIRECT_SHEAR:-}" ]; then
-  GB_STAGE_DS=$GB_DIRECT_SHEAR  # a given executable (the tests): nothing installed or built
-else
-  build="$GB_ROOT/${GB_BUILD:-build}"
-  gb_install_missing
-  gb_build "$build" > /dev/null
-  GB_STAGE_DS="$build/scenarios/direct_shear/direct_shear"
-fi
+gb_check_record "$prog" "$record" "$record_head" runs
+gb_stage_executable
 GB_STAGE_FOLDER="$folder"
 mkdir -p "$folder" "$(dirname "$record")"
 [ -f "$record" ] || printf '%s\n%s\n' "$record_head" "$record_cols" > "$record"

@@ -73,11 +73,7 @@ for s in "${stress_list[@]}"; do
     exit 2
   fi
 done
-IFS=, read -ra seed_list <<< "$seeds"
-[ ${#seed_list[@]} -gt 0 ] || { echo "$prog: --seeds: empty list" >&2; exit 2; }
-for s in "${seed_list[@]}"; do
-  [[ $s =~ ^[1-9][0-9]*$ ]] || { echo "$prog: --seeds: '$s' is not a positive integer (list: '$seeds')" >&2; exit 2; }
-done
+gb_check_seeds "$prog" "$seeds"
 case $density in D|L) ;; *) echo "$prog: --density must be D or L, got '$density'" >&2; exit 2 ;; esac
 case $size in quick|full) ;; *) echo "$prog: --size must be quick or full, got '$size'" >&2; exit 2 ;; esac
 case $jobs in 1|2) ;; *) echo "$prog: --jobs must be 1 or 2, got '$jobs'" >&2; exit 2 ;; esac
@@ -97,20 +93,8 @@ base_sum=$(sha256sum "$base" | cut -c1-16)
 [ "$density" = L ] && base_sum="$base_sum loose $(sha256sum "$GB_ROOT/scenarios/direct_shear/plate_study_loose.prm" | cut -c1-16)"
 record_head="# plate_study.sh cells; base $(basename "$base") sha256 $base_sum"
 record_cols="plate,normal_stress_kPa,density,seed,peak_kPa,e0,final_vertical_mm,dilation_mm,wall_s,commit"
-if [ -f "$record" ]; then
-  if [ "$(head -n1 "$record")" != "$record_head" ]; then
-    echo "$prog: --record: '$record' holds cells of another base file (its first line: '$(head -n1 "$record")'; this run's: '$record_head'); name another record file" >&2
-    exit 2
-  fi
-fi
-if [ -n "${GB_DIRECT_SHEAR:-}" ]; then
-  GB_STAGE_DS=$GB_DIRECT_SHEAR  # a given executable (the tests): nothing installed or built
-else
-  build="$GB_ROOT/${GB_BUILD:-build}"
-  gb_install_missing
-  gb_build "$build" > /dev/null
-  GB_STAGE_DS="$build/scenarios/direct_shear/direct_shear"
-fi
+gb_check_record "$prog" "$record" "$record_head" cells
+gb_stage_executable
 GB_STAGE_FOLDER="$folder"
 mkdir -p "$folder" "$(dirname "$record")"
 [ -f "$record" ] || printf '%s\n%s\n' "$record_head" "$record_cols" > "$record"

@@ -44,3 +44,39 @@ EOF
   echo "== $name: finished ($(grep -m1 'analysis: peak' "$folder/$name.log" || echo "see $folder/$name.log"))"
   touch "$folder/$name.done"
 }
+
+# Shared by the seeded study scripts (plate_study.sh, boundary_study.sh).
+
+# gb_check_seeds PROG LIST: exits 2 naming LIST unless it is a comma-separated list of
+# positive integers; sets seed_list.
+gb_check_seeds() {
+  local prog=$1 seeds=$2 s
+  IFS=, read -ra seed_list <<< "$seeds"
+  [ ${#seed_list[@]} -gt 0 ] || { echo "$prog: --seeds: empty list" >&2; exit 2; }
+  for s in "${seed_list[@]}"; do
+    [[ $s =~ ^[1-9][0-9]*$ ]] || { echo "$prog: --seeds: '$s' is not a positive integer (list: '$seeds')" >&2; exit 2; }
+  done
+}
+
+# gb_check_record PROG RECORD HEAD WHAT: exits 2 when RECORD exists with another first line
+# (WHAT names its rows: cells, runs).
+gb_check_record() {
+  local prog=$1 record=$2 head=$3 what=$4
+  if [ -f "$record" ] && [ "$(head -n1 "$record")" != "$head" ]; then
+    echo "$prog: --record: '$record' holds $what of another base file (its first line: '$(head -n1 "$record")'; this run's: '$head'); name another record file" >&2
+    exit 2
+  fi
+}
+
+# gb_stage_executable: GB_STAGE_DS from GB_DIRECT_SHEAR (the tests: nothing installed or
+# built), else the missing packages installed and the build folder (GB_BUILD) built.
+gb_stage_executable() {
+  if [ -n "${GB_DIRECT_SHEAR:-}" ]; then
+    GB_STAGE_DS=$GB_DIRECT_SHEAR
+  else
+    local build="$GB_ROOT/${GB_BUILD:-build}"
+    gb_install_missing
+    gb_build "$build" > /dev/null
+    GB_STAGE_DS="$build/scenarios/direct_shear/direct_shear"
+  fi
+}
