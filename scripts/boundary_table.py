@@ -49,15 +49,8 @@ def summarise(path):
 
 def read_record(path, size):
     """{case: {seed: (peak, e0, final, dilation, tilt)}} of the record's runs of SIZE."""
-    try:
-        with open(path, newline="") as f:
-            lines = [ln for ln in f if not ln.startswith("#")]
-    except OSError as err:
-        fail(f"{path}: {err.strerror}")
-    if not lines or lines[0].strip().split(",") != COLUMNS:
-        fail(f"{path}: not a boundary-study record (columns {','.join(COLUMNS)})")
     runs = {}
-    for k, r in enumerate(csv.DictReader(lines), start=1):
+    for k, r in enumerate(plate_table.record_rows(path, COLUMNS, "boundary-study", fail), start=1):
         if r["size"] != size:
             continue
         try:

@@ -61,16 +61,23 @@ def read_run(path):
     return max(smooth), e0, v[-1], v[-1] - min(v)
 
 
-def read_record(path, density):
-    """{(plate, stress): {seed: (peak, e0, final, dilation)}} of the record's cells of DENSITY."""
+def record_rows(path, columns, kind, fail_with=None):
+    """The rows of a study record (comment lines skipped) whose header is COLUMNS; exits 2
+    naming the file otherwise (KIND: what the record is of)."""
+    fail_with = fail_with or fail
     try:
         with open(path, newline="") as f:
             lines = [ln for ln in f if not ln.startswith("#")]
     except OSError as err:
-        fail(f"{path}: {err.strerror}")
-    rows = list(csv.DictReader(lines))
-    if not lines or lines[0].strip().split(",") != RECORD_COLUMNS:
-        fail(f"{path}: not a plate-study record (columns {','.join(RECORD_COLUMNS)})")
+        fail_with(f"{path}: {err.strerror}")
+    if not lines or lines[0].strip().split(",") != columns:
+        fail_with(f"{path}: not a {kind} record (columns {','.join(columns)})")
+    return list(csv.DictReader(lines))
+
+
+def read_record(path, density):
+    """{(plate, stress): {seed: (peak, e0, final, dilation)}} of the record's cells of DENSITY."""
+    rows = record_rows(path, RECORD_COLUMNS, "plate-study")
     runs = {}
     for k, r in enumerate(rows, start=1):
         if r["density"] != density:
