@@ -311,6 +311,7 @@ MeshWall::MeshWall(std::string name, int material, TriangleMesh mesh)
 
 void MeshWall::translate(const Vec3& d) {
   mesh_.translate(d);
+  ++geometry_version_;
 }
 
 void MeshWall::set_vertices(const std::vector<Vec3>& positions,
@@ -319,6 +320,7 @@ void MeshWall::set_vertices(const std::vector<Vec3>& positions,
     throw std::invalid_argument("MeshWall::set_vertices: size differs from the mesh");
   mesh_.vertices = positions;
   vertex_velocity_ = velocities;
+  ++geometry_version_;
 }
 
 void MeshWall::advance(double dt) {
@@ -326,21 +328,26 @@ void MeshWall::advance(double dt) {
     translate(velocity() * dt);
   } else {
     for (std::size_t v = 0; v < mesh_.vertices.size(); ++v) mesh_.vertices[v] += vertex_velocity_[v] * dt;
+    ++geometry_version_;
   }
 }
 
 double MeshWall::displacement_since_rebuild() const {
   if (vertex_at_rebuild_.size() != mesh_.vertices.size()) return std::numeric_limits<double>::max();
+  if (moved_version_ == geometry_version_) return moved_cache_;
   double m2 = 0.0;
   for (std::size_t v = 0; v < mesh_.vertices.size(); ++v)
     m2 = std::max(m2, norm2(mesh_.vertices[v] - vertex_at_rebuild_[v]));
-  return std::sqrt(m2);
+  moved_cache_ = std::sqrt(m2);
+  moved_version_ = geometry_version_;
+  return moved_cache_;
 }
 
 std::size_t MeshWall::memory_bytes() const {
   return cand_offset_.capacity() * 4 + cand_tri_.capacity() * 4 + cand_hist_.capacity() * 8 +
          cand_active_.capacity() + mesh_.vertices.capacity() * 24 + mesh_.triangles.capacity() * 12 +
-         tri_force_.capacity() * 24 + vertex_at_rebuild_.capacity() * 24;
+         tri_force_.capacity() * 24 + vertex_at_rebuild_.capacity() * 24 + near_.capacity() * 4 +
+         near_ref_.capacity() * 24 + cand_d0_.capacity() * 4;
 }
 
 void MeshWall::reset_load() {
@@ -370,6 +377,9 @@ void MeshWall::rebuild(const ParticleData& p, double skin, int history_size,
   }
   std::vector<std::uint32_t> offset(n + 1, 0), tris;
   std::vector<double> hist;
+  near_.clear();
+  near_ref_.clear();
+  cand_d0_.clear();
   std::vector<std::uint8_t> active;
   if (n > 0) {
     double h = std::max(2.0 * reach, 1e-12);
@@ -417,6 +427,7 @@ void MeshWall::rebuild(const ParticleData& p, double skin, int history_size,
             }
       }
     }
+    std::vector<std::pair<std::uint32_t, double>> found;  // candidates of one particle
     for (std::size_t i = 0; i < n; ++i) {  // owned range
       const Vec3 x = p.position(i);
       const int ix = std::clamp(static_cast<int>((x.x - lo.x) / h), 0, nx - 1);
@@ -424,17 +435,28 @@ void MeshWall::rebuild(const ParticleData& p, double skin, int history_size,
       const int iz = std::clamp(static_cast<int>((x.z - lo.z) / h), 0, nz - 1);
       const std::size_t cidx = (static_cast<std::size_t>(iz) * ny + iy) * nx + ix;
       const double lim = p.radius[i] + skin;
-      const std::size_t first = tris.size();
+      found.clear();
       for (std::uint32_t k = cstart[cidx]; k < cstart[cidx + 1]; ++k) {
         const std::uint32_t t = citems[k];
         int region;
         Vec3 bary;
         const Vec3 q = closest_point_on_triangle(x, mesh_.vertex(t, 0), mesh_.vertex(t, 1),
                                                  mesh_.vertex(t, 2), region, bary);
-        if (norm2(x - q) < lim * lim) tris.push_back(t);
+        const double d2 = norm2(x - q);
+        if (d2 < lim * lim) found.push_back({t, d2});
       }
-      std::sort(tris.begin() + first, tris.end());
-      offset[i + 1] = static_cast<std::uint32_t>(tris.size());
+      offset[i + 1] = offset[i] + static_cast<std::uint32_t>(found.size());
+      if (found.empty()) continue;
+      std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+      near_.push_back(static_cast<std::uint32_t>(i));
+      near_ref_.push_back(x);
+      for (const auto& [t, d2] : found) {
+        tris.push_back(t);
+        const double d = std::sqrt(d2);
+        float f = static_cast<float>(d);  // rounded down: a lower bound
+        if (static_cast<double>(f) > d) f = std::nextafter(f, 0.0f);
+        cand_d0_.push_back(f);
+      }
     }
   }
   hist.assign(tris.size() * history_size, 0.0);
@@ -462,6 +484,8 @@ void MeshWall::rebuild(const ParticleData& p, double skin, int history_size,
   cand_hist_ = std::move(hist);
   cand_active_ = std::move(active);
   vertex_at_rebuild_ = mesh_.vertices;
+  ++geometry_version_;
+  filter_valid_ = true;
   rebuilt_once_ = true;
 }
 
@@ -496,14 +520,24 @@ void MeshWall::compute_with(ForceContext& ctx, const Law& law) {
       }
     });
   };
-  for (std::size_t i = 0; i < n; ++i) {  // owned range
+  // The distance filter (see near_): candidates farther than `reach` at the rebuild are
+  // skipped. The relative margin covers the rounding of the distances.
+  const bool filter = filter_valid_ && near_.size() == near_ref_.size();
+  const double wall_moved = filter ? displacement_since_rebuild() : 0.0;
+  const std::size_t n_visit = filter ? near_.size() : n;
+  for (std::size_t j = 0; j < n_visit; ++j) {
+    const std::size_t i = filter ? near_[j] : j;  // owned range, ascending
+    if (i >= n) break;
     const std::uint32_t k0 = cand_offset_[i], k1 = cand_offset_[i + 1];
     if (k0 == k1) continue;
     const Vec3 x = p.position(i);
     const double r = p.radius[i];
+    const double reach =
+        filter ? (r + norm(x - near_ref_[j]) + wall_moved) * (1.0 + 1e-9) : std::numeric_limits<double>::max();
     int nh = 0;
     if (!p.fixed[i]) {
       for (std::uint32_t k = k0; k < k1; ++k) {
+        if (filter && cand_d0_[k] > reach) continue;
         const std::uint32_t t = cand_tri_[k];
         Hit h;
         h.k = k;
@@ -680,6 +714,8 @@ void MeshWall::load(std::istream& in) {
     throw InputError("checkpoint: mesh of wall '" + name() + "' differs from this run's");
   get_arrays(in, vertex_velocity_, vertex_at_rebuild_, tri_force_, cand_offset_, cand_tri_, cand_hist_, cand_active_);
   get_each(in, hsize_, rebuilt_once_);
+  filter_valid_ = false;
+  ++geometry_version_;
 }
 
 }  // namespace dem
@@ -781,6 +817,7 @@ void MeshWall::unpack_history(std::size_t n, std::vector<const double*>& records
     }
     cand_offset_[i + 1] = static_cast<std::uint32_t>(cand_tri_.size());
   }
+  filter_valid_ = false;
   rebuilt_once_ = true;
 }
 

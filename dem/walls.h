@@ -223,6 +223,20 @@ class MeshWall : public Wall {
   std::vector<std::uint32_t> cand_offset_, cand_tri_;
   std::vector<double> cand_hist_;
   std::vector<std::uint8_t> cand_active_;
+  // Distance filter, from the last rebuild: the particles that have candidates (ascending),
+  // their positions then, and per candidate a lower bound of its distance then (m). A
+  // triangle cannot touch a sphere whose centre was d0 from it while d0 exceeds the radius
+  // plus the distance the sphere and the mesh's vertices moved since, so such candidates
+  // are not searched: the contacts found are the same. Not kept in checkpoints; invalid
+  // after a load until the next rebuild (every candidate is searched then).
+  std::vector<std::uint32_t> near_;
+  std::vector<Vec3> near_ref_;
+  std::vector<float> cand_d0_;
+  bool filter_valid_ = false;
+  // The largest vertex displacement since the rebuild, cached per geometry version.
+  std::uint64_t geometry_version_ = 0;
+  mutable std::uint64_t moved_version_ = ~std::uint64_t{0};
+  mutable double moved_cache_ = 0.0;
   int hsize_ = 3;
   bool rebuilt_once_ = false;
 };
