@@ -222,7 +222,10 @@ void RigidBody::apply_kinematics(const BodyLinks& to) {
     if (auto* m = dynamic_cast<MeshWall*>(&w)) {
       const auto& local = body_vertices_[a];
       const auto& off = offsets_[a];
-      std::vector<Vec3> pos(local.size()), vel(local.size());
+      std::vector<Vec3>& pos = vertex_buf_;
+      std::vector<Vec3>& vel = velocity_buf_;
+      pos.resize(local.size());
+      vel.resize(local.size());
       for (std::size_t v = 0; v < local.size(); ++v) {
         const Vec3 r = mat_vec(rotation_, off.empty() ? local[v] : local[v] + off[v]);
         pos[v] = position_ + r;
@@ -234,7 +237,7 @@ void RigidBody::apply_kinematics(const BodyLinks& to) {
         // which is unstable for tau < 2 gamma_n C (docs/coupling.md). The surface still moves
         // with the deformation (the positions are set from the offsets every step).
       }
-      m->set_vertices(pos, vel);
+      m->swap_vertices(pos, vel);
     } else {
       if (rotating)
         throw SimulationError("rigid body '" + name_ + "': wall '" + w.name() +

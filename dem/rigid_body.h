@@ -171,6 +171,7 @@ class RigidBody {
   std::vector<std::size_t> walls_;
   std::vector<std::vector<Vec3>> body_vertices_;  // mesh vertices in body coordinates
   std::vector<std::vector<Vec3>> offsets_, rates_;  // deformation (empty: rigid)
+  std::vector<Vec3> vertex_buf_, velocity_buf_;    // reused by apply_kinematics
   std::uint8_t particle_tag_ = 0;
   Vec3 force_, moment_;
   double stiffness_ = 0.0, damping_ = 0.0;

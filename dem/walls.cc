@@ -323,6 +323,14 @@ void MeshWall::set_vertices(const std::vector<Vec3>& positions,
   ++geometry_version_;
 }
 
+void MeshWall::swap_vertices(std::vector<Vec3>& positions, std::vector<Vec3>& velocities) {
+  if (positions.size() != mesh_.vertices.size() || velocities.size() != mesh_.vertices.size())
+    throw std::invalid_argument("MeshWall::swap_vertices: size differs from the mesh");
+  mesh_.vertices.swap(positions);
+  vertex_velocity_.swap(velocities);
+  ++geometry_version_;
+}
+
 void MeshWall::advance(double dt) {
   if (vertex_velocity_.empty()) {
     translate(velocity() * dt);

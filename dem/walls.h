@@ -188,6 +188,9 @@ class MeshWall : public Wall {
   void translate(const Vec3& d) override;
   // Sets vertex positions and velocities (e.g. from a deforming FE surface).
   void set_vertices(const std::vector<Vec3>& positions, const std::vector<Vec3>& velocities);
+  // The same, exchanging the arrays: positions and velocities come back holding the previous
+  // vertex positions and velocities (buffers for the next call, without allocating).
+  void swap_vertices(std::vector<Vec3>& positions, std::vector<Vec3>& velocities);
   void advance(double dt) override;
   void compute(ForceContext& ctx) override;
   void rebuild(const ParticleData& p, double skin, int history_size,
