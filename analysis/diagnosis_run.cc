@@ -673,16 +673,24 @@ Eigen::MatrixXd stack(const std::vector<Eigen::VectorXd>& rows, Eigen::Index col
 // The feature name and stress of a key "feature @ S kPa".
 std::string feature_of_key(const std::string& key) { return key.substr(0, key.find(" @ ")); }
 
-// The effect models over the observables idx of the library.
-std::vector<EffectModel> models(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx) {
+// The effect models over the observables idx of the library, compared with lab means of n
+// replicates: each prediction's covariance also holds what the effect's wider realisation
+// scatter at u adds to the lab mean's (scatter_excess; none for n = 0).
+std::vector<EffectModel> models(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx, std::size_t n) {
   std::vector<EffectModel> out;
+  const Eigen::MatrixXd sigma0 = lib.noise.covariance(idx, idx);
   for (std::size_t k = 0; k < lib.effects.size(); ++k) {
     const QuadraticEmulator* em = &lib.emulators[k];
     const Effect* e = lib.effects[k];
     out.push_back({e->name,
-                   [em, idx](double u) {
+                   [em, idx, n, sigma0](double u) {
                      const EmulatorPrediction p = em->predict(u);
-                     return EmulatorPrediction{p.mean(idx), p.covariance(idx, idx)};
+                     EmulatorPrediction q{p.mean(idx), p.covariance(idx, idx)};
+                     if (n > 0) {
+                       const Eigen::VectorXd sd = em->realisation_sd(u);
+                       if (sd.size() > 0) q.covariance += scatter_excess(sigma0, sd(idx), n);
+                     }
+                     return q;
                    },
                    [e](double u) { return e->from_unit(u); }});
   }
@@ -720,7 +728,7 @@ std::pair<Eigen::VectorXd, Eigen::MatrixXd> discrepancy_terms(const EnsembleLibr
 double ensemble_threshold(const EnsembleLibrary& lib, const std::vector<Eigen::Index>& idx, std::size_t n,
                           const EnsembleSettings& e) {
   const auto sets = heldout_means(lib.heldout(Eigen::all, idx), n, e.max_null_sets);
-  const auto mods = models(lib, idx);
+  const auto mods = models(lib, idx, n);
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
   const Eigen::VectorXd mu0 = lib.noise.mean(idx);
   const Eigen::MatrixXd c0 = sigma / static_cast<double>(lib.noise.ensemble);
@@ -939,7 +947,7 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
   }
   std::vector<Eigen::Index> all(static_cast<std::size_t>(p));
   for (Eigen::Index k = 0; k < p; ++k) all[static_cast<std::size_t>(k)] = k;
-  const auto mods = models(lib, all);
+  const auto mods = models(lib, all, 0);
   for (const auto& m : mods)
     lib.detectability.push_back(smallest_detectable(m.emulator, lib.noise.mean, lib.noise.sd(), 2.0, lib.keys));
   return lib;
@@ -1036,7 +1044,7 @@ EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vecto
   // taken off, the discrepancy's variance added to the lab mean's.
   const auto [offset, D] = discrepancy_terms(lib, idx, e);
   out.offset = offset;
-  out.decision = decide(models(lib, idx), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
+  out.decision = decide(models(lib, idx, n), lib.noise.mean(idx), sigma / static_cast<double>(lib.noise.ensemble),
                         {out.y - offset, sigma / static_cast<double>(n) + D}, ds);
   return out;
 }

@@ -6,6 +6,7 @@
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <stdexcept>
 
 namespace analysis {
 namespace {
@@ -135,6 +136,51 @@ QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::
     const Eigen::ArrayXd ms_pe = ss_pe.array() / static_cast<double>(static_cast<std::size_t>(n) - M);
     lof_ = ((ms_lof - ms_pe).max(0.0) / s_bar).matrix();
   }
+  // The realisation sd over u: log of the sample sd at each magnitude with 2 or more seeds,
+  // floored (a feature that does not move with the seed, e.g. a tilt at the gauge floor), and
+  // a quadratic in u through them by least squares.
+  std::vector<double> su;
+  std::vector<Eigen::VectorXd> log_sd;
+  for (double d : distinct) {
+    std::vector<Eigen::Index> rows;
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (std::abs(u[k] - d) < 1e-12) rows.push_back(k);
+    if (rows.size() < 2) continue;
+    const Eigen::MatrixXd Yd = Y(rows, Eigen::all);
+    const Eigen::RowVectorXd ybar = Yd.colwise().mean();
+    Eigen::VectorXd sd = ((Yd.rowwise() - ybar).array().square().colwise().sum() / double(rows.size() - 1)).sqrt().transpose();
+    for (Eigen::Index i = 0; i < sd.size(); ++i) {
+      const double lo = std::max(floor.size() == sd.size() ? floor(i) : 0.0, 1e-12 * std::abs(ybar(i)) + 1e-300);
+      sd(i) = std::log(std::max(sd(i), lo));
+    }
+    su.push_back(d);
+    log_sd.push_back(sd);
+  }
+  if (su.size() >= kMinEmulatorMagnitudes) {
+    Eigen::MatrixXd Xs(static_cast<Eigen::Index>(su.size()), 3), L(static_cast<Eigen::Index>(su.size()), Y.cols());
+    for (std::size_t j = 0; j < su.size(); ++j) {
+      Xs.row(static_cast<Eigen::Index>(j)) << 1.0, su[j], su[j] * su[j];
+      L.row(static_cast<Eigen::Index>(j)) = log_sd[j].transpose();
+    }
+    log_sd_beta_ = (Xs.transpose() * Xs).ldlt().solve(Xs.transpose() * L);
+  }
+}
+
+Eigen::VectorXd QuadraticEmulator::realisation_sd(double u) const {
+  if (log_sd_beta_.size() == 0) return {};
+  return (log_sd_beta_.transpose() * Eigen::Vector3d(1.0, u, u * u)).array().exp().matrix();
+}
+
+Eigen::MatrixXd scatter_excess(const Eigen::MatrixXd& sigma0, const Eigen::VectorXd& sd_u, std::size_t n) {
+  const Eigen::Index p = sigma0.rows();
+  if (n == 0 || sd_u.size() == 0) return Eigen::MatrixXd::Zero(p, p);
+  if (sd_u.size() != p) throw std::invalid_argument("scatter_excess: " + std::to_string(sd_u.size()) + " sd for " + std::to_string(p) + " features");
+  Eigen::VectorXd d(p);
+  for (Eigen::Index i = 0; i < p; ++i) {
+    const double s0 = std::sqrt(sigma0(i, i));
+    d(i) = s0 > 0.0 ? std::max(1.0, sd_u(i) / s0) : 1.0;
+  }
+  return (d.asDiagonal() * sigma0 * d.asDiagonal() - sigma0) / static_cast<double>(n);
 }
 
 EmulatorPrediction QuadraticEmulator::predict(double u) const {

@@ -86,13 +86,31 @@ class QuadraticEmulator {
   const Eigen::MatrixXd& coefficients() const { return beta_; }  // 3 x features
   const Eigen::VectorXd& lack_of_fit() const { return lof_; }     // delta^2 per feature
   std::size_t runs() const { return runs_; }
+  // The simulator's realisation sd of each feature at u (one specimen, the scatter of the data
+  // under the hypothesis u: an effect may widen it, e.g. a free cap tilts by a different amount
+  // in every specimen while the fixed cap's tilt sits at the gauge floor). exp of a quadratic
+  // in u fitted by least squares to the log of the seeds' sample sd at each design magnitude
+  // (each sd floored as Sigma is); empty where fewer than kMinEmulatorMagnitudes magnitudes
+  // have 2 or more seeds.
+  Eigen::VectorXd realisation_sd(double u) const;
 
  private:
+  Eigen::MatrixXd log_sd_beta_;  // 3 x features; empty: not fitted
   Eigen::MatrixXd beta_, sigma_;
   Eigen::VectorXd lof_;
   Eigen::Matrix3d xtx_inv_;
   std::size_t runs_ = 0;
 };
+
+// What an effect's wider scatter adds to the covariance of a lab mean of n replicates (a
+// heteroscedastic nugget, as in stochastic kriging: Ankenman, Nelson and Staum 2010): the lab
+// mean's covariance under the hypothesis is D Sigma0 D / n with D = diag(max(1, sd_u / sd0)),
+// sd0 the sd of the baseline realisation covariance Sigma0, sd_u the realisation sd at the
+// hypothesised magnitude (QuadraticEmulator::realisation_sd); the observation already holds
+// Sigma0 / n, so D Sigma0 D / n - Sigma0 / n is returned (zero for an empty sd_u or n = 0). A
+// narrower scatter than the baseline's is not used (D >= 1): the lab's own scatter is at least
+// the baseline's.
+Eigen::MatrixXd scatter_excess(const Eigen::MatrixXd& sigma0, const Eigen::VectorXd& sd_u, std::size_t n);
 
 // ---------------------------------------------------------------------------------------------
 // Implausibility, evidence, collinearity

@@ -201,8 +201,8 @@ def cmd_run(a):
         for kv in a.set or []:
             if '=' not in kv or '/' not in kv.split('=', 1)[0]:
                 sys.exit(f'--set {kv!r}: expected "Subsection/entry=value"')
-            k, v = (x.strip() for x in kv.split('=', 1))
-            extra.setdefault(k.rsplit('/', 1)[0], []).append((k.rsplit('/', 1)[1], v))
+            key, val = (x.strip() for x in kv.split('=', 1))
+            extra.setdefault(key.rsplit('/', 1)[0], []).append((key.rsplit('/', 1)[1], val))
         if a.executable:
             extra.setdefault('Diagnosis', []).append(('executable', os.path.abspath(a.executable)))
         prm = os.path.join(work, 'chunk.prm')
@@ -215,7 +215,7 @@ def cmd_run(a):
                     f"subsection Output\n  set folder = {os.path.join(work, 'out')}\n  set overwrite = true\nend\n")
             for sec, items in extra.items():
                 f.write(''.join(f'subsection {x}\n' for x in sec.split('/')))
-                f.write(''.join(f'  set {k} = {v}\n' for k, v in items))
+                f.write(''.join(f'  set {name} = {value}\n' for name, value in items))
                 f.write('end\n' * len(sec.split('/')))
         print(f'chunk {k}/{len(chunks)}: {len(chunk)} cases; diagnose {prm} --blind', flush=True)
         r = subprocess.run([exe, prm, '--blind'], cwd=work)

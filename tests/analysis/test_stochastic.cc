@@ -207,6 +207,111 @@ TEST(StochasticEmulator, LackOfFitKeepsTheIntervalHonestWhenTheMeanIsNotQuadrati
   EXPECT_LT(double(inside_without) / fits, double(inside) / fits);
 }
 
+// A tilt-like feature: at the baseline it sits at its floor (sd 1), an effect moves it by
+// 40 u^2 sd and widens its scatter to sd exp(2.5 u) (12.2 at u = 1: the cap tilts by a
+// different amount in each specimen); a second feature moves by 40 u with sd 1 throughout, so
+// that it pins the magnitude.
+double wide_mean(double u) { return 40 * u * u; }
+double wide_sd(double u) { return std::exp(2.5 * u); }
+
+QuadraticEmulator wide_design(std::mt19937_64& g, const std::vector<double>& mags, int seeds) {
+  std::normal_distribution<double> z(0.0, 1.0);
+  std::vector<double> u;
+  MatrixXd Y(static_cast<int>(mags.size()) * seeds, 2);
+  int row = 0;
+  for (double m : mags)
+    for (int s = 0; s < seeds; ++s, ++row) {
+      u.push_back(m);
+      Y(row, 0) = wide_mean(m) + wide_sd(m) * z(g);
+      Y(row, 1) = 40 * m + z(g);
+    }
+  return QuadraticEmulator(u, Y, VectorXd::Constant(2, 1.0));
+}
+
+TEST(StochasticEmulator, RealisationSdFollowsAScatterThatGrowsWithTheMagnitude) {
+  // 7 magnitudes x 6 seeds; the fitted sd at u against exp(2.5 u), averaged over 200 fits (the
+  // log of a 6-seed sample sd is biased low by about 0.1 and scatters by about 0.3; the
+  // quadratic through 7 of them averages that down): within 15 % at u = 0.5 and 1, 25 % at
+  // u = 0 (where the floor 1 is the true sd and lifts the smaller sample sd to it); the
+  // constant-sd feature near 1 (floored at 1, so from above).
+  std::mt19937_64 g(23);
+  const std::vector<double> mags{0, 1.0 / 6, 2.0 / 6, 0.5, 4.0 / 6, 5.0 / 6, 1};
+  VectorXd sum = VectorXd::Zero(3), flat = VectorXd::Zero(3);
+  const int fits = 200;
+  for (int t = 0; t < fits; ++t) {
+    const QuadraticEmulator e = wide_design(g, mags, 6);
+    for (int k = 0; k < 3; ++k) {
+      const VectorXd sd = e.realisation_sd(0.5 * k);
+      ASSERT_EQ(sd.size(), 2);
+      sum(k) += sd(0) / fits;
+      flat(k) += sd(1) / fits;
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(sum(k) / wide_sd(0.5 * k), 1.0, k == 0 ? 0.25 : 0.15) << "u = " << 0.5 * k;
+    EXPECT_NEAR(flat(k), 1.0, 0.25) << "u = " << 0.5 * k;
+    EXPECT_GE(flat(k), 1.0);
+  }
+  // Fewer than 5 magnitudes with 2 or more seeds: not fitted.
+  std::vector<double> u{0, 0.25, 0.5, 0.75, 1, 1};
+  MatrixXd Y = MatrixXd::Random(6, 2);
+  EXPECT_EQ(QuadraticEmulator(u, Y, VectorXd()).realisation_sd(0.5).size(), 0);
+}
+
+TEST(StochasticEmulator, TheWiderScatterOfAnEffectKeepsItsTruthPlausible) {
+  // Lab means of 3 replicates drawn from the effect at u = 0.8 (sd 7.4 there, against the
+  // baseline's 1). Compared with the baseline's scatter alone (lab covariance Sigma0 / 3), the
+  // true effect is ruled out (min implausibility > 3) in 10 % of 400 draws (measured; at least
+  // 6 % required, which shows the failure the term is for); with scatter_excess in at most 2 %
+  // (0.25 % measured), and its 90 % interval holds the truth in at least 82 % (89 % measured).
+  std::mt19937_64 g(29);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const std::vector<double> mags{0, 1.0 / 6, 2.0 / 6, 0.5, 4.0 / 6, 5.0 / 6, 1};
+  const MatrixXd sigma0 = MatrixXd::Identity(2, 2);
+  const std::size_t n = 3;
+  const double truth = 0.8;
+  int ruled_out = 0, ruled_out_without = 0, inside = 0;
+  const int draws = 400;
+  for (int t = 0; t < draws; ++t) {
+    const QuadraticEmulator e = wide_design(g, mags, 6);
+    VectorXd y = VectorXd::Zero(2);
+    for (std::size_t r = 0; r < n; ++r) {
+      y(0) += (wide_mean(truth) + wide_sd(truth) * z(g)) / n;
+      y(1) += (40 * truth + z(g)) / n;
+    }
+    const Observation obs{y, sigma0 / double(n)};
+    const EmulatorFn with = [&](double u) {
+      EmulatorPrediction p = e.predict(u);
+      p.covariance += scatter_excess(sigma0, e.realisation_sd(u), n);
+      return p;
+    };
+    const EmulatorFn without = [&](double u) { return e.predict(u); };
+    const EffectFit f = fit_effect("wide", with, obs, 201);
+    ruled_out += f.min_implausibility > kImplausibilityCutoff;
+    ruled_out_without += fit_effect("wide", without, obs, 201).min_implausibility > kImplausibilityCutoff;
+    inside += f.u_low <= truth && truth <= f.u_high;
+  }
+  EXPECT_GE(double(ruled_out_without) / draws, 0.06);
+  EXPECT_LE(double(ruled_out) / draws, 0.02);
+  EXPECT_GE(double(inside) / draws, 0.82);
+}
+
+TEST(StochasticEmulator, ScatterExcessKnownValues) {
+  // sd0 = (1, 2), correlation 0.5; sd_u = (3, 1): D = diag(3, 1) (a narrower scatter is not
+  // used); (D S D - S) / n with n = 2.
+  MatrixXd S(2, 2);
+  S << 1, 1, 1, 4;
+  VectorXd sd(2);
+  sd << 3, 1;
+  const MatrixXd E = scatter_excess(S, sd, 2);
+  EXPECT_NEAR(E(0, 0), (9 - 1) / 2.0, 1e-12);
+  EXPECT_NEAR(E(0, 1), (3 - 1) / 2.0, 1e-12);
+  EXPECT_NEAR(E(1, 0), (3 - 1) / 2.0, 1e-12);
+  EXPECT_NEAR(E(1, 1), 0.0, 1e-12);
+  EXPECT_EQ(scatter_excess(S, VectorXd(), 2).norm(), 0.0);
+  EXPECT_EQ(scatter_excess(S, sd, 0).norm(), 0.0);
+}
+
 TEST(StochasticEmulator, FewerThanFiveMagnitudesAreRefused) {
   MatrixXd Y = MatrixXd::Random(8, 2);
   try {
