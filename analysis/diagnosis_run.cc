@@ -1040,6 +1040,9 @@ EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vecto
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
   DecisionSettings ds;
   ds.no_effect_threshold = out.threshold;
+  // The cutoff for the largest implausibility over these observables (Sidak: the three-sigma
+  // rule's rate for the whole vector, not for each observable).
+  ds.implausibility_cutoff = implausibility_cutoff(idx.size());
   // With a model discrepancy the data are compared as the model would show them: the offset
   // taken off, the discrepancy's variance added to the lab mean's.
   const auto [offset, D] = discrepancy_terms(lib, idx, e);

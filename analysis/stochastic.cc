@@ -194,6 +194,18 @@ EmulatorPrediction QuadraticEmulator::predict(double u) const {
 
 // ---------------------------------------------------------------------------------------------
 
+double implausibility_cutoff(std::size_t p) {
+  if (p <= 1) return kImplausibilityCutoff;
+  // P(|Z| <= c) = erf(c / sqrt 2) must be (erf(3 / sqrt 2))^(1 / p); solved by bisection.
+  const double target = std::pow(std::erf(kImplausibilityCutoff / std::sqrt(2.0)), 1.0 / static_cast<double>(p));
+  double lo = kImplausibilityCutoff, hi = 40.0;
+  for (int k = 0; k < 200 && hi - lo > 1e-12; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erf(mid / std::sqrt(2.0)) < target ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 double implausibility(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V) {
   return ((y - mu).array().abs() / V.diagonal().array().sqrt()).maxCoeff();
 }
@@ -373,6 +385,7 @@ double attribution_statistic(const std::vector<EffectModel>& effects, const Eige
 Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& mu0, const Eigen::MatrixXd& c0,
                 const Observation& obs, const DecisionSettings& s) {
   Decision d;
+  d.cutoff = s.implausibility_cutoff;
   for (const auto& e : effects) d.fits.push_back(fit_effect(e.name, e.emulator, obs));
   std::sort(d.fits.begin(), d.fits.end(), [](const EffectFit& a, const EffectFit& b) { return a.log_evidence > b.log_evidence; });
   d.log_evidence_none = log_evidence_none(mu0, c0, obs);

@@ -120,6 +120,14 @@ Eigen::MatrixXd scatter_excess(const Eigen::MatrixXd& sigma0, const Eigen::Vecto
 // distribution lies within 3 sd (Craig et al. 1997; Vernon et al. 2010).
 constexpr double kImplausibilityCutoff = 3.0;
 
+// The cutoff of the largest of p observables' implausibilities with the false rule-out rate
+// that the three-sigma rule has for one (2 (1 - Phi(3)) = 0.27 % for a normal): the c with
+// (2 Phi(c) - 1)^p = 2 Phi(3) - 1 (Sidak's correction; exact for p independent normal
+// observables, conservative for correlated ones). 3 for p = 1, 3.82 for 20, 4.15 for 80: with
+// the cutoff 3 on the maximum of 80 independent observables a true effect is ruled out by
+// chance alone in 19 % of data sets.
+double implausibility_cutoff(std::size_t p);
+
 // Maximum univariate implausibility max_i |y_i - mu_i| / sqrt(V_ii) (Vernon et al. 2010, eq. 5).
 double implausibility(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V);
 
@@ -221,6 +229,7 @@ std::string answer_name(Answer a);
 
 struct Decision {
   Answer answer = Answer::no_effect_needed;
+  double cutoff = kImplausibilityCutoff;  // the implausibility cutoff the decision used
   std::vector<EffectFit> fits;    // every effect, ranked by evidence (best first)
   double log_evidence_none = 0.0;  // log N(y; baseline mean, lab_cov + baseline mean covariance)
   double statistic = 0.0;          // T = max_k log Z_k - log Z_0 (log Bayes factor of the best)

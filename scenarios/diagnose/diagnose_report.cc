@@ -201,7 +201,7 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     << "## Verdict\n\n" << answer_name(dc.answer) << ": " << dc.text << "\n\n"
     << "Statistic T (log Bayes factor of the best effect against none): " << f3(dc.statistic)
     << "; threshold from the held-out seeds: " << f3(d.threshold) << ". Baseline implausibility: "
-    << f3(dc.baseline_implausibility) << " (cutoff " << kImplausibilityCutoff << "). Noise model shrinkage: "
+    << f3(dc.baseline_implausibility) << " (cutoff " << f3(dc.cutoff) << " on the largest of " << d.y.size() << " observables). Noise model shrinkage: "
     << f3(lib.noise.shrinkage, 2) << ".\n\n"
     << discrepancy_text(es_discrepancy)
     << "## Effects\n\n| effect | log evidence - log evidence(none) | min implausibility | ruled out | magnitude (mode) | 90 % interval | void ratio shift at the mode (interval) |\n"
@@ -214,7 +214,7 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     // mean shift from the baseline, between design magnitudes linear).
     const double de = e->preparation ? void_ratio_shift_at(lib, k, f.u_map) : std::numeric_limits<double>::quiet_NaN();
     r << "| " << f.effect << " | " << f3(f.log_evidence - dc.log_evidence_none) << " | " << f3(f.min_implausibility)
-      << " | " << (f.min_implausibility > kImplausibilityCutoff ? "yes" : "no") << " | " << unit_magnitude(*e, f.u_map)
+      << " | " << (f.min_implausibility > dc.cutoff ? "yes" : "no") << " | " << unit_magnitude(*e, f.u_map)
       << " | " << unit_magnitude(*e, f.u_low) << " - " << unit_magnitude(*e, f.u_high) << " | "
       << (std::isfinite(de) ? f3(de, 2) + " (" + f3(void_ratio_shift_at(lib, k, f.u_low), 2) + " - " +
                                   f3(void_ratio_shift_at(lib, k, f.u_high), 2) + ")"
@@ -232,7 +232,7 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     for (const PairFit& p : dc.pairs) {
       const Effect *a = effect(p.a), *b = effect(p.b);
       r << "| " << p.a << " + " << p.b << " | " << f3(p.log_evidence - dc.log_evidence_none) << " | "
-        << f3(p.min_implausibility) << " | " << (p.min_implausibility > kImplausibilityCutoff ? "yes" : "no") << " | "
+        << f3(p.min_implausibility) << " | " << (p.min_implausibility > dc.cutoff ? "yes" : "no") << " | "
         << unit_magnitude(*a, p.u_map) << ", " << unit_magnitude(*b, p.v_map) << " | " << unit_magnitude(*a, p.u_low)
         << " - " << unit_magnitude(*a, p.u_high) << ", " << unit_magnitude(*b, p.v_low) << " - "
         << unit_magnitude(*b, p.v_high) << " |\n";

@@ -344,6 +344,35 @@ TEST(StochasticImplausibility, KnownValuesAndRulingOut) {
   EXPECT_NEAR(fit_effect("second", second, obs).min_implausibility, 0.0, 0.02);  // u = 0.75 on the grid
 }
 
+TEST(StochasticImplausibility, CutoffForTheLargestOfManyObservablesKeepsTheThreeSigmaRate) {
+  // Known values of Sidak's cutoff: (erf(c / sqrt 2))^p = erf(3 / sqrt 2).
+  EXPECT_DOUBLE_EQ(implausibility_cutoff(1), 3.0);
+  for (std::size_t p : {2u, 20u, 80u}) {
+    const double c = implausibility_cutoff(p);
+    EXPECT_NEAR(std::pow(std::erf(c / std::sqrt(2.0)), double(p)), std::erf(3.0 / std::sqrt(2.0)), 1e-10) << p;
+  }
+  EXPECT_NEAR(implausibility_cutoff(20), 3.82, 0.01);
+  EXPECT_NEAR(implausibility_cutoff(80), 4.15, 0.01);
+  // Data drawn at the truth over 80 independent observables (sd 1): with the cutoff 3 on their
+  // largest implausibility the truth is ruled out in 1 - 0.9973^80 = 19.5 % of 20,000 data
+  // sets; with implausibility_cutoff(80) in 0.27 % (the one-observable rate). Tolerances about
+  // 4 binomial standard errors (0.28 % and 0.15 %).
+  std::mt19937_64 g(31);
+  std::normal_distribution<double> z(0.0, 1.0);
+  const int sets = 20000, p = 80;
+  const double c = implausibility_cutoff(p);
+  int out3 = 0, out_c = 0;
+  for (int t = 0; t < sets; ++t) {
+    VectorXd y(p);
+    for (int i = 0; i < p; ++i) y(i) = z(g);
+    const double I = implausibility(y, VectorXd::Zero(p), MatrixXd::Identity(p, p));
+    out3 += I > 3.0;
+    out_c += I > c;
+  }
+  EXPECT_NEAR(double(out3) / sets, 1.0 - std::pow(std::erf(3.0 / std::sqrt(2.0)), 80.0), 0.012);
+  EXPECT_NEAR(double(out_c) / sets, 0.0027, 0.0015);
+}
+
 TEST(StochasticEvidence, MatchesTheClosedFormOfALinearGaussianModel) {
   // mu(u) = a + b u, variance s^2, uniform prior on [0, 1]:
   //   Z = [Phi((a + b - y) / s) - Phi((a - y) / s)] / b,
