@@ -100,6 +100,11 @@ def mean_sd(values):
     return m, sd, n
 
 
+
+def pm(mean, sd, n, digits):
+    """'mean +- sd', or 'mean (1 seed)' where one seed gives no scatter."""
+    return f"{mean:.{digits}f} +- {sd:.{digits}f}" if n > 1 else f"{mean:.{digits}f} (1 seed)"
+
 def fit_phi(sig, tau):
     """Friction angle (deg) of the least-squares line tau = c + sigma tan(phi)."""
     n = len(sig)
@@ -153,8 +158,9 @@ def compare_table(runs, other, label, other_label):
         ea, eb = mean_sd([v[1] for v in a])[0], mean_sd([v[1] for v in b])[0]
         da, db = mean_sd([v[3] for v in a])[0], mean_sd([v[3] for v in b])[0]
         se = math.sqrt((sa ** 2 / na if na > 1 else 0.0) + (sb ** 2 / nb if nb > 1 else 0.0))
-        z = f"{(pa - pb) / se:+.2f}" if se > 0 else "-"
-        rows.append(f"| {key[0]} | {key[1]:g} | {na} / {nb} | {pa:.2f} +- {sa:.2f} | {pb:.2f} +- {sb:.2f} | "
+        # One seed on a side gives no scatter for it: no z rather than one that leaves it out.
+        z = f"{(pa - pb) / se:+.2f}" if se > 0 and na > 1 and nb > 1 else "-"
+        rows.append(f"| {key[0]} | {key[1]:g} | {na} / {nb} | {pm(pa, sa, na, 2)} | {pm(pb, sb, nb, 2)} | "
                     f"{pa - pb:+.2f} | {z} | {ea:.3f} / {eb:.3f} | {da:.3f} / {db:.3f} |")
     return rows
 
@@ -210,8 +216,8 @@ def main():
                 lab_txt, z_txt = f"{lo:.1f}-{hi:.1f}", f"{z:+.2f}"
             else:
                 lab_txt, where, z_txt = "no row", "-", "-"
-            out.append(f"| {p} | {s:g} | {n} | {e0:.3f} +- {e0_sd:.3f} | {pk:.2f} +- {pk_sd:.2f} | {lab_txt} | "
-                       f"{where} | {z_txt} | {fv:.3f} +- {fv_sd:.3f} | {dil:.3f} +- {dil_sd:.3f} |")
+            out.append(f"| {p} | {s:g} | {n} | {pm(e0, e0_sd, n, 3)} | {pm(pk, pk_sd, n, 2)} | {lab_txt} | "
+                       f"{where} | {z_txt} | {pm(fv, fv_sd, n, 3)} | {pm(dil, dil_sd, n, 3)} |")
     # phi' per plate from the seeds that ran every stress.
     if len(stresses) >= 2:
         out += ["", "| plate | phi' DEM (deg) | seeds | phi' lab (deg, average of Table 3.6/3.7) |", "|---|---|---|---|"]
