@@ -122,11 +122,34 @@ constexpr int kMaxIncludeDepth = 16;
 // file given on the command line keeps its relative names; each executable takes them from
 // that file's folder.)
 bool names_an_input_file(const std::string& entry) {
-  static const char* const kEntries[] = {"data file", "mesh file", "stl file", "specimen",
-                                         "curve file", "shape file", "lab table"};
+  static const char* const kEntries[] = {"data file", "mesh file", "stl file", "specimen", "curve file",
+                                         "shape file", "lab table",
+                                         // diagnose: the baseline and reference models, the effect
+                                         // library, the case list, the lab table and curves.
+                                         "baseline", "reference baseline", "effect library", "case list",
+                                         "table", "curves"};
   for (const char* e : kEntries)
     if (entry == e) return true;
   return false;
+}
+
+// value with every comma-separated relative file name taken from dir ("a.csv, b.csv" ->
+// "/dir/a.csv, /dir/b.csv"); empty items are kept as they are.
+std::string absolute_file_list(const std::string& value, const std::string& dir) {
+  std::string out;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = value.find(',', start);
+    const std::string item = statement(value.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (!out.empty() || start > 0) out += ", ";
+    if (item.empty() || item.front() == '/')
+      out += item;
+    else
+      out += std::filesystem::absolute(dir + item).lexically_normal().string();
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
 }
 
 // "set NAME = VALUE" of an included file with a relative VALUE for an entry that names a
@@ -136,9 +159,8 @@ std::string with_absolute_file(const std::string& st, const std::string& line, c
   if (eq == std::string::npos) return line;
   const std::string name = statement(st.substr(4, eq - 4));
   const std::string value = statement(st.substr(eq + 1));
-  if (!names_an_input_file(name) || value.empty() || value.front() == '/') return line;
-  const std::filesystem::path full = std::filesystem::absolute(dir + value).lexically_normal();
-  return "set " + name + " = " + full.string();
+  if (!names_an_input_file(name) || value.empty()) return line;
+  return "set " + name + " = " + absolute_file_list(value, dir);
 }
 
 // Appends the lines of path to text, with "include" lines replaced by the included file's

@@ -628,6 +628,11 @@ if(TARGET diagnose)
                --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_mrad.prm)
   gb_bad_input(diag_tilt_degrees "tilt_degrees\\.csv: column 'cap_tilt_deg': a cap tilt is read from the column 'cap_tilt_rad' only, in radians, positive when the cap's edge toward which the lower box moves goes down"
                --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_degrees.prm)
+  # A relative file name set in an included file is taken from that file's folder.
+  gb_bad_input(diag_included_reference "Ensemble/reference baseline = '[^']*/tests/inputs/diagnose/sub/no_such_reference\\.prm': no such file"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/included_reference.prm)
+  gb_bad_input(diag_included_baseline "Diagnosis/baseline = '[^']*/tests/inputs/diagnose/sub/no_such_baseline\\.prm': no such file"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/included_baseline.prm)
   add_test(NAME bad_input.diag_exit_status_2
            COMMAND sh -c "'${DG}' '${DGI}/bad_case_effect.prm' --blind 2>/dev/null; test $? -eq 2"
            WORKING_DIRECTORY ${GB_TEST_WORK})
