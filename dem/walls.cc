@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "dem/binary_io.h"
 #include "dem/errors.h"
@@ -314,18 +316,25 @@ void MeshWall::translate(const Vec3& d) {
   ++geometry_version_;
 }
 
+namespace {
+void check_vertex_count(const char* who, std::size_t n_mesh, std::size_t n_positions, std::size_t n_velocities) {
+  if (n_positions != n_mesh || n_velocities != n_mesh)
+    throw std::invalid_argument(std::string("MeshWall::") + who + ": " + std::to_string(n_positions) + " positions and " +
+                                std::to_string(n_velocities) + " velocities for a mesh of " + std::to_string(n_mesh) +
+                                " vertices");
+}
+}  // namespace
+
 void MeshWall::set_vertices(const std::vector<Vec3>& positions,
                             const std::vector<Vec3>& velocities) {
-  if (positions.size() != mesh_.vertices.size() || velocities.size() != mesh_.vertices.size())
-    throw std::invalid_argument("MeshWall::set_vertices: size differs from the mesh");
+  check_vertex_count("set_vertices", mesh_.vertices.size(), positions.size(), velocities.size());
   mesh_.vertices = positions;
   vertex_velocity_ = velocities;
   ++geometry_version_;
 }
 
 void MeshWall::swap_vertices(std::vector<Vec3>& positions, std::vector<Vec3>& velocities) {
-  if (positions.size() != mesh_.vertices.size() || velocities.size() != mesh_.vertices.size())
-    throw std::invalid_argument("MeshWall::swap_vertices: size differs from the mesh");
+  check_vertex_count("swap_vertices", mesh_.vertices.size(), positions.size(), velocities.size());
   mesh_.vertices.swap(positions);
   vertex_velocity_.swap(velocities);
   ++geometry_version_;

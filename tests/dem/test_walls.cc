@@ -94,6 +94,32 @@ TEST(MeshWall, SharedEdgeAndVertexCountedOnce) {
   }
 }
 
+// New vertex positions for a mesh of another vertex count are refused with both counts, by
+// set_vertices and by swap_vertices (which then leaves both sides as they were).
+TEST(MeshWall, VerticesOfAnotherCountAreRefused) {
+  const TriangleMesh grid = flat_grid(2, 2e-3, 0, 0);  // 3 x 3 vertices
+  MeshWall wall("mesh", 0, grid);
+  std::vector<Vec3> pos(grid.vertices.size() - 1), vel(grid.vertices.size() - 1);
+  try {
+    wall.set_vertices(pos, vel);
+    FAIL() << "set_vertices accepted 8 positions for 9 vertices";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("set_vertices: 8 positions and 8 velocities for a mesh of 9 vertices"),
+              std::string::npos)
+        << e.what();
+  }
+  pos.push_back({});
+  EXPECT_THROW(wall.swap_vertices(pos, vel), std::invalid_argument);
+  EXPECT_EQ(pos.size(), 9u);
+  EXPECT_EQ(vel.size(), 8u);
+  EXPECT_EQ(wall.mesh().vertices.size(), 9u);
+  vel.push_back({});
+  for (auto& v : pos) v = Vec3{1, 2, 3};
+  wall.swap_vertices(pos, vel);
+  EXPECT_EQ(wall.mesh().vertices[4].y, 2.0);
+  EXPECT_EQ(pos[4].y, grid.vertices[4].y);
+}
+
 // A sphere in a concave corner between two mesh faces touches both; on a convex ridge
 // exactly above the edge it touches once, with the normal along the bisector.
 TEST(MeshWall, ConcaveCornerAndConvexRidge) {
