@@ -133,23 +133,23 @@ bool names_an_input_file(const std::string& entry) {
   return false;
 }
 
-// value with every comma-separated relative file name taken from dir ("a.csv, b.csv" ->
-// "/dir/a.csv, /dir/b.csv"); empty items are kept as they are.
+// name taken from dir if it is relative ("a.csv" -> "/dir/a.csv"); empty or absolute as it is.
+std::string absolute_file(const std::string& name, const std::string& dir) {
+  if (name.empty() || name.front() == '/') return name;
+  return std::filesystem::absolute(dir + name).lexically_normal().string();
+}
+
+// The same for every item of a comma-separated list ("a.csv, b.csv" -> "/dir/a.csv, /dir/b.csv").
 std::string absolute_file_list(const std::string& value, const std::string& dir) {
   std::string out;
   std::size_t start = 0;
   for (;;) {
     const std::size_t comma = value.find(',', start);
-    const std::string item = statement(value.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
-    if (!out.empty() || start > 0) out += ", ";
-    if (item.empty() || item.front() == '/')
-      out += item;
-    else
-      out += std::filesystem::absolute(dir + item).lexically_normal().string();
-    if (comma == std::string::npos) break;
+    if (start > 0) out += ", ";
+    out += absolute_file(statement(value.substr(start, comma == std::string::npos ? std::string::npos : comma - start)), dir);
+    if (comma == std::string::npos) return out;
     start = comma + 1;
   }
-  return out;
 }
 
 // "set NAME = VALUE" of an included file with a relative VALUE for an entry that names a
@@ -160,7 +160,8 @@ std::string with_absolute_file(const std::string& st, const std::string& line, c
   const std::string name = statement(st.substr(4, eq - 4));
   const std::string value = statement(st.substr(eq + 1));
   if (!names_an_input_file(name) || value.empty()) return line;
-  return "set " + name + " = " + absolute_file_list(value, dir);
+  // Lab/curves is a list of files; every other entry names one file (which may hold a comma).
+  return "set " + name + " = " + (name == "curves" ? absolute_file_list(value, dir) : absolute_file(value, dir));
 }
 
 // Appends the lines of path to text, with "include" lines replaced by the included file's

@@ -100,10 +100,10 @@ def mean_sd(values):
     return m, sd, n
 
 
-
 def pm(mean, sd, n, digits):
     """'mean +- sd', or 'mean (1 seed)' where one seed gives no scatter."""
     return f"{mean:.{digits}f} +- {sd:.{digits}f}" if n > 1 else f"{mean:.{digits}f} (1 seed)"
+
 
 def fit_phi(sig, tau):
     """Friction angle (deg) of the least-squares line tau = c + sigma tan(phi)."""

@@ -633,6 +633,8 @@ if(TARGET diagnose)
                --no-folder diag_bad_out -- ${DG} ${DGI}/included_reference.prm)
   gb_bad_input(diag_included_baseline "Diagnosis/baseline = '[^']*/tests/inputs/diagnose/sub/no_such_baseline\\.prm': no such file"
                --no-folder diag_bad_out -- ${DG} ${DGI}/included_baseline.prm)
+  gb_bad_input(diag_included_curves "/tests/inputs/diagnose/sub/no_such_curve\\.csv: cannot open the lab curve file"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/included_curves.prm)
   add_test(NAME bad_input.diag_exit_status_2
            COMMAND sh -c "'${DG}' '${DGI}/bad_case_effect.prm' --blind 2>/dev/null; test $? -eq 2"
            WORKING_DIRECTORY ${GB_TEST_WORK})
