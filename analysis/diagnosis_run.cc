@@ -125,17 +125,35 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
   std::vector<std::size_t> todo;
   std::map<std::string, std::size_t> first;  // identical jobs run once
   std::vector<std::size_t> same(jobs.size());
-  std::size_t cached = 0;
+  std::size_t cached = 0, stored = 0;
   for (std::size_t k = 0; k < jobs.size(); ++k) {
     same[k] = first.emplace(jobs[k].hash, k).first->second;
-    if (fs::exists(cache_ + "/" + jobs[k].hash + ".done")) {
+    const std::string folder = cache_ + "/" + jobs[k].hash;
+    if (fs::exists(folder + ".done")) {
       ok[k] = finished[k] = true;
       ++cached;
-    } else if (same[k] == k) {
-      todo.push_back(k);
+    } else if (jobs[k].product == "shear.csv" && store_.has(jobs[k].hash)) {
+      // From the result store: its shear record goes into the cache as if it had run here.
+      fs::create_directories(folder);
+      {
+        std::ofstream out(folder + "/shear.csv.tmp", std::ios::binary);
+        out << store_.text(jobs[k].hash);
+      }
+      fs::rename(folder + "/shear.csv.tmp", folder + "/shear.csv");
+      std::ofstream(folder + ".done") << "ok (result store)\n";
+      ok[k] = finished[k] = true;
+      ++stored;
     }
   }
+  // A job still to do; a specimen only where a shear run still to do needs it (the runs of a
+  // stored or cached specimen do not).
+  std::vector<bool> needed(jobs.size(), false);
+  for (std::size_t k = 0; k < jobs.size(); ++k)
+    if (!finished[k] && jobs[k].after != SIZE_MAX) needed[same[jobs[k].after]] = true;
+  for (std::size_t k = 0; k < jobs.size(); ++k)
+    if (!finished[k] && same[k] == k && (jobs[k].product != "specimen.ckpt" || needed[k])) todo.push_back(k);
   cached_ += cached;
+  from_store_ += stored;
   const auto t0 = std::chrono::steady_clock::now();
   std::map<pid_t, std::size_t> running;
   std::size_t done = 0, failed = 0;
@@ -173,7 +191,9 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
   auto progress = [&]() {
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log_ << "diagnose: simulations " << done << "/" << todo.size() << " run" << (cached ? ", " : "")
-         << (cached ? std::to_string(cached) + " cached" : "") << (failed ? ", " + std::to_string(failed) + " failed" : "")
+         << (cached ? std::to_string(cached) + " cached" : "")
+         << (stored ? ", " + std::to_string(stored) + " from the result store" : "")
+         << (failed ? ", " + std::to_string(failed) + " failed" : "")
          << ", " << static_cast<int>(t) << " s" << std::endl;
   };
   std::vector<bool> started(jobs.size(), false);
@@ -220,7 +240,27 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
     progress();
   }
   for (std::size_t k = 0; k < jobs.size(); ++k) ok[k] = ok[same[k]];
+  if (!store_path_.empty()) {
+    std::size_t added = 0;
+    for (std::size_t k = 0; k < jobs.size(); ++k)
+      if (ok[k] && jobs[k].product == "shear.csv" && store_.add_file(jobs[k].hash, cache_ + "/" + jobs[k].hash + "/shear.csv"))
+        ++added;
+    if (added) {
+      store_.write(store_path_, "written by diagnose with " + executable_ + " for the baseline " + baseline_);
+      log_ << "diagnose: " << added << " run(s) added to the result store " << store_path_ << " (" << store_.size()
+           << " in all)" << std::endl;
+    }
+  }
   return ok;
+}
+
+void ProcessRunner::use_result_store(const std::string& path, bool record) {
+  if (path.empty()) {
+    if (record) throw InputError("Diagnosis/record results = true needs a Diagnosis/result store file to record into");
+    return;
+  }
+  if (!record || fs::exists(path)) store_.read(path);
+  if (record) store_path_ = fs::absolute(path).lexically_normal().string();
 }
 
 std::vector<ProcessRunner::Job> ProcessRunner::plan(const std::vector<RunSpec>& runs, std::vector<std::size_t>& job_of) const {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "analysis/diagnosis.h"
+#include "analysis/result_store.h"
 #include "analysis/stochastic.h"
 
 namespace analysis {
@@ -62,6 +63,13 @@ class ProcessRunner : public SimulationRunner {
   std::string cache_key(const std::string& text) const;
   std::size_t runs_started() const { return started_; }
   std::size_t runs_cached() const { return cached_; }
+  // Runs found in a result store (docs/diagnosis.md, "Result store") are taken from it, not
+  // simulated: their shear.csv is written into the cache. With `record`, every shear run that
+  // succeeds is added to the store file after each run() (merged, written atomically).
+  // Throws InputError if the store cannot be read (a missing file is an empty store when
+  // recording, an error otherwise).
+  void use_result_store(const std::string& path, bool record);
+  std::size_t runs_from_store() const { return from_store_; }
 
   // One process: a specimen preparation (product specimen.ckpt) or a shear run (shear.csv).
   struct Job {
@@ -83,7 +91,10 @@ class ProcessRunner : public SimulationRunner {
   std::string executable_, baseline_, baseline_text_, cache_;
   int jobs_, ranks_;
   std::ostream& log_;
-  std::size_t started_ = 0, cached_ = 0;
+  std::size_t started_ = 0, cached_ = 0, from_store_ = 0;
+  ResultStore store_;
+  std::string store_path_;  // the store file, when recording
+
 };
 
 // 64-bit FNV-1a hash as 16 hex digits.

@@ -125,9 +125,10 @@ bool names_an_input_file(const std::string& entry) {
   static const char* const kEntries[] = {"data file", "mesh file", "stl file", "specimen", "curve file",
                                          "shape file", "lab table",
                                          // diagnose: the baseline and reference models, the effect
-                                         // library, the case list, the lab table and curves.
+                                         // library, the case list, the lab table and curves, the
+                                         // result store.
                                          "baseline", "reference baseline", "effect library", "case list",
-                                         "table", "curves"};
+                                         "table", "curves", "result store"};
   for (const char* e : kEntries)
     if (entry == e) return true;
   return false;

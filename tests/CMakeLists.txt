@@ -628,6 +628,11 @@ if(TARGET diagnose)
                --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_mrad.prm)
   gb_bad_input(diag_tilt_degrees "tilt_degrees\\.csv: column 'cap_tilt_deg': a cap tilt is read from the column 'cap_tilt_rad' only, in radians, positive when the cap's edge toward which the lower box moves goes down"
                --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_degrees.prm)
+  # A result store that is not there; recording without a store file.
+  gb_bad_input(diag_missing_store "missing_store\\.prm: Diagnosis/result store = '[^']*/data/diagnosis_store/blind_tiyn\\.csv\\.gz': no such file"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/missing_store.prm)
+  gb_bad_input(diag_record_without_store "record_without_store\\.prm: Diagnosis/record results = true needs Diagnosis/result store, the file to record into"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/record_without_store.prm)
   # A relative file name set in an included file is taken from that file's folder.
   gb_bad_input(diag_included_reference "Ensemble/reference baseline = '[^']*/tests/inputs/diagnose/sub/no_such_reference\\.prm': no such file"
                --no-folder diag_bad_out -- ${DG} ${DGI}/included_reference.prm)

@@ -33,6 +33,11 @@ void declare_parameters(dealii::ParameterHandler& prm) {
                     "MPI ranks of each simulation (mpirun -np N direct_shear; 1: serial). jobs x ranks processes run at once; "
                     "a run on N > 1 ranks is its own realisation, cached apart from the serial one.");
   prm.declare_entry("cache folder", "", P::Anything(), "Cache of simulation runs (empty: <output folder>/../diagnose_cache).");
+  prm.declare_entry("result store", "", P::Anything(),
+                    "A result store (relative to this file; docs/diagnosis.md, \"Result store\"): finished simulations, "
+                    "keyed like the cache; a run found there is not simulated (empty: none).");
+  prm.declare_entry("record results", "false", P::Bool(),
+                    "Add every simulation that succeeds to the result store file (merged, written atomically).");
   prm.declare_entry("realise", "true", P::Bool(), "Re-run the best effect at its calibrated magnitude.");
   prm.declare_entry("executable", "", P::Anything(), "direct_shear executable (empty: the one built with this program).");
   prm.declare_entry("method", "grid", P::Selection("grid|ensemble"),
@@ -158,6 +163,7 @@ int run_ensemble_blind(const std::vector<BlindListCase>& truth, const Inputs& in
   const std::string& out = in.out;
   dem::prepare_output_folder(out, in.overwrite);
   ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
+  runner.use_result_store(in.store, in.record);
   const EnsembleLibrary lib = build_ensemble_library(all_feature_keys(stresses, es.tilt), stresses, setup.effects,
                                                      setup.features, in.noise, es, runner, std::cout);
   std::vector<EnsembleBlindCase> cases;
@@ -201,6 +207,7 @@ int run_grid_blind(const BlindSettings& b, const Inputs& in, const BlindLimits& 
   const std::string& out = in.out;
   dem::prepare_output_folder(out, in.overwrite);
   ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
+  runner.use_result_store(in.store, in.record);
   auto cases = draw_blind_cases(in.setup.effects, b);
   std::cout << "blind: " << cases.size() << " cases over " << in.setup.effects.size()
             << " effects; the hidden draws go to " << out << "/hidden.csv, the diagnosis reads only the lab files"
@@ -274,6 +281,7 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
   check_ensemble_settings(es, in.where + ": Ensemble");
   dem::prepare_output_folder(in.out, in.overwrite);
   ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
+  runner.use_result_store(in.store, in.record);
   std::vector<std::string> keys;
   for (const auto& t : setup.targets) keys.push_back(t.key());
   // Whole-curve components need the vertical column.
@@ -283,6 +291,7 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
       build_ensemble_library(keys, setup.normal_stresses_kPa, setup.effects, setup.features, in.noise, es, runner, std::cout);
   if (!in.reference.empty()) {
     ProcessRunner reference(in.exe, in.reference, in.cache, in.jobs, std::cout, in.ranks);
+    reference.use_result_store(in.store, in.record);
     correct_to_reference(lib, fs::path(in.reference).filename().string(), in.reference_seeds, reference, std::cout);
   }
   const auto pcs = pc_targets(lib, groups);
@@ -291,7 +300,8 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
   const auto shrink = realise_ensemble(lib, d, setup.targets, es, runner, std::cout);
   ensemble_report(in.out, lib, d, setup.targets, in.baseline, shrink, es.discrepancy);
   std::cout << "\n" << d.decision.text << "\ndiagnose: report " << in.out << "/report.md (" << runner.runs_started()
-            << " simulations run, " << runner.runs_cached() << " cached)" << std::endl;
+            << " simulations run, " << runner.runs_cached() << " cached, " << runner.runs_from_store()
+            << " from the result store)" << std::endl;
   return 0;
 }
 
@@ -310,6 +320,12 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   in.jobs = prm.get_integer("jobs");
   in.ranks = prm.get_integer("ranks per simulation");
   in.cache = resolve(in.dir, prm.get("cache folder"));
+  in.store = resolve(in.dir, prm.get("result store"));
+  in.record = prm.get_bool("record results");
+  if (in.record && in.store.empty())
+    throw InputError(file + ": Diagnosis/record results = true needs Diagnosis/result store, the file to record into");
+  if (!in.store.empty() && !in.record && !fs::exists(in.store))
+    throw InputError(file + ": Diagnosis/result store = '" + in.store + "': no such file");
   in.setup.realise = prm.get_bool("realise");
   in.exe = prm.get("executable");
   in.ensemble = prm.get("method") == "ensemble";
@@ -414,6 +430,7 @@ int check_preparation(dealii::ParameterHandler& prm, Inputs& in) {
   if (checked.empty())
     throw InputError(in.where + ": Diagnosis/effects: no preparation-stage effect with a baseline value to check");
   ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
+  runner.use_result_store(in.store, in.record);
   const auto curves = runner.run(specs);
   std::vector<std::size_t> job_of;
   const auto jobs = runner.plan(specs, job_of);
@@ -478,13 +495,14 @@ int run_lab(dealii::ParameterHandler& prm, Inputs& in) {
   std::cout << "diagnose: " << setup.targets.size() << " lab targets at " << setup.normal_stresses_kPa.size()
             << " normal stress(es); " << setup.effects.size() << " effects; cache " << in.cache << std::endl;
   ProcessRunner runner(in.exe, in.baseline, in.cache, in.jobs, std::cout, in.ranks);
+  runner.use_result_store(in.store, in.record);
   const DiagnosisOutcome o = run_diagnosis(setup, runner, std::cout);
   report(in.out, o, groups, findings, in.noise, setup.features, in.baseline, setup.effects);
   plot(in.out);
   std::cout << "\n" << o.diagnosis.verdict << "\n";
   for (const auto& e : o.diagnosis.explanation) std::cout << "  - " << e << "\n";
   std::cout << "diagnose: report " << in.out << "/report.md (" << runner.runs_started() << " simulations run, "
-            << runner.runs_cached() << " cached)" << std::endl;
+            << runner.runs_cached() << " cached, " << runner.runs_from_store() << " from the result store)" << std::endl;
   return 0;
 }
 

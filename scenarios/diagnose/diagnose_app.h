@@ -21,6 +21,8 @@ struct Inputs {
   std::string baseline;  // Diagnosis/baseline
   std::string exe;       // the direct_shear executable
   std::string cache;     // cache folder of simulation runs
+  std::string store;     // Diagnosis/result store (empty: none)
+  bool record = false;   // Diagnosis/record results
   std::string out;       // Output/folder
   bool overwrite = false;
   int jobs = 1;

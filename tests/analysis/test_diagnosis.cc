@@ -729,6 +729,73 @@ TEST(DiagnosisRunner, PreparationStageRunsGoThroughTheBaselinePreparationJob) {
   EXPECT_EQ(sp, sb);
 }
 
+// Result store: a diagnosis records its runs into a store; a second diagnosis with an empty
+// cache takes them from the store without simulating anything (no specimen either), gets the
+// same curves bit for bit, and simulates only what the store lacks. The store keeps only the
+// columns a diagnosis reads, merges on write and refuses a file that is not a store.
+TEST(DiagnosisRunner, ResultStoreServesRecordedRunsWithoutSimulating) {
+  const std::string d = temp_dir("runner_store");
+  const std::string exe = fake_direct_shear(d,
+                                            "step,shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,"
+                                            "kinetic_energy_J,void_ratio,cap_tilt_y_rad\\n1,0,0,0,9,0.7493,0.001\\n"
+                                            "2,1,10.000000001,0.01,9,0.7512,0.002\\n");
+  const std::string base = write(d, "base.prm", "subsection Box\n  set diameter = 0.02\nend\n");
+  const std::string store = d + "/store.csv.gz";
+  RunSpec a, b;
+  b.seed = 2;
+  b.settings = {{"Material plate/friction", "0.2"}};
+  std::ostringstream log;
+  std::vector<std::optional<SimCurve>> first;
+  {
+    ProcessRunner rec(exe, base, d + "/cache1", 1, log);
+    rec.use_result_store(store, true);
+    first = rec.run({a, b});
+    EXPECT_EQ(rec.runs_started(), 4u) << "two specimens and two shear runs";
+  }
+  ASSERT_TRUE(first[0] && first[1]) << log.str();
+  ResultStore s;
+  s.read(store);
+  ASSERT_EQ(s.size(), 2u) << "the two shear runs, not the specimens";
+  // Keyed like the cache, which leaves out where the cache lies; only the stored columns, in
+  // shear.csv's order, the text as it was written.
+  std::vector<std::size_t> job_of;
+  const std::string key_a = ProcessRunner(exe, base, d + "/elsewhere", 1, log).plan({a}, job_of).at(job_of.at(0)).hash;
+  ASSERT_TRUE(s.has(key_a));
+  EXPECT_EQ(s.text(key_a),
+            "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,void_ratio,cap_tilt_y_rad\n"
+            "0,0,0,0.7493,0.001\n1,10.000000001,0.01,0.7512,0.002\n");
+  // A second diagnosis, empty cache, a stand-in that fails if it is ever started.
+  ProcessRunner use("/bin/false", base, d + "/cache2", 1, log);
+  use.use_result_store(store, false);
+  const auto again = use.run({a, b});
+  EXPECT_EQ(use.runs_started(), 0u) << "nothing simulated: " << log.str();
+  EXPECT_EQ(use.runs_from_store(), 2u);
+  ASSERT_TRUE(again[0] && again[1]) << log.str();
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(again[k]->shear_stress_kPa, first[k]->shear_stress_kPa);
+    EXPECT_EQ(again[k]->vertical_mm, first[k]->vertical_mm);
+    EXPECT_EQ(again[k]->cap_tilt_rad, first[k]->cap_tilt_rad);
+    EXPECT_EQ(again[k]->void_ratio, first[k]->void_ratio);
+  }
+  EXPECT_TRUE(fs::exists(d + "/cache2/" + key_a + "/shear.csv")) << "written into the cache";
+  // A run the store lacks is simulated (with its specimen), and recording merges it in.
+  RunSpec c;
+  c.seed = 3;
+  ProcessRunner more(exe, base, d + "/cache3", 1, log);
+  more.use_result_store(store, true);
+  ASSERT_TRUE(more.run({a, c})[1]);
+  EXPECT_EQ(more.runs_started(), 2u) << "the new run and its specimen only";
+  ResultStore merged;
+  merged.read(store);
+  EXPECT_EQ(merged.size(), 3u);
+  // Not a store, a truncated store, a missing one: refused by name.
+  gb_test::expect_input_error([&] { ResultStore().read(base); }, {base + ": not a result store"});
+  write(d, "cut.txt", "# diagnosis result store: x\nrun 0123456789abcdef\nshear_displacement_mm\n0\n");
+  gb_test::expect_input_error([&] { ResultStore().read(d + "/cut.txt"); }, {"run 0123456789abcdef has no 'end' line"});
+  gb_test::expect_input_error([&] { ProcessRunner("/bin/false", base, d + "/cache4", 1, log).use_result_store(d + "/none.gz", false); },
+                     {d + "/none.gz: cannot open the result store"});
+}
+
 // The principal-component grid takes a lab curve whose last displacement is the ensemble's span
 // rounded to the 9 digits a written file holds (2.00001551 against 2.000015515), and refuses
 // one that ends short of it.
