@@ -112,7 +112,7 @@ run_one() {
     specimen="$folder/rigid-fixed-s$seed/specimen.ckpt"
     [ -f "$specimen" ] || { echo "$prog: $name: no specimen $specimen (the baseline of seed $seed did not run here)" >&2; return 2; }
   fi
-  local start=$SECONDS rc=0
+  local rc=0
   gb_stage "$name" "$base" "subsection Particles
   set seed = $seed
 end
@@ -125,7 +125,7 @@ end
 subsection Checkpoint
   set specimen = $specimen
 end" || rc=$?
-  echo $((SECONDS - start)) >> "$folder/$name.wall"
+  # NAME.wall: the wall time of every call that worked on the run (gb_stage writes it).
   [ "$rc" -eq 0 ] || return "$rc"
   local summary wall
   summary=$(/usr/bin/python3 "$GB_ROOT/scripts/boundary_table.py" --summarise "$folder/$name/shear.csv") || return 2

@@ -122,7 +122,7 @@ cell() {
     return 0
   fi
   pa=$(awk -v s="$s" 'BEGIN { printf "%.10g", s * 1000 }')
-  local start=$SECONDS rc=0
+  local rc=0
   gb_stage "$name" "$base" "$loose
 subsection Plates
   set top = $p
@@ -134,8 +134,7 @@ end
 subsection Preparation
   set normal stress = $pa
 end" || rc=$?
-  # Wall time of every call that worked on the cell (an interrupted cell has several).
-  echo $((SECONDS - start)) >> "$folder/$name.wall"
+  # NAME.wall: the wall time of every call that worked on the cell (gb_stage writes it).
   [ "$rc" -eq 0 ] || return "$rc"
   local summary wall
   summary=$(/usr/bin/python3 "$GB_ROOT/scripts/plate_table.py" --summarise "$folder/$name/shear.csv") || return 2

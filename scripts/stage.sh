@@ -26,8 +26,12 @@ EOF
     rm -rf "${folder:?}/$name"
     echo "== $name: starting (log: $folder/$name.log)"
   fi
-  local rc launch=()
+  local rc launch=() t0=$SECONDS
   [ "${GB_STAGE_RANKS:-1}" -gt 1 ] && launch=(mpirun -np "$GB_STAGE_RANKS")
+  # NAME.wall gets the wall time (s) of every call that worked on the stage, an interrupted
+  # one included (SIGTERM or Ctrl-C reach the run, which checkpoints, and then this trap).
+  trap 'echo $((SECONDS - t0)) >> "$folder/$name.wall"; exit 143' TERM
+  trap 'echo $((SECONDS - t0)) >> "$folder/$name.wall"; exit 130' INT
   set +e
   if [ "${GB_STAGE_QUIET:-0}" = 1 ]; then
     "${launch[@]}" "$GB_STAGE_DS" "${args[@]}" >> "$folder/$name.log" 2>&1
@@ -37,6 +41,8 @@ EOF
     rc=${PIPESTATUS[0]}
   fi
   set -e
+  trap - TERM INT
+  echo $((SECONDS - t0)) >> "$folder/$name.wall"
   if [ "$rc" -ne 0 ]; then
     echo "stage $name stopped with exit status $rc; run the command again to continue" >&2
     return "$rc"
