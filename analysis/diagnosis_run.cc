@@ -98,15 +98,22 @@ ProcessRunner::ProcessRunner(std::string executable, std::string baseline_prm, s
   fs::create_directories(cache_);
 }
 
-std::string ProcessRunner::cache_key(const std::string& text) const {
-  // The key leaves out where the baseline and the cache lie, so a moved checkout or cache
-  // folder keeps its finished runs.
+std::string ProcessRunner::portable_text(const std::string& text) const {
   std::string t = text;
   for (const auto& [from, to] : {std::pair<std::string, std::string>{cache_, "@cache"}, {baseline_, "@baseline"}})
     for (std::size_t p = 0; (p = t.find(from, p)) != std::string::npos; p += to.size()) t.replace(p, from.size(), to);
-  if (ranks_ > 1) t += "# ranks " + std::to_string(ranks_) + "\n";
-  return fnv1a_hex(baseline_text_ + t);
+  return t;
 }
+
+std::string ProcessRunner::keyed_text(const std::string& text) const {
+  // The key leaves out where the baseline and the cache lie, so a moved checkout or cache
+  // folder keeps its finished runs.
+  std::string t = portable_text(text);
+  if (ranks_ > 1) t += "# ranks " + std::to_string(ranks_) + "\n";
+  return t;
+}
+
+std::string ProcessRunner::cache_key(const std::string& text) const { return fnv1a_hex(baseline_text_ + keyed_text(text)); }
 
 std::string ProcessRunner::parameter_text(const RunSpec& r, const std::string& specimen) const {
   std::ostringstream s;
@@ -243,10 +250,12 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
   if (!store_path_.empty()) {
     std::size_t added = 0;
     for (std::size_t k = 0; k < jobs.size(); ++k)
-      if (ok[k] && jobs[k].product == "shear.csv" && store_.add_file(jobs[k].hash, cache_ + "/" + jobs[k].hash + "/shear.csv"))
+      if (ok[k] && jobs[k].product == "shear.csv" &&
+          store_.add_file(jobs[k].hash, cache_ + "/" + jobs[k].hash + "/shear.csv", fs::path(baseline_).filename().string(),
+                          keyed_text(jobs[k].text)))
         ++added;
     if (added) {
-      store_.write(store_path_, "written by diagnose with " + executable_ + " for the baseline " + baseline_);
+      store_.write(store_path_, "recorded by diagnose (Diagnosis/record results); each run names its baseline and parameters");
       log_ << "diagnose: " << added << " run(s) added to the result store " << store_path_ << " (" << store_.size()
            << " in all)" << std::endl;
     }

@@ -61,6 +61,11 @@ class ProcessRunner : public SimulationRunner {
   std::string parameter_text(const RunSpec& r, const std::string& specimen) const;
   // The cache key of a run's parameter text: a hash of it and of the baseline's text.
   std::string cache_key(const std::string& text) const;
+  // The text with the cache and baseline paths written @cache and @baseline.
+  std::string portable_text(const std::string& text) const;
+  // What the key hashes beside the baseline's text: the portable text, and the rank count of a
+  // run on more than one rank.
+  std::string keyed_text(const std::string& text) const;
   std::size_t runs_started() const { return started_; }
   std::size_t runs_cached() const { return cached_; }
   // Runs found in a result store (docs/diagnosis.md, "Result store") are taken from it, not

@@ -75,20 +75,22 @@ std::string keep_stored_columns(const std::string& csv, const std::string& where
   return out.str();
 }
 
-bool ResultStore::add_file(const std::string& key, const std::string& shear_csv) {
+bool ResultStore::add_file(const std::string& key, const std::string& shear_csv, const std::string& baseline,
+                           const std::string& parameters) {
   if (has(key)) return false;
   std::ifstream in(shear_csv, std::ios::binary);
   if (!in) throw InputError(shear_csv + ": cannot open");
   std::ostringstream s;
   s << in.rdbuf();
-  runs_.emplace(key, keep_stored_columns(s.str(), shear_csv));
+  runs_.emplace(key, Run{baseline, parameters, keep_stored_columns(s.str(), shear_csv)});
   return true;
 }
 
 void ResultStore::read(const std::string& path) {
   const std::string all = read_all(path);
   std::istringstream in(all);
-  std::string line, key, body;
+  std::string line, key;
+  Run body;
   std::size_t line_no = 0;
   bool inside = false;
   if (all.rfind(kMagic, 0) != 0)
@@ -99,13 +101,17 @@ void ResultStore::read(const std::string& path) {
       if (line.empty() || line[0] == '#') continue;
       if (line.rfind("run ", 0) != 0 || line.size() != 4 + 16)
         throw InputError(path + ": line " + std::to_string(line_no) + ": expected 'run <16 hex digits>', got '" + line + "'");
-      key = line.substr(4), body.clear(), inside = true;
+      key = line.substr(4), body = Run{}, inside = true;
     } else if (line == "end") {
-      if (body.empty()) throw InputError(path + ": line " + std::to_string(line_no) + ": run " + key + " holds no rows");
+      if (body.csv.empty()) throw InputError(path + ": line " + std::to_string(line_no) + ": run " + key + " holds no rows");
       runs_[key] = body;
       inside = false;
+    } else if (line.rfind("baseline ", 0) == 0 && body.csv.empty()) {
+      body.baseline = line.substr(9);
+    } else if (line.rfind("prm ", 0) == 0 && body.csv.empty()) {
+      body.parameters += line.substr(4) + "\n";
     } else {
-      body += line + "\n";
+      body.csv += line + "\n";
     }
   }
   if (inside) throw InputError(path + ": run " + key + " has no 'end' line (a truncated store)");
@@ -124,7 +130,13 @@ void ResultStore::write(const std::string& path, const std::string& note) const 
       << " diagnosis simulations, keyed by their cache key (docs/diagnosis.md, \"Result store\")\n";
     std::istringstream n(note);
     for (std::string l; std::getline(n, l);) s << "# " << l << "\n";
-    for (const auto& [k, v] : all.runs_) s << "run " << k << "\n" << v << "end\n";
+    for (const auto& [k, v] : all.runs_) {
+      s << "run " << k << "\n";
+      if (!v.baseline.empty()) s << "baseline " << v.baseline << "\n";
+      std::istringstream p(v.parameters);
+      for (std::string l; std::getline(p, l);) s << "prm " << l << "\n";
+      s << v.csv << "end\n";
+    }
     const std::string text = s.str();
     if (gzwrite(f.get(), text.data(), static_cast<unsigned>(text.size())) != static_cast<int>(text.size()))
       throw InputError(tmp + ": write error in the result store");

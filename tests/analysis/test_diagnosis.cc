@@ -761,6 +761,11 @@ TEST(DiagnosisRunner, ResultStoreServesRecordedRunsWithoutSimulating) {
   std::vector<std::size_t> job_of;
   const std::string key_a = ProcessRunner(exe, base, d + "/elsewhere", 1, log).plan({a}, job_of).at(job_of.at(0)).hash;
   ASSERT_TRUE(s.has(key_a));
+  // With what made it: the baseline's name and the run's parameters, paths written portably.
+  EXPECT_EQ(s.run(key_a).baseline, "base.prm");
+  EXPECT_NE(s.run(key_a).parameters.find("include @baseline\n"), std::string::npos) << s.run(key_a).parameters;
+  EXPECT_NE(s.run(key_a).parameters.find("set specimen = @cache/"), std::string::npos) << s.run(key_a).parameters;
+  EXPECT_EQ(s.run(key_a).parameters.find(d), std::string::npos) << "no path of this machine";
   EXPECT_EQ(s.text(key_a),
             "shear_displacement_mm,shear_stress_kPa,vertical_displacement_mm,void_ratio,cap_tilt_y_rad\n"
             "0,0,0,0.7493,0.001\n1,10.000000001,0.01,0.7512,0.002\n");
