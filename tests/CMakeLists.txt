@@ -699,6 +699,19 @@ if(TARGET diagnose)
            WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(diagnose.one_preparation_path PROPERTIES LABELS scenario TIMEOUT 600 ${GB_DIAG_PROPERTIES}
                        DEPENDS diagnose.blind_ensemble_small)
+  # The shipped result store (data/diagnosis_store/blind_tiny.csv.gz) serves the whole Table 3.6
+  # diagnosis of docs/diagnosis.md (the blind-size ensemble and the quick-size reference) from
+  # an empty cache without one simulation, and its answer is the documented one. A change of
+  # blind_tiny.prm, blind_quick.prm or the effect library changes the runs' keys: record the
+  # store again (docs/diagnosis.md, "Result store"); the timeout keeps this from running 35 min.
+  file(WRITE ${GB_TEST_WORK}/diagnose_table36_store.prm
+       "include ${DGS}/table36_ensemble.prm\n"
+       "subsection Diagnosis\n  set cache folder = ${GB_TEST_WORK}/diagnose_store_cache\nend\n"
+       "subsection Output\n  set folder = diagnose_table36_store\n  set overwrite = true\nend\n")
+  add_test(NAME diagnose.table36_from_store
+           COMMAND sh -c "rm -rf '${GB_TEST_WORK}/diagnose_store_cache' && out=$('${DG}' '${GB_TEST_WORK}/diagnose_table36_store.prm' 2>&1) && echo \"$out\" | tail -n 3 && echo \"$out\" | grep -q '(0 simulations run, 0 cached, 1074 from the result store)' && echo \"$out\" | grep -q 'Not detectable at this specimen size: the best effect, void_ratio_offset'"
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(diagnose.table36_from_store PROPERTIES LABELS scenario TIMEOUT 180)
   # The shipped example: every effect of the library at 3 grid magnitudes on seed 1 (from the
   # cache where the other diagnose tests made them; the grid blind set, when registered, makes
   # all of them). It fails if any of its simulations fails or is skipped.

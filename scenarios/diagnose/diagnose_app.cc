@@ -289,19 +289,21 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
     if (g.curves.front().vertical_mm.empty()) es.components = 0;
   EnsembleLibrary lib =
       build_ensemble_library(keys, setup.normal_stresses_kPa, setup.effects, setup.features, in.noise, es, runner, std::cout);
+  std::size_t started = 0, cached = 0, stored = 0;  // the reference model's runs
   if (!in.reference.empty()) {
     ProcessRunner reference(in.exe, in.reference, in.cache, in.jobs, std::cout, in.ranks);
     reference.use_result_store(in.store, in.record);
     correct_to_reference(lib, fs::path(in.reference).filename().string(), in.reference_seeds, reference, std::cout);
+    started = reference.runs_started(), cached = reference.runs_cached(), stored = reference.runs_from_store();
   }
   const auto pcs = pc_targets(lib, groups);
   setup.targets.insert(setup.targets.end(), pcs.begin(), pcs.end());
   const EnsembleDiagnosis d = diagnose_ensemble(lib, setup.targets, es);
   const auto shrink = realise_ensemble(lib, d, setup.targets, es, runner, std::cout);
   ensemble_report(in.out, lib, d, setup.targets, in.baseline, shrink, es.discrepancy);
-  std::cout << "\n" << d.decision.text << "\ndiagnose: report " << in.out << "/report.md (" << runner.runs_started()
-            << " simulations run, " << runner.runs_cached() << " cached, " << runner.runs_from_store()
-            << " from the result store)" << std::endl;
+  std::cout << "\n" << d.decision.text << "\ndiagnose: report " << in.out << "/report.md ("
+            << runner.runs_started() + started << " simulations run, " << runner.runs_cached() + cached << " cached, "
+            << runner.runs_from_store() + stored << " from the result store)" << std::endl;
   return 0;
 }
 
