@@ -240,6 +240,12 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
     if (success) {
       std::ofstream(folder + ".done") << "ok\n";
       ok[k] = true;
+      // Recording: the store is written every 5 minutes of a long run too, so that a run stopped
+      // part way keeps what it made in the store as well as in the cache.
+      if (!store_path_.empty()) {
+        record(jobs[k]);
+        if (std::chrono::steady_clock::now() - last_write_ > std::chrono::minutes(5)) write_store();
+      }
     } else {
       ++failed;
       log_ << "diagnose: a run failed (" << folder << ".log: " << last_line(folder + ".log") << ")" << std::endl;
@@ -248,19 +254,26 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
   }
   for (std::size_t k = 0; k < jobs.size(); ++k) ok[k] = ok[same[k]];
   if (!store_path_.empty()) {
-    std::size_t added = 0;
     for (std::size_t k = 0; k < jobs.size(); ++k)
-      if (ok[k] && jobs[k].product == "shear.csv" &&
-          store_.add_file(jobs[k].hash, cache_ + "/" + jobs[k].hash + "/shear.csv", fs::path(baseline_).filename().string(),
-                          keyed_text(jobs[k].text)))
-        ++added;
-    if (added) {
-      store_.write(store_path_, "recorded by diagnose (Diagnosis/record results); each run names its baseline and parameters");
-      log_ << "diagnose: " << added << " run(s) added to the result store " << store_path_ << " (" << store_.size()
-           << " in all)" << std::endl;
-    }
+      if (ok[k]) record(jobs[k]);
+    write_store();
   }
   return ok;
+}
+
+void ProcessRunner::record(const Job& j) {
+  if (j.product == "shear.csv" &&
+      store_.add_file(j.hash, folder_of(j) + "/shear.csv", fs::path(baseline_).filename().string(), keyed_text(j.text)))
+    ++unwritten_;
+}
+
+void ProcessRunner::write_store() {
+  if (!unwritten_) return;
+  store_.write(store_path_, "recorded by diagnose (Diagnosis/record results); each run names its baseline and parameters");
+  log_ << "diagnose: " << unwritten_ << " run(s) added to the result store " << store_path_ << " (" << store_.size()
+       << " in all)" << std::endl;
+  unwritten_ = 0;
+  last_write_ = std::chrono::steady_clock::now();
 }
 
 void ProcessRunner::use_result_store(const std::string& path, bool record) {

@@ -4,6 +4,7 @@
 // with a hidden effect. Simulations are scenario runs (the direct_shear executable) started as
 // parallel processes and cached by a hash of their parameter text, so an interrupted diagnosis
 // resumes where it stopped.
+#include <chrono>
 #include <cstdint>
 #include <iosfwd>
 #include <limits>
@@ -93,12 +94,17 @@ class ProcessRunner : public SimulationRunner {
   // Runs the jobs not yet done, `jobs_` at a time, each once its `after` job has succeeded,
   // in list order otherwise; returns, per job, whether it succeeded.
   std::vector<bool> execute(const std::vector<Job>& jobs);
+  // Recording into the result store: adds a finished shear run; writes what was added.
+  void record(const Job& j);
+  void write_store();
   std::string executable_, baseline_, baseline_text_, cache_;
   int jobs_, ranks_;
   std::ostream& log_;
   std::size_t started_ = 0, cached_ = 0, from_store_ = 0;
   ResultStore store_;
   std::string store_path_;  // the store file, when recording
+  std::size_t unwritten_ = 0;
+  std::chrono::steady_clock::time_point last_write_ = std::chrono::steady_clock::now();
 
 };
 
