@@ -228,6 +228,12 @@ if(TARGET direct_shear)
            COMMAND sh -c "${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/plate_table.py ${PROJECT_SOURCE_DIR}/data/studies/plate_study_D.csv --density D --lab ${PROJECT_SOURCE_DIR}/data/lab_tables.csv --out plate_compare.md --compare ${PROJECT_SOURCE_DIR}/data/studies/plate_study_D.csv --label a --compare-label b && grep -q '^| N | 50 | 3 / 3 | 28.39 +- 0.28 | 28.39 +- 0.28 | +0.00 | +0.00 | 0.683 / 0.683 |' plate_compare.md"
            WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(plate_table.compare PROPERTIES LABELS scenario TIMEOUT 120)
+  # ensemble_shifts.py on the shipped blind-size store: the paired shift of the peak at the top
+  # of the particle-friction prior (0.3 against the baseline's 0.0963, 6 seeds at 50 kPa) is the
+  # one docs/diagnosis.md gives, +10.85 +- 0.97 kPa = 3.48 seed sd.
+  add_test(NAME ensemble_shifts.blind_store
+           COMMAND sh -c "${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/ensemble_shifts.py --library ${PROJECT_SOURCE_DIR}/scenarios/diagnose/effects_blind_study.lib --stress 50 ${PROJECT_SOURCE_DIR}/data/diagnosis_store/blind_tiny.csv.gz | grep -q '^| particle_friction | 0.3 | 6 | +10.85 +- 0.97 | +3.48 |'")
+  set_tests_properties(ensemble_shifts.blind_store PROPERTIES LABELS scenario TIMEOUT 120)
   add_test(NAME plate_study.resumes
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_plate_study_resume.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/plate_study_resume)
