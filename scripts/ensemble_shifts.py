@@ -157,12 +157,14 @@ def main():
     if len(bases) == 2:
         b1, b2 = bases
         out += [f"Side by side ({b1} against {b2}; z of the difference = difference / sqrt(se1^2 + se2^2)):", "",
-                f"| effect | magnitude | shift {b1} (kPa) | shift {b2} (kPa) | difference | z |", "|---|---|---|---|---|---|"]
-        for (b, eff, mag), (d1, s1, _) in sorted(table.items()):
+                f"| effect | magnitude | shift {b1} (kPa) | shift {b2} (kPa) | difference ({b2} - {b1}) | z |", "|---|---|---|---|---|---|"]
+        for (b, eff, mag), (d1, s1, _) in sorted(table.items(), key=lambda kv: (kv[0][0], kv[0][1], float(kv[0][2]))):
             if b != b1 or (b2, eff, mag) not in table:
                 continue
             d2, s2, _ = table[(b2, eff, mag)]
-            z = (d2 - d1) / math.hypot(s1, s2) if math.hypot(s1, s2) > 0 else float("nan")
+            if math.hypot(s1, s2) == 0:  # the baseline itself (magnitude at the baseline's value)
+                continue
+            z = (d2 - d1) / math.hypot(s1, s2)
             out.append(f"| {eff} | {mag} | {d1:+.2f} +- {s1:.2f} | {d2:+.2f} +- {s2:.2f} | {d2 - d1:+.2f} | {z:+.1f} |")
     text = "\n".join(out) + "\n"
     if a.out:
