@@ -323,6 +323,11 @@ void DirectShear::load_specimen(const std::string& path) {
               "(Box/ring lateral stiffness, Cap/frame stiffness) take the specimen.ckpt written before shearing");
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) sim.set_pair_friction(i, j, mu[i * n + j]);
+  // A specimen taken before the shear is consolidated again at this run's normal stress; with
+  // the preparation friction held until the shear, that consolidation holds it too (as the run
+  // that prepared the specimen did), else the loose fabric it kept would collapse here.
+  if (state_.phase < kPhaseShear && cfg_.preparation_friction >= 0.0 && cfg_.preparation_friction_until == "shear")
+    sim.set_pair_friction(m_particle_, m_particle_, cfg_.preparation_friction);
   set_normal_stress(cfg_.normal_stress);
   if (state_.phase >= kPhaseConsolidate) set_cap_tilt();
 }

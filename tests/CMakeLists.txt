@@ -312,6 +312,21 @@ if(TARGET direct_shear)
                "denser void_ratio first 0.72 0.765")
   set_tests_properties(direct_shear.friction_until_shear.runs PROPERTIES
                        PASS_REGULAR_EXPRESSION "particle friction restored to 0.0963 for the shear \\(consolidated with 0.3\\)")
+  # A run that shears that specimen (Checkpoint/specimen, as every diagnosis run does) consolidates
+  # it again at its own normal stress with the friction still held, so it starts the shear as
+  # loose: the same band. (Before, the re-consolidation ran with the shear's friction and the
+  # specimen started at about 0.74.)
+  file(WRITE ${GB_TEST_WORK}/ds_friction_until_shear_loaded.prm
+       "include ${GB_TEST_WORK}/ds_friction_until_shear.prm\n"
+       "subsection Checkpoint\n  set specimen = ds_friction_until_shear_out/specimen.ckpt\nend\n"
+       "subsection Shear\n  set displacement = 1e-5\nend\n"
+       "subsection Output\n  set folder = ds_friction_until_shear_loaded_out\n  set overwrite = true\nend\n")
+  add_test(NAME direct_shear.friction_until_shear_loaded.runs COMMAND ${DS} ds_friction_until_shear_loaded.prm
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.friction_until_shear_loaded.runs PROPERTIES FIXTURES_REQUIRED ds_until_shear
+                       FIXTURES_SETUP ds_until_shear_loaded LABELS scenario TIMEOUT 300)
+  gb_csv_bands(direct_shear.friction_until_shear_loaded ${GB_TEST_WORK}/ds_friction_until_shear_loaded_out/shear.csv
+               ds_until_shear_loaded "looser void_ratio first 0.77 0.81")
 
   # The quick scenario as a regression test with tolerance bands (a few minutes).
   file(WRITE ${GB_TEST_WORK}/ds_regression.prm
