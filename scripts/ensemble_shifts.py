@@ -20,8 +20,9 @@ import re
 import sys
 from collections import defaultdict
 
+from plate_table import SMOOTHING_MM, smoothed_peak  # the plate study's peak definition
+
 PROG = "ensemble_shifts.py"
-SMOOTHING_MM = 0.1
 
 
 def fail(msg):
@@ -74,11 +75,7 @@ def peak(csv_text, where):
         f = r.split(",")
         x.append(float(f[ix]))
         y.append(float(f[iy]))
-    best = -math.inf
-    for xi in x:
-        w = [t for xj, t in zip(x, y) if abs(xj - xi) <= 0.5 * SMOOTHING_MM]
-        best = max(best, sum(w) / len(w))
-    return best
+    return smoothed_peak(x, y)
 
 
 def read_store(path):

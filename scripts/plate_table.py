@@ -54,11 +54,16 @@ def read_run(path):
         e0 = float(rows[0]["void_ratio"])
     except ValueError as err:
         fail(f"{path}: {err}")
+    return smoothed_peak(x, tau), e0, v[-1], v[-1] - min(v)
+
+
+def smoothed_peak(x, tau):
+    """The largest shear stress after a centred moving average of width SMOOTHING_MM (truncated at the ends)."""
     smooth = []
-    for xi in x:  # centred moving average of width SMOOTHING_MM, truncated at the ends
+    for xi in x:
         w = [t for xj, t in zip(x, tau) if abs(xj - xi) <= 0.5 * SMOOTHING_MM]
         smooth.append(sum(w) / len(w))
-    return max(smooth), e0, v[-1], v[-1] - min(v)
+    return max(smooth)
 
 
 def record_rows(path, columns, kind, fail_with=None):
