@@ -192,6 +192,13 @@ void expand_includes(const std::string& path, const std::string& included_from, 
       throw InputError(path + ": line " + std::to_string(number) +
                        ": a NUL byte: a parameter file must be text (is this a binary file?)");
     const std::string st = statement(line);
+    // deal.II reads a value holding '{' as a MultipleParameterLoop variant and skips its
+    // pattern check, so that a malformed number would fail only at its conversion, with an
+    // exception of its own (found by fuzz_prm): braces are not part of this syntax.
+    if (st.find('{') != std::string::npos)
+      throw InputError(path + ": line " + std::to_string(number) +
+                       ": '{' in a value: braces are not part of the parameter syntax (a "
+                       "list is written 'a, b, c')");
     if (st.compare(0, 8, "include ") == 0 || st.compare(0, 8, "INCLUDE ") == 0) {
       std::string name = statement(st.substr(8));
       const std::string from = path + ": line " + std::to_string(number) + ": ";

@@ -105,6 +105,9 @@ gb_bad_input(empty_prm "empty\\.prm: the parameter file sets no entry.*refusing 
 # A NUL byte (found by fuzz_prm: it passed deal.II's pattern and failed its conversion).
 gb_bad_input(nul_byte_prm "nul_byte\\.prm: line 2: a NUL byte: a parameter file must be text"
              --exit 2 --no-folder output -- ${ST} ${GB_IN}/nul_byte.prm)
+# A '{' in a value (found by fuzz_prm: deal.II skips the pattern check of such a value).
+gb_bad_input(brace_in_value_prm "brace_value\\.prm: line 3: '\\{' in a value: braces are not part of the parameter syntax"
+             --exit 2 --no-folder output -- ${ST} ${GB_IN}/brace_value.prm)
 gb_bad_input(comments_only_prm "comments_only\\.prm: the parameter file sets no entry"
              --exit 2 --no-folder output -- ${ST} ${GB_IN}/comments_only.prm)
 gb_bad_input(include_relative_nested "Time/time step = 1e-05 s exceeds the Rayleigh time step"
