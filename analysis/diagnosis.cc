@@ -418,16 +418,84 @@ std::vector<BandExit> band_exits(const LabGroup& lab, const ShearCurve& sim, con
 
 // ---------------------------------------------------------------------------------------------
 
-double Effect::to_unit(double m) const {
+double Effect::control_to_unit(double m) const {
   return log_scale ? std::log(m / prior_low) / std::log(prior_high / prior_low)
                    : (m - prior_low) / (prior_high - prior_low);
 }
 
-double Effect::from_unit(double u) const {
+double Effect::control_from_unit(double u) const {
   return log_scale ? prior_low * std::pow(prior_high / prior_low, u) : prior_low + u * (prior_high - prior_low);
 }
 
-std::string Effect::format(double m) const { return fmt(m, 3) + (unit.empty() ? "" : " " + unit); }
+namespace {
+// Piecewise-linear interpolation of y(x) through knots with x strictly increasing, linear beyond
+// the end segments (interpolate above holds the end values instead).
+double through_knots(const std::vector<double>& x, const std::vector<double>& y, double v) {
+  std::size_t i = 1;
+  while (i + 1 < x.size() && v > x[i]) ++i;
+  const double w = (v - x[i - 1]) / (x[i] - x[i - 1]);
+  return y[i - 1] + w * (y[i] - y[i - 1]);
+}
+}  // namespace
+
+double Effect::to_unit(double m) const {
+  const double c = control_to_unit(m);
+  return map_unit.empty() ? c : through_knots(map_control, map_unit, c);
+}
+
+double Effect::from_unit(double u) const {
+  if (map_unit.empty()) return control_from_unit(u);
+  if (map_unit.front() < map_unit.back()) return control_from_unit(through_knots(map_unit, map_control, u));
+  const std::vector<double> x(map_unit.rbegin(), map_unit.rend()), y(map_control.rbegin(), map_control.rend());
+  return control_from_unit(through_knots(x, y, u));
+}
+
+double Effect::void_ratio_shift(double u) const {
+  if (!on_void_ratio_scale()) return std::numeric_limits<double>::quiet_NaN();
+  return void_ratio_prior->first + u * (void_ratio_prior->second - void_ratio_prior->first);
+}
+
+namespace {
+std::string signed_fmt(double v, int digits) { return (v > 0 ? "+" : "") + fmt(v, digits); }
+}  // namespace
+
+std::string Effect::format(double m) const {
+  std::string s = fmt(m, 3) + (unit.empty() ? "" : " " + unit);
+  if (on_void_ratio_scale()) s += " (Delta e " + signed_fmt(void_ratio_shift(to_unit(m)), 2) + ")";
+  return s;
+}
+
+std::string Effect::prior_text() const {
+  const std::string control = fmt(prior_low, 3) + " - " + fmt(prior_high, 3) + (unit.empty() ? "" : " " + unit);
+  if (!void_ratio_prior) return control;
+  return "Delta e " + signed_fmt(void_ratio_prior->first, 3) + " to " + signed_fmt(void_ratio_prior->second, 3) +
+         " (through " + parameter + ", designed over " + control + ")";
+}
+
+void set_void_ratio_map(Effect& e, const std::vector<double>& u, const std::vector<double>& shift) {
+  const std::string w = "effect " + e.name + ": ";
+  if (!e.void_ratio_prior) throw InputError(w + "has no 'prior void ratio'");
+  if (u.size() < 2 || u.size() != shift.size())
+    throw InputError(w + "the void-ratio prior needs the void ratio reached at 2 or more design magnitudes, got " +
+                     std::to_string(std::min(u.size(), shift.size())));
+  std::string reached;
+  for (std::size_t j = 0; j < shift.size(); ++j) reached += (j ? ", " : "") + signed_fmt(shift[j], 3);
+  const bool up = shift.back() > shift.front();
+  for (std::size_t j = 1; j < shift.size(); ++j)
+    if (!(u[j] > u[j - 1]) || (up ? !(shift[j] > shift[j - 1]) : !(shift[j] < shift[j - 1])))
+      throw InputError(w + "the void ratio reached is not strictly monotone in " + e.parameter + " over the design (" +
+                       reached + " at its " + std::to_string(shift.size()) +
+                       " magnitudes): a prior on Delta e needs a control that moves e one way");
+  const auto [lo, hi] = *e.void_ratio_prior;
+  const double smin = std::min(shift.front(), shift.back()), smax = std::max(shift.front(), shift.back());
+  if (lo < smin || hi > smax)
+    throw InputError(w + "prior void ratio " + signed_fmt(lo, 3) + ", " + signed_fmt(hi, 3) +
+                     " lies outside the shifts its design reached, " + signed_fmt(smin, 3) + " to " + signed_fmt(smax, 3) +
+                     " (" + reached + "): narrow it, or widen the 'prior' of " + e.parameter);
+  e.map_control = u;
+  e.map_unit.resize(shift.size());
+  for (std::size_t j = 0; j < shift.size(); ++j) e.map_unit[j] = (shift[j] - lo) / (hi - lo);
+}
 
 std::vector<Effect> read_effect_library(const std::string& path) {
   std::ifstream in(path);
@@ -465,6 +533,14 @@ std::vector<Effect> read_effect_library(const std::string& path) {
       throw InputError(w + "a log-scale prior needs a positive low end, got " + fmt(e.prior_low));
     if (e.baseline_value && (*e.baseline_value < e.prior_low || *e.baseline_value > e.prior_high))
       throw InputError(w + "baseline " + fmt(*e.baseline_value) + " lies outside the prior");
+    if (e.void_ratio_prior) {
+      const auto [lo, hi] = *e.void_ratio_prior;
+      if (!(lo < hi) || !std::isfinite(lo) || !std::isfinite(hi))
+        throw InputError(w + "prior void ratio " + fmt(lo) + ", " + fmt(hi) + " must be finite with low < high");
+      if (!e.preparation)
+        throw InputError(w + "'prior void ratio' needs 'stage = preparation' (a shear-stage effect shears the "
+                             "baseline's specimens and does not move their void ratio)");
+    }
     for (const auto& x : out)
       if (x.name == e.name) throw InputError(w + "defined twice");
     out.push_back(e);
@@ -519,9 +595,12 @@ std::vector<Effect> read_effect_library(const std::string& path) {
       e.preparation = value == "preparation";
     } else if (key == "baseline") {
       e.baseline_value = number(value, key);
+    } else if (key == "prior void ratio") {
+      e.void_ratio_prior = pair(value, key);
     } else {
       throw InputError(where(no) + "unknown key '" + key +
-                       "' (allowed: description, parameter, unit, prior, bounds, scale, stage, baseline, set ...)");
+                       "' (allowed: description, parameter, unit, prior, prior void ratio, bounds, scale, stage, "
+                       "baseline, set ...)");
     }
   }
   if (open) throw InputError(where(start) + "effect " + e.name + " has no 'end'");

@@ -200,12 +200,37 @@ struct Effect {
   bool preparation = false;            // the effect acts during specimen preparation
   std::optional<double> baseline_value;  // the parameter's value in the baseline, if in range
   std::vector<std::pair<std::string, std::string>> settings;  // fixed "Subsection/entry" = value
+  // A prior on the void-ratio shift Delta e that the control reaches ("prior void ratio = low,
+  // high"; preparation-stage effects of the ensemble method, issue 13 item 5): uniform on
+  // Delta e in [low, high] instead of uniform on the control. The seed ensemble measures the
+  // map from Delta e to the control (set_void_ratio_map); until it is set the unit scale is the
+  // control's ('prior' then spans the design).
+  std::optional<std::pair<double, double>> void_ratio_prior;
+  // Knots of that map: unit position on the Delta e prior (map_unit, monotone) of each control
+  // position (map_control, increasing); linear between knots and beyond the end ones. Empty:
+  // the unit scale is the control's.
+  std::vector<double> map_unit, map_control;
 
-  // Position in [0, 1] of a magnitude on the prior scale, and back.
+  // Position in [0, 1] of a magnitude on the prior scale, and back (on the Delta e prior once
+  // its map is set).
   double to_unit(double m) const;
   double from_unit(double u) const;
-  std::string format(double m) const;  // "12.3 N m/rad"
+  // The control's own unit position of a magnitude (the design's scale), and back.
+  double control_to_unit(double m) const;
+  double control_from_unit(double u) const;
+  bool on_void_ratio_scale() const { return void_ratio_prior && !map_unit.empty(); }
+  // Delta e at a unit position on the Delta e prior (NaN without a mapped void-ratio prior).
+  double void_ratio_shift(double u) const;
+  std::string format(double m) const;  // "12.3 N m/rad", "0.21 (Delta e +0.031)"
+  std::string prior_text() const;      // "0 - 0.3", "Delta e -0.03 to +0.03 (Preparation/... 0 - 0.5)"
 };
+
+// Sets the map of an effect's void-ratio prior from its design: control unit positions u
+// (increasing) and the mean void-ratio shift their runs reached. Throws InputError when the
+// effect has no void-ratio prior, when the shifts are not strictly monotone in the control (the
+// map would not be one to one), or when the prior [low, high] is not inside the range they
+// reached (the design cannot express it: widen the control's 'prior').
+void set_void_ratio_map(Effect& e, const std::vector<double>& u, const std::vector<double>& shift);
 
 // Reads an effect library (format in docs/diagnosis.md): blocks "effect NAME ... end" with
 // lines "key = value". Throws InputError naming the file and line for an unknown key, a

@@ -992,6 +992,26 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
       if (v.runs > 1) v.sd = std::sqrt(std::max(0.0, (sum2 - double(v.runs) * v.mean_shift * v.mean_shift) / double(v.runs - 1)));
       if (v.runs) reached.push_back(v);
     }
+    // A prior on the void ratio reached (item 5): the effect's unit scale becomes Delta e, each
+    // design magnitude placed at the mean shift its runs reached; the emulator is fitted on it.
+    const Effect* used = &ef;
+    if (ef.void_ratio_prior) {
+      if (reached.size() != e.magnitudes)
+        throw InputError("effect " + ef.name + ": the void-ratio prior needs the void ratio reached at every design "
+                         "magnitude; " + std::to_string(reached.size()) + " of " + std::to_string(e.magnitudes) +
+                         " have runs that recorded it");
+      std::vector<double> cu, shift;
+      for (const auto& v : reached) cu.push_back(v.u), shift.push_back(v.mean_shift);
+      auto mapped = std::make_shared<Effect>(ef);
+      set_void_ratio_map(*mapped, cu, shift);
+      for (auto& v : reached) v.u = mapped->to_unit(ef.from_unit(v.u));
+      std::sort(reached.begin(), reached.end(), [](const auto& a, const auto& b) { return a.u < b.u; });
+      lib.mapped_effects.push_back(mapped);
+      used = mapped.get();
+      log << "diagnose: " << ef.name << ": prior on the void ratio reached, " << ef.prior_text() << "; the design reached";
+      for (std::size_t j = 0; j < shift.size(); ++j) log << " " << fmt(shift[j], 3);
+      log << std::endl;
+    }
     lib.void_ratio_reached.push_back(std::move(reached));
     std::vector<double> u;
     std::vector<Eigen::VectorXd> rows;
@@ -1000,11 +1020,11 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
         const auto c = noisy_curves(curves, at, stresses, noise, kNoiseStream + at);
         if (!c) continue;
         if (auto v = observe(*c, lib.keys, feat, lib.bases, lib.span_mm)) {
-          u.push_back(double(j) / double(e.magnitudes - 1));
+          u.push_back(used->to_unit(ef.from_unit(double(j) / double(e.magnitudes - 1))));
           rows.push_back(*v);
         }
       }
-    lib.effects.push_back(&ef);
+    lib.effects.push_back(used);
     lib.emulators.emplace_back(u, stack(rows, p), lib.floor, "the emulator of " + ef.name);
   }
   std::vector<Eigen::Index> all(static_cast<std::size_t>(p));
@@ -1513,7 +1533,7 @@ std::string detectability_markdown(const EnsembleLibrary& lib) {
     if (d.above)
       where += (where.empty() ? "" : "; ") + std::string("at or above ") + e->format(e->from_unit(*d.above)),
           obs += (obs.empty() ? "" : "; ") + d.observable_above;
-    o << "| " << e->name << " | " << e->format(e->prior_low) << " - " << e->format(e->prior_high) << " | "
+    o << "| " << e->name << " | " << e->prior_text() << " | "
       << e->format(e->from_unit(d.weakest)) << " | " << (where.empty() ? "not within the prior" : where) << " | "
       << (obs.empty() ? "-" : obs) << " |\n";
   }

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <utility>
@@ -242,6 +243,9 @@ struct EnsembleLibrary {
   Eigen::MatrixXd heldout;  // rows: held-out baseline seeds
   Eigen::VectorXd floor;    // instrument floor per observable
   std::vector<const Effect*> effects;
+  // Copies of the effects with a void-ratio prior, their map to the control set from the
+  // design's void ratio reached (effects points to them; shared, so a copied library keeps them).
+  std::vector<std::shared_ptr<const Effect>> mapped_effects;
   std::vector<QuadraticEmulator> emulators;  // per effect
   // The void ratio the specimens reached (issue 13, item 5): per stress the noise seeds' mean
   // and sd at the start of the shear; per effect and design magnitude the shift from that mean,

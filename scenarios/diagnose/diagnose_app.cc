@@ -353,6 +353,14 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   if (!fs::exists(in.baseline)) throw InputError(file + ": Diagnosis/baseline = '" + in.baseline + "': no such file");
   if (in.exe.empty()) in.exe = direct_shear_executable();
   in.setup.effects = select_effects(read_effect_library(library), names, file + ": Diagnosis/effects");
+  // The grid method has no seed ensemble to measure the void ratio a control reaches: its grid
+  // spans the control's prior, and it says so.
+  if (!in.ensemble)
+    for (const Effect& e : in.setup.effects)
+      if (e.void_ratio_prior)
+        std::cout << "diagnose: " << e.name << ": 'prior void ratio' (" << library
+                  << ") is read by the ensemble method only; the grid spans the control's prior, " << e.parameter
+                  << " " << e.format(e.prior_low) << " - " << e.format(e.prior_high) << std::endl;
   FeatureSettings& f = in.setup.features;
   prm.enter_subsection("Features");
   f.stiffness_window_mm = prm.get_double("stiffness window");

@@ -140,6 +140,51 @@ TEST(DiagnosisEffects, LibraryErrorsNameFileLineAndRule) {
   EXPECT_GE(read_effect_library(std::string(GB_SOURCE_DIR) + "/scenarios/diagnose/effects.lib").size(), 8u);
 }
 
+// A prior on the void ratio reached (issue 13, item 5): the unit scale becomes Delta e, mapped
+// onto the control through the design's mean shifts, linear between them.
+TEST(DiagnosisEffects, AVoidRatioPriorMapsDeltaEOntoTheControl) {
+  const std::string d = temp_dir("vr_lib");
+  auto expect_error = [&](const std::string& text, const std::string& what) {
+    const std::string f = write(d, "e.lib", text);
+    gb_test::expect_input_error([&] { read_effect_library(f); }, {what});
+  };
+  expect_error("effect a\n parameter = X/y\n prior = 0, 1\n prior void ratio = -0.03, 0.03\nend\n",
+               "line 1: effect a: 'prior void ratio' needs 'stage = preparation'");
+  expect_error("effect a\n parameter = X/y\n prior = 0, 1\n stage = preparation\n prior void ratio = 0.03, -0.03\nend\n",
+               "line 1: effect a: prior void ratio 0.03, -0.03 must be finite with low < high");
+  auto lib = read_effect_library(std::string(GB_SOURCE_DIR) + "/tests/inputs/diagnose/void_ratio_prior.lib");
+  ASSERT_EQ(lib.size(), 1u);
+  Effect e = lib[0];
+  ASSERT_TRUE(e.void_ratio_prior);
+  EXPECT_FALSE(e.on_void_ratio_scale());
+  EXPECT_DOUBLE_EQ(e.from_unit(0.5), 0.25);  // the control's scale until the map is set
+  // The shifts the blind-size design reached (docs/diagnosis.md, "Detectability at the quick size").
+  const std::vector<double> u{0, 0.25, 0.5, 0.75, 1}, shift{-0.060, 0.014, 0.043, 0.062, 0.083};
+  set_void_ratio_map(e, u, shift);
+  ASSERT_TRUE(e.on_void_ratio_scale());
+  // u = 0 is Delta e = -0.03: (-0.03 + 0.060) / 0.074 of the first design interval (friction 0 - 0.125).
+  EXPECT_NEAR(e.from_unit(0.0), 0.125 * 0.030 / 0.074, 1e-12);
+  // u = 1 is Delta e = +0.03: 16 / 29 of the second interval (0.125 - 0.25).
+  EXPECT_NEAR(e.from_unit(1.0), 0.125 + 0.125 * 0.016 / 0.029, 1e-12);
+  EXPECT_NEAR(e.void_ratio_shift(0.5), 0.0, 1e-15);
+  for (double x : {0.0, 0.2, 0.5, 0.9, 1.0}) EXPECT_NEAR(e.to_unit(e.from_unit(x)), x, 1e-12) << x;
+  // A design magnitude sits at the shift it reached.
+  EXPECT_NEAR(e.void_ratio_shift(e.to_unit(0.25)), 0.043, 1e-12);
+  EXPECT_NE(e.format(e.from_unit(0.5)).find("(Delta e "), std::string::npos) << e.format(e.from_unit(0.5));
+  EXPECT_NE(e.prior_text().find("Delta e -0.03 to +0.03"), std::string::npos) << e.prior_text();
+  // A control that lowers e maps the same way (the knots decrease).
+  Effect f = lib[0];
+  set_void_ratio_map(f, u, {0.05, 0.02, 0.0, -0.02, -0.05});
+  EXPECT_NEAR(f.void_ratio_shift(f.to_unit(f.from_unit(0.3))), -0.03 + 0.3 * 0.06, 1e-12);
+  EXPECT_NEAR(f.from_unit(0.5), 0.25, 1e-12);  // Delta e 0 at the middle design magnitude
+  auto map_error = [&](const std::vector<double>& s, const std::string& what) {
+    Effect g = lib[0];
+    gb_test::expect_input_error([&] { set_void_ratio_map(g, u, s); }, {what});
+  };
+  map_error({-0.06, 0.014, 0.010, 0.062, 0.083}, "the void ratio reached is not strictly monotone in Preparation/preparation friction");
+  map_error({-0.02, 0.0, 0.01, 0.02, 0.025}, "prior void ratio -0.03, +0.03 lies outside the shifts its design reached, -0.02 to +0.025");
+}
+
 TEST(DiagnosisCalibration, RecoversTheMagnitudeOfALinearSignature) {
   Effect e;
   e.name = "lin";
@@ -224,7 +269,7 @@ class AnalyticRunner : public SimulationRunner {
 
 Effect make_effect(const std::string& name, const std::string& param, double lo, double hi, bool log) {
   const Effect d;  // no physical bounds, no baseline value, no fixed settings
-  return {name, "", param, "", lo, hi, d.bound_low, d.bound_high, log, false, {}, {}};
+  return {name, "", param, "", lo, hi, d.bound_low, d.bound_high, log, false, {}, {}, {}, {}, {}};
 }
 
 // The feature windows and the measurement noise of the tests on the analytic model.
