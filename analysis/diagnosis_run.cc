@@ -201,7 +201,12 @@ std::vector<bool> ProcessRunner::execute(const std::vector<Job>& jobs) {
          << (cached ? std::to_string(cached) + " cached" : "")
          << (stored ? ", " + std::to_string(stored) + " from the result store" : "")
          << (failed ? ", " + std::to_string(failed) + " failed" : "")
-         << ", " << static_cast<int>(t) << " s" << std::endl;
+         << ", " << static_cast<int>(t) << " s"
+         // The wall time per finished job so far, times the jobs left (the jobs in flight count).
+         << (done > 0 && done < todo.size()
+                 ? ", ETA " + dem::format_duration(t / double(done) * double(todo.size() - done))
+                 : "")
+         << std::endl;
   };
   std::vector<bool> started(jobs.size(), false);
   for (;;) {

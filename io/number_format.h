@@ -30,4 +30,12 @@ inline std::string format_fixed(double v, int decimals) {
   return std::string(buf, res.ptr);
 }
 
+// A duration as h:mm:ss, rounded to the second ("1:02:03"; negative durations as 0:00:00).
+inline std::string format_duration(double seconds) {
+  const long s = seconds > 0 ? static_cast<long>(seconds + 0.5) : 0;
+  const long m = (s / 60) % 60, r = s % 60;
+  return std::to_string(s / 3600) + (m < 10 ? ":0" : ":") + std::to_string(m) + (r < 10 ? ":0" : ":") +
+         std::to_string(r);
+}
+
 }  // namespace dem

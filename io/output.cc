@@ -1,4 +1,6 @@
 #include "io/output.h"
+
+#include "io/number_format.h"
 #include "dem/constants.h"
 
 #include <algorithm>
@@ -447,12 +449,7 @@ void ProgressReporter::update(double sim_time, std::size_t step) {
   out_.unsetf(std::ios::floatfield);
 }
 
-std::string ProgressReporter::clock(double seconds) {
-  const long s = std::lround(seconds);
-  std::ostringstream o;
-  o << s / 3600 << ":" << std::setw(2) << std::setfill('0') << (s / 60) % 60 << ":" << std::setw(2) << s % 60;
-  return o.str();
-}
+std::string ProgressReporter::clock(double seconds) { return format_duration(seconds); }
 
 void ProgressReporter::begin_phase(std::size_t phase, std::size_t step) {
   const auto now = std::chrono::steady_clock::now();

@@ -67,4 +67,14 @@ TEST(NumberFormat, SeventeenDigitsRoundTrip) {
     }
 }
 
+// The progress lines' ETA (direct_shear's phases, diagnose's simulations): h:mm:ss.
+TEST(NumberFormat, DurationsAsHoursMinutesSeconds) {
+  EXPECT_EQ(dem::format_duration(0.0), "0:00:00");
+  EXPECT_EQ(dem::format_duration(59.4), "0:00:59");
+  EXPECT_EQ(dem::format_duration(59.6), "0:01:00");
+  EXPECT_EQ(dem::format_duration(3723.0), "1:02:03");
+  EXPECT_EQ(dem::format_duration(36000.0 + 600.0), "10:10:00");
+  EXPECT_EQ(dem::format_duration(-5.0), "0:00:00");
+}
+
 }  // namespace
