@@ -736,16 +736,18 @@ if(TARGET diagnose)
            COMMAND sh -c "rm -rf '${GB_TEST_WORK}/diagnose_store_cache' && out=$('${DG}' '${GB_TEST_WORK}/diagnose_table36_store.prm' 2>&1) && echo \"$out\" | tail -n 3 && echo \"$out\" | grep -q '(0 simulations run, 0 cached, 1074 from the result store)' && echo \"$out\" | grep -q 'Not detectable at this specimen size: the best effect, void_ratio_offset'"
            WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(diagnose.table36_from_store PROPERTIES LABELS scenario TIMEOUT 180)
-  # A prior on the void ratio reached (effects.lib's void_ratio, Delta e -0.05 to +0.05): its
-  # detectability at the blind size from the result store (its 30 design runs recorded with the
-  # ensemble's): nothing is simulated, the map is built and the table is on the Delta e scale.
+  # A prior on the void ratio reached (effects.lib's void_ratio, Delta e -0.05 to +0.05) on the
+  # peak of N-50-D at the blind size, from the result store (its 30 design runs recorded with
+  # the ensemble's): nothing is simulated, the map is built, the prior, the mode, the interval
+  # and the detectability are on the Delta e scale.
   file(WRITE ${GB_TEST_WORK}/diagnose_void_ratio_prior.prm
        "include ${DGS}/tiny_detectability.prm\n"
        "subsection Diagnosis\n  set effect library = ${DGS}/effects.lib\n  set effects = void_ratio\n"
        "  set cache folder = ${GB_TEST_WORK}/diagnose_vr_cache\nend\n"
+       "subsection Lab\n  set table rows = N-50-D\n  set table material = ball_bearings\n  set table replicates = 3\nend\n"
        "subsection Output\n  set folder = diagnose_void_ratio_prior\n  set overwrite = true\nend\n")
   add_test(NAME diagnose.void_ratio_prior_from_store
-           COMMAND sh -c "rm -rf '${GB_TEST_WORK}/diagnose_vr_cache' && out=$('${DG}' '${GB_TEST_WORK}/diagnose_void_ratio_prior.prm' --blind 2>&1) && echo \"$out\" | tail -n 2 && echo \"$out\" | grep -q 'void_ratio: prior on the void ratio reached, Delta e -0.05 to +0.05' && echo \"$out\" | grep -q 'blind: 0 simulations run' && grep -q '| void_ratio | Delta e -0.05 to +0.05 (through Preparation/preparation friction, designed over 0 - 0.5) | .*(Delta e .*at or .*(Delta e ' diagnose_void_ratio_prior/blind.md"
+           COMMAND sh -c "rm -rf '${GB_TEST_WORK}/diagnose_vr_cache' && out=$('${DG}' '${GB_TEST_WORK}/diagnose_void_ratio_prior.prm' 2>&1) && echo \"$out\" | tail -n 2 && echo \"$out\" | grep -q 'void_ratio: prior on the void ratio reached, Delta e -0.05 to +0.05' && echo \"$out\" | grep -q '(0 simulations run, 0 cached, 60 from the result store)' && grep -q '^| void_ratio | Delta e -0.05 to +0.05 (through Preparation/preparation friction, designed over 0 - 0.5) | [0-9.]* (Delta e [-+0-9.]*) | ' diagnose_void_ratio_prior/report.md && grep -q '^| void_ratio | [-0-9.]* | [0-9.]* | [a-z]* | [0-9.]* (Delta e [-+0-9.]*) | [0-9.]* (Delta e [-+0-9.]*) - [0-9.]* (Delta e [-+0-9.]*) | ' diagnose_void_ratio_prior/report.md"
            WORKING_DIRECTORY ${GB_TEST_WORK})
   set_tests_properties(diagnose.void_ratio_prior_from_store PROPERTIES LABELS scenario TIMEOUT 120)
   # The shipped example: every effect of the library at 3 grid magnitudes on seed 1 (from the
