@@ -42,6 +42,12 @@ import subprocess
 import sys
 
 
+# Entries that name a file or folder: in an included file a relative one is taken from that
+# file's folder, as the programs' own reader does (io/parameters.cc).
+FILE_ENTRIES = ('Diagnosis/baseline', 'Diagnosis/effect library', 'Diagnosis/result store',
+                'Diagnosis/cache folder', 'Diagnosis/executable', 'Blind/case list')
+
+
 def prm_entries(path):
     """Entries 'Subsection/entry' -> value of a deal.II .prm file (includes followed)."""
     out, stack = {}, []
@@ -53,7 +59,12 @@ def prm_entries(path):
                 continue
             if line.startswith('include '):
                 inc = line.split(None, 1)[1].strip()
-                out.update(prm_entries(inc if os.path.isabs(inc) else os.path.join(base, inc)))
+                inc = inc if os.path.isabs(inc) else os.path.join(base, inc)
+                included, inc_base = prm_entries(inc)
+                for k, v in included.items():
+                    if k in FILE_ENTRIES and v and not os.path.isabs(v):
+                        included[k] = os.path.normpath(os.path.join(inc_base, v))
+                out.update(included)
             elif line.startswith('subsection '):
                 stack.append(line.split(None, 1)[1].strip())
             elif line == 'end':
