@@ -728,25 +728,26 @@ if(TARGET diagnose)
   # an empty cache without one simulation, and its answer is the documented one. A change of
   # blind_tiny.prm, blind_quick.prm or the effect library changes the runs' keys: record the
   # store again (docs/diagnosis.md, "Result store"); the timeout keeps this from running 35 min.
-  file(WRITE ${GB_TEST_WORK}/diagnose_table36_store.prm
-       "include ${DGS}/table36_ensemble.prm\n"
-       "subsection Diagnosis\n  set cache folder = ${GB_TEST_WORK}/diagnose_store_cache\nend\n"
-       "subsection Output\n  set folder = diagnose_table36_store\n  set overwrite = true\nend\n")
-  add_test(NAME diagnose.table36_from_store
-           COMMAND sh -c "rm -rf '${GB_TEST_WORK}/diagnose_store_cache' && out=$('${DG}' '${GB_TEST_WORK}/diagnose_table36_store.prm' 2>&1) && echo \"$out\" | tail -n 3 && echo \"$out\" | grep -q '(0 simulations run, 0 cached, 1074 from the result store)' && echo \"$out\" | grep -q 'Not detectable at this specimen size: the best effect, void_ratio_offset'"
-           WORKING_DIRECTORY ${GB_TEST_WORK})
-  set_tests_properties(diagnose.table36_from_store PROPERTIES LABELS scenario TIMEOUT 180)
+  # gb_diagnose_from_store(NAME PRM RUNS ANSWER TIMEOUT): diagnose.NAME runs the shipped PRM from an
+  # empty cache and requires that all RUNS come from its result store (nothing simulated) and
+  # that the verdict line holds ANSWER.
+  function(gb_diagnose_from_store name prm runs answer timeout)
+    file(WRITE ${GB_TEST_WORK}/diagnose_${name}.prm
+         "include ${DGS}/${prm}\n"
+         "subsection Diagnosis\n  set cache folder = ${GB_TEST_WORK}/diagnose_${name}_cache\nend\n"
+         "subsection Output\n  set folder = diagnose_${name}\n  set overwrite = true\nend\n")
+    add_test(NAME diagnose.${name}
+             COMMAND sh -c "rm -rf '${GB_TEST_WORK}/diagnose_${name}_cache' && out=$('${DG}' '${GB_TEST_WORK}/diagnose_${name}.prm' 2>&1) && echo \"$out\" | tail -n 3 && echo \"$out\" | grep -q '(0 simulations run, 0 cached, ${runs} from the result store)' && echo \"$out\" | grep -q '${answer}'"
+             WORKING_DIRECTORY ${GB_TEST_WORK})
+    set_tests_properties(diagnose.${name} PROPERTIES LABELS scenario TIMEOUT ${timeout})
+  endfunction()
+  gb_diagnose_from_store(table36_from_store table36_ensemble.prm 1074
+                         "Not detectable at this specimen size: the best effect, void_ratio_offset" 180)
   # The same rows against the quick-size ensemble itself (table36_quick.prm, 990 runs at the three
   # stresses in data/diagnosis_store/blind_quick.csv.gz): nothing is simulated, and the answer is
   # the documented one (docs/diagnosis.md, "Real data with the ensemble method").
-  file(WRITE ${GB_TEST_WORK}/diagnose_table36_quick_store.prm
-       "include ${DGS}/table36_quick.prm\n"
-       "subsection Diagnosis\n  set cache folder = ${GB_TEST_WORK}/diagnose_quick_store_cache\nend\n"
-       "subsection Output\n  set folder = diagnose_table36_quick_store\n  set overwrite = true\nend\n")
-  add_test(NAME diagnose.table36_quick_from_store
-           COMMAND sh -c "rm -rf '${GB_TEST_WORK}/diagnose_quick_store_cache' && out=$('${DG}' '${GB_TEST_WORK}/diagnose_table36_quick_store.prm' 2>&1) && echo \"$out\" | tail -n 3 && echo \"$out\" | grep -q '(0 simulations run, 0 cached, 990 from the result store)' && echo \"$out\" | grep -q 'Not detectable at this specimen size: the best effect, particle_stiffness'"
-           WORKING_DIRECTORY ${GB_TEST_WORK})
-  set_tests_properties(diagnose.table36_quick_from_store PROPERTIES LABELS scenario TIMEOUT 120)
+  gb_diagnose_from_store(table36_quick_from_store table36_quick.prm 990
+                         "Not detectable at this specimen size: the best effect, particle_stiffness" 120)
   # A prior on the void ratio reached (effects.lib's void_ratio, Delta e -0.05 to +0.05) on the
   # peak of N-50-D at the blind size, from the result store (its 30 design runs recorded with
   # the ensemble's): nothing is simulated, the map is built, the prior, the mode, the interval
