@@ -1127,6 +1127,7 @@ EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vecto
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
   DecisionSettings ds;
   ds.no_effect_threshold = out.threshold;
+  ds.pair_threshold = e.pair_threshold;
   // The cutoff for the largest implausibility over these observables (Sidak: the three-sigma
   // rule's rate for the whole vector, not for each observable).
   ds.implausibility_cutoff = implausibility_cutoff(idx.size());
@@ -1395,8 +1396,10 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
       c.answer = d.decision.answer;
       c.set = d.decision.set;
       c.best = d.decision.fits.empty() ? "" : d.decision.fits.front().effect;
-      // The two best: a pair answer's two effects, else the two best single effects by evidence.
+      // The two best: a pair answer's two effects, else the best surviving effect and its best
+      // partner, else the two best single effects by evidence.
       if (d.decision.answer == Answer::pair) c.top2 = d.decision.set;
+      else if (!d.decision.partner.empty() && !d.decision.set.empty()) c.top2 = {d.decision.set.front(), d.decision.partner};
       for (std::size_t k = 0; k < d.decision.fits.size() && c.top2.size() < 2; ++k) c.top2.push_back(d.decision.fits[k].effect);
       c.text = d.decision.text;
       if (c.truth.effects.size() == 1) {

@@ -203,6 +203,9 @@ struct EnsembleSettings {
   std::size_t components = kDefaultPrincipalComponents;  // principal components per stress (0: none)
   std::size_t realise_seeds = 8;    // seeds of the realised shrink (0: not realised); at most noise_seeds
   bool tilt = false;                // blind cases: the synthetic lab records the cap tilt
+  // Log Bayes factor of the best effect with its partner over the best alone for the answer
+  // "a pair" where the best survives (DecisionSettings::pair_threshold; default never).
+  double pair_threshold = std::numeric_limits<double>::infinity();
   // Model discrepancy (Kennedy & O'Hagan 2001) of a model that differs from the laboratory's
   // specimen in a known way (e.g. its size), per curve feature at every stress: the lab value
   // is taken as the model's times (1 + offset) with an independent sd of `sd` times the

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <memory>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -382,6 +384,19 @@ double attribution_statistic(const std::vector<EffectModel>& effects, const Eige
   return best - log_evidence_none(mu0, c0, obs);
 }
 
+namespace {
+// An emulator that keeps what it predicted at each magnitude: the pair fits evaluate every effect
+// at the same grid magnitudes once per partner.
+EmulatorFn memoised(const EmulatorFn& f) {
+  auto seen = std::make_shared<std::map<double, EmulatorPrediction>>();
+  return [f, seen](double u) {
+    auto it = seen->find(u);
+    if (it == seen->end()) it = seen->emplace(u, f(u)).first;
+    return it->second;
+  };
+}
+}  // namespace
+
 Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& mu0, const Eigen::MatrixXd& c0,
                 const Observation& obs, const DecisionSettings& s) {
   Decision d;
@@ -404,6 +419,20 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
     const auto& m = model(n);
     return m.from_unit ? m.from_unit(u) : u;
   };
+  std::map<std::string, EmulatorFn> memo;
+  auto pair_of = [&](const std::string& a, const std::string& b) {
+    for (const std::string& n : {a, b})
+      if (!memo.count(n)) memo.emplace(n, memoised(model(n).emulator));
+    return fit_pair(a, b, additive_pair(memo.at(a), memo.at(b), mu0, c0), obs);
+  };
+  auto by_evidence = [](const PairFit& x, const PairFit& y) { return x.log_evidence > y.log_evidence; };
+  auto pair_words = [&](const PairFit& p) {
+    std::ostringstream w;
+    w << p.a << " at " << fmt(magnitude(p.a, p.u_map)) << " (90 % interval " << fmt(magnitude(p.a, p.u_low)) << " to "
+      << fmt(magnitude(p.a, p.u_high)) << ") with " << p.b << " at " << fmt(magnitude(p.b, p.v_map)) << " ("
+      << fmt(magnitude(p.b, p.v_low)) << " to " << fmt(magnitude(p.b, p.v_high)) << ")";
+    return w.str();
+  };
   std::ostringstream v;
   if (d.statistic < s.no_effect_threshold) {
     if (d.statistic <= 0) {
@@ -423,18 +452,15 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
     for (std::size_t i = 0; i < K; ++i)
       for (std::size_t j = i + 1; j < K; ++j) {
         const std::string &a = d.fits[i].effect, &b = d.fits[j].effect;
-        d.pairs.push_back(fit_pair(a, b, additive_pair(model(a).emulator, model(b).emulator, mu0, c0), obs));
+        d.pairs.push_back(pair_of(a, b));
       }
-    std::sort(d.pairs.begin(), d.pairs.end(), [](const PairFit& x, const PairFit& y) { return x.log_evidence > y.log_evidence; });
+    std::sort(d.pairs.begin(), d.pairs.end(), by_evidence);
     const auto pair = std::find_if(d.pairs.begin(), d.pairs.end(),
                                    [&](const PairFit& p) { return p.min_implausibility <= s.implausibility_cutoff; });
     if (pair != d.pairs.end()) {
       d.answer = Answer::pair;
       d.set = {pair->a, pair->b};
-      v << "A pair explains it: " << pair->a << " at " << fmt(magnitude(pair->a, pair->u_map)) << " (90 % interval "
-        << fmt(magnitude(pair->a, pair->u_low)) << " to " << fmt(magnitude(pair->a, pair->u_high)) << ") with " << pair->b
-        << " at " << fmt(magnitude(pair->b, pair->v_map)) << " (" << fmt(magnitude(pair->b, pair->v_low)) << " to "
-        << fmt(magnitude(pair->b, pair->v_high)) << "); every single effect is ruled out (implausibility above "
+      v << "A pair explains it: " << pair_words(*pair) << "; every single effect is ruled out (implausibility above "
         << fmt(s.implausibility_cutoff) << "), the pair's least implausibility is " << fmt(pair->min_implausibility)
         << ", log Bayes factor " << fmt(pair->log_evidence - d.log_evidence_none) << " against no effect (additive model).";
     } else {
@@ -458,7 +484,25 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
       if (whitened_cosine(sig_best, sig, V0) >= s.collinear_cosine) d.set.push_back(d.survivors[k]);
     }
     d.answer = d.set.size() == 1 ? Answer::one_effect : Answer::set;
-    if (d.set.size() == 1) {
+    // The best effect's partners: every effect outside its collinear set, paired with it.
+    if (s.pair_candidates > 0)
+      for (const auto& f : d.fits)
+        if (std::find(d.set.begin(), d.set.end(), f.effect) == d.set.end()) d.pairs.push_back(pair_of(best, f.effect));
+    std::sort(d.pairs.begin(), d.pairs.end(), by_evidence);
+    const auto partner = std::find_if(d.pairs.begin(), d.pairs.end(),
+                                      [&](const PairFit& p) { return p.min_implausibility <= s.implausibility_cutoff; });
+    if (partner != d.pairs.end()) {
+      d.partner = partner->b;
+      d.partner_log_bayes = partner->log_evidence - fb.log_evidence;
+    }
+    if (partner != d.pairs.end() && d.partner_log_bayes > s.pair_threshold) {
+      d.answer = Answer::pair;
+      d.set = {best, partner->b};
+      v << "A pair explains it: " << pair_words(*partner) << "; the pair beats " << best << " alone by a log Bayes factor of "
+        << fmt(d.partner_log_bayes) << ", above the pair threshold " << fmt(s.pair_threshold)
+        << " (additive model; log Bayes factor " << fmt(partner->log_evidence - d.log_evidence_none)
+        << " against no effect, least implausibility " << fmt(partner->min_implausibility) << ").";
+    } else if (d.set.size() == 1) {
       v << best << " explains the gap: magnitude " << fmt(magnitude(best, fb.u_map)) << " (90 % interval "
         << fmt(magnitude(best, fb.u_low)) << " to " << fmt(magnitude(best, fb.u_high)) << "), log Bayes factor "
         << fmt(d.statistic) << " against no effect.";
@@ -469,6 +513,9 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
         << "; best " << best << " at " << fmt(magnitude(best, fb.u_map)) << ", log Bayes factor " << fmt(d.statistic)
         << " against no effect).";
     }
+    if (d.answer != Answer::pair && !d.partner.empty())
+      v << " Best second effect: " << d.partner << " (log Bayes factor " << fmt(d.partner_log_bayes) << " of the pair over "
+        << best << " alone, not above the pair threshold " << fmt(s.pair_threshold) << ").";
   }
   d.text = v.str();
   return d;

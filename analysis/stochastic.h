@@ -12,6 +12,7 @@
 
 #include <cstddef>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -220,8 +221,15 @@ struct DecisionSettings {
   double no_effect_threshold = 0.0;  // on the statistic T = max_k log Z_k - log Z_0
   double detect_k = 2.0;             // detectable: some observable moves by detect_k replicate sd
   // Where no single effect survives, the pairs of this many effects best by evidence are fitted
-  // under the additive model (0: no pairs).
+  // under the additive model (0: no pairs, and no partners below).
   std::size_t pair_candidates = 4;
+  // Where the best effect survives, it is paired with every other effect outside its collinear
+  // set (its partners, additive model); the best partner's pair is the answer "a pair" when its
+  // log evidence beats the best effect's alone by more than this (e.g. 3: "strong" on the scale
+  // of Kass & Raftery 1995, 2 ln B > 6), else the answer stays the best effect. Default: never
+  // (docs/diagnosis.md, "The best effect's partner": at 3, the emulators' lack of fit at large
+  // shifts made pairs of single effects).
+  double pair_threshold = std::numeric_limits<double>::infinity();
 };
 
 enum class Answer { one_effect, set, no_effect_needed, not_detectable, no_single_effect, pair };
@@ -236,7 +244,10 @@ struct Decision {
   double baseline_implausibility = 0.0;
   std::vector<std::string> survivors;  // effects not ruled out, by evidence
   std::vector<std::string> set;        // the answer's effects (one, a collinear set, or a pair)
-  std::vector<PairFit> pairs;          // fitted pairs (only where no single effect survives), by evidence
+  std::vector<PairFit> pairs;          // fitted pairs by evidence: of the best candidates where no single
+                                       // effect survives, else of the best survivor and its partners
+  std::string partner;                 // the best survivor's best partner not ruled out (empty: none)
+  double partner_log_bayes = 0.0;      // log Z(best, partner) - log Z(best)
   std::string text;                    // the verdict in words
 };
 
@@ -248,7 +259,9 @@ struct Decision {
 // data depart from the baseline and every single effect is ruled out, the pairs of the
 // s.pair_candidates effects best by evidence are fitted (additive_pair); the best pair that is
 // not ruled out by the same cutoff is the answer "a pair" (set: its two effects), else the
-// answer stays "no single effect explains it".
+// answer stays "no single effect explains it". Where the best effect survives, its pairs with
+// every effect outside its collinear set are fitted; the best of them not ruled out names the
+// partner, and it is the answer "a pair" when it beats the best alone by s.pair_threshold.
 Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& baseline_mean,
                 const Eigen::MatrixXd& baseline_cov, const Observation& obs, const DecisionSettings& s);
 

@@ -647,6 +647,9 @@ if(TARGET diagnose)
   # A model discrepancy without its sd.
   gb_bad_input(diag_discrepancy "bad_discrepancy\\.prm: Ensemble/discrepancy: 'peak -0\\.05' is not 'feature offset sd'"
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_discrepancy.prm)
+  # A negative pair threshold (a number >= 0 or none).
+  gb_bad_input(diag_pair_threshold "bad_pair_threshold\\.prm: Ensemble/pair threshold = '-1': give a number >= 0 or none"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_pair_threshold.prm)
   # A lab cap-tilt column in mrad (values above 0.2 rad) or under another name (degrees).
   gb_bad_input(diag_tilt_mrad "tilt_mrad\\.csv: cap_tilt_rad = 0\\.4 at data row 2 is not a tilt in radians \\(\\|tilt\\| <= 0\\.2 rad expected\\). if it was recorded in mrad divide by 1000, in degrees multiply by pi/180"
                --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_mrad.prm)

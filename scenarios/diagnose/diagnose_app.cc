@@ -1,6 +1,7 @@
 #include "scenarios/diagnose/diagnose_app.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -62,6 +63,9 @@ void declare_parameters(dealii::ParameterHandler& prm) {
                     "Lab diagnoses: a reference model (a larger specimen of the baseline's physics, relative to this file) "
                     "whose baseline seeds correct the library by their offset from the baseline's (empty: none).");
   prm.declare_entry("reference seeds", "8", P::Integer(2, 100000), "Baseline seeds of the reference model per normal stress.");
+  prm.declare_entry("pair threshold", "none", P::Anything(),
+                    "Log Bayes factor (a number >= 0) by which the best effect together with its best partner (additive "
+                    "model) must beat the best effect alone for the answer 'a pair'; none: never (the partner is reported).");
   prm.declare_entry("cap tilt", "false", P::Bool(), "Blind cases: the synthetic lab records the cap tilt (cap_tilt_rad) and the tilt features are observables.");
   prm.leave_subsection();
   prm.enter_subsection("Lab");
@@ -343,6 +347,21 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.components = prm.get_integer("principal components");
   es.realise_seeds = prm.get_integer("realise seeds");
   es.tilt = prm.get_bool("cap tilt");
+  {
+    const std::string t = prm.get("pair threshold");
+    if (t != "none") {
+      std::size_t used = 0;
+      double v = -1;
+      try {
+        v = std::stod(t, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used != t.size() || !(v >= 0) || !std::isfinite(v))
+        throw InputError(file + ": Ensemble/pair threshold = '" + t + "': give a number >= 0 or none");
+      es.pair_threshold = v;
+    }
+  }
   es.discrepancy = parse_discrepancy(prm.get("discrepancy"), file + ": Ensemble/discrepancy");
   in.reference = resolve(in.dir, prm.get("reference baseline"));
   in.reference_seeds = static_cast<std::size_t>(prm.get_integer("reference seeds"));

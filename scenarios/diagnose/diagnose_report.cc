@@ -222,9 +222,11 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
       << " |\n";
   }
   if (!dc.pairs.empty()) {
-    // Fitted only where no single effect survives (additive model of the two emulators).
-    r << "\n## Pairs (additive model; fitted because every single effect is ruled out)\n\n"
-         "| pair | log evidence - log evidence(none) | min implausibility | ruled out | magnitudes (mode) | 90 % intervals |\n"
+    // Additive model of the two emulators: the best candidates' pairs where no single effect
+    // survives, else the best survivor with each partner.
+    r << (dc.survivors.empty() ? "\n## Pairs (additive model; fitted because every single effect is ruled out)\n\n"
+                               : "\n## Pairs (additive model): the best effect with each partner outside its collinear set\n\n")
+      << "| pair | log evidence - log evidence(none) | min implausibility | ruled out | magnitudes (mode) | 90 % intervals |\n"
          "|---|---|---|---|---|---|\n";
     auto effect = [&](const std::string& n) {
       return *std::find_if(lib.effects.begin(), lib.effects.end(), [&](const Effect* x) { return x->name == n; });

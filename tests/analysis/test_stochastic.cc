@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
+#include <limits>
 #include <random>
 
 #include "analysis/stochastic.h"
@@ -595,9 +597,9 @@ TEST(StochasticPair, APairIsAnsweredOnlyWhereNoSingleEffectSurvives) {
       const double lo = tilt_first ? p.u_low : p.v_low, hi = tilt_first ? p.u_high : p.v_high;
       covered += lo <= 0.9 && 0.9 <= hi;
     }
-    // A single effect alone is still answered as one (no pair is fitted when it survives).
+    // A single effect alone is still answered as one (its partners are fitted, none is needed).
     const Decision dt = decide(L.effects, L.mu0, L.c0, L.data(g, L.effects[2].emulator(0.8).mean), s);
-    single_stays += dt.answer == Answer::one_effect && dt.pairs.empty();
+    single_stays += dt.answer == Answer::one_effect;
   }
   EXPECT_GE(pair_ok, 36);
   EXPECT_GE(covered, 30);  // the tilt's 90 % interval, ~36 of 40 expected
@@ -611,6 +613,54 @@ TEST(StochasticPair, APairIsAnsweredOnlyWhereNoSingleEffectSurvives) {
   // No pairs: the answer stays "no single effect explains it".
   s.pair_candidates = 0;
   EXPECT_EQ(decide(L.effects, L.mu0, L.c0, {truth, L.lab}, s).answer, Answer::no_single_effect);
+}
+
+// A pair with a dominant member: tilt at u = 1 (8.4 sd of the lab mean on the fourth
+// observable) and plate at u = 0.4 (2.7 sd on the first two). The tilt alone survives the
+// cutoff, so the second effect must come from the tilt's partners: the best partner is plate or
+// ring (collinear, either is right), and the pair beats the tilt alone by more than the pair
+// threshold (expected log Bayes factor about 5; the pair answer in most draws). The tilt alone
+// (u = 0.8) and the plate alone (u = 0.7, the set of plate and ring) gain nothing from a second
+// effect and keep their answers: a false pair in at most 2 of 40 (the threshold of 3 is passed
+// by chance with probability about e^-3 under the single effect).
+TEST(StochasticPair, TheBestEffectsPartnerNamesTheWeakMemberOfAPair) {
+  std::mt19937_64 g(41);
+  const Library L;
+  DecisionSettings s = five_percent_settings(L, g);
+  EXPECT_EQ(s.pair_threshold, std::numeric_limits<double>::infinity());  // default: never
+  s.pair_threshold = 3.0;
+  const int draws = 40;
+  int top2_ok = 0, pair_answered = 0, tilt_alone = 0, plate_alone = 0;
+  auto has = [](const std::vector<std::string>& v, const std::string& n) { return std::find(v.begin(), v.end(), n) != v.end(); };
+  for (int k = 0; k < draws; ++k) {
+    const VectorXd truth = L.effects[0].emulator(0.4).mean + L.effects[2].emulator(1.0).mean - L.mu0;
+    const Decision d = decide(L.effects, L.mu0, L.c0, L.data(g, truth), s);
+    const std::vector<std::string> top2 =
+        d.answer == Answer::pair ? d.set : std::vector<std::string>{d.set.empty() ? "" : d.set.front(), d.partner};
+    top2_ok += has(top2, "tilt") && (has(top2, "plate") || has(top2, "ring"));
+    pair_answered += d.answer == Answer::pair && has(d.set, "tilt");
+    const Decision dt = decide(L.effects, L.mu0, L.c0, L.data(g, L.effects[2].emulator(0.8).mean), s);
+    tilt_alone += dt.answer == Answer::one_effect && dt.set == std::vector<std::string>{"tilt"};
+    const Decision dp = decide(L.effects, L.mu0, L.c0, L.data(g, L.effects[0].emulator(0.7).mean), s);
+    plate_alone += dp.answer == Answer::set;
+  }
+  EXPECT_GE(top2_ok, 36);
+  EXPECT_GE(pair_answered, 28);
+  EXPECT_GE(tilt_alone, 38);
+  EXPECT_GE(plate_alone, 38);
+  // On the exact means: the partner and the words of both answers.
+  const VectorXd truth = L.effects[0].emulator(0.4).mean + L.effects[2].emulator(1.0).mean - L.mu0;
+  const Decision d = decide(L.effects, L.mu0, L.c0, {truth, L.lab}, s);
+  ASSERT_EQ(d.answer, Answer::pair) << d.text;
+  EXPECT_EQ(d.set.front(), "tilt");
+  EXPECT_GT(d.partner_log_bayes, s.pair_threshold);
+  EXPECT_NE(d.text.find("the pair beats tilt alone by a log Bayes factor of"), std::string::npos) << d.text;
+  DecisionSettings never = s;
+  never.pair_threshold = std::numeric_limits<double>::infinity();
+  const Decision dn = decide(L.effects, L.mu0, L.c0, {truth, L.lab}, never);
+  EXPECT_EQ(dn.answer, Answer::one_effect) << dn.text;
+  EXPECT_EQ(dn.partner, d.partner);
+  EXPECT_NE(dn.text.find("Best second effect: " + d.partner), std::string::npos) << dn.text;
 }
 
 TEST(StochasticDetectability, SmallestMagnitudeOfAQuadraticShift) {
