@@ -142,6 +142,12 @@ struct DirectShearState {
   std::size_t next_profile = 0;
   double initial_void_ratio = 0.0;
   double cap_start_z = 0.0;
+  // Consolidation: time since its start at which the cap first bore on the specimen (normal
+  // stress at least a tenth of the target; < 0 while it has not), and the time it may last
+  // (0: not yet set; the allowed time, or longer for a cap that bore late). Written only while
+  // consolidating, after the cap bears, so other checkpoints keep their text.
+  double bear_time = -1.0;
+  double consolidation_limit = 0.0;
   // Loading-frame compliance while shearing (written only when used, so that runs without it
   // keep their checkpoint text): upper box x position and velocity, cap actuator position.
   bool has_upper_box = false, has_actuator = false;

@@ -17,6 +17,7 @@ std::string DirectShearState::serialise() const {
   o << std::setprecision(17) << phase << ' ' << phase_start_time << ' ' << shear_start_x << ' '
     << next_record << ' ' << next_frame << ' ' << next_profile << ' ' << initial_void_ratio << ' '
     << cap_start_z;
+  if (phase == 1 && bear_time >= 0.0) o << " bears " << bear_time << ' ' << consolidation_limit;
   if (has_upper_box) o << " upper_box " << upper_box_x << ' ' << upper_box_v;
   if (has_actuator) o << " actuator " << actuator_z;
   return o.str();
@@ -32,7 +33,9 @@ DirectShearState DirectShearState::parse(const std::string& s) {
   // add-on's state, if any, follows them.
   std::string tag;
   while (in >> tag) {
-    if (tag == "upper_box") {
+    if (tag == "bears") {
+      in >> st.bear_time >> st.consolidation_limit;
+    } else if (tag == "upper_box") {
       in >> st.upper_box_x >> st.upper_box_v;
       st.has_upper_box = true;
     } else if (tag == "actuator") {

@@ -140,7 +140,22 @@ void DirectShear::consolidation_step(Run& r) {
   const double t = sim.time() - state_.phase_start_time;
   const double ke = sim.kinetic_energy() / std::max<std::size_t>(n_mobile_, 1);
   const bool dense = cfg_.target_void_ratio <= 0.0 || void_ratio() <= cfg_.target_void_ratio;
-  const double t_max = cfg_.consolidation_time + cfg_.spin_time + cfg_.settle_time_max;
+  // The time allowed: consolidation time + spin time + settle time max. A cap that came to bear
+  // on the specimen (a tenth of the target stress) but is still below half the target when that
+  // time is up (it started high above a bed still settling, as under a tall cloud at full size)
+  // gets as long again from the moment it bore, instead of failing; any other consolidation ends
+  // as before.
+  if (state_.bear_time < 0.0 && normal_stress() >= 0.1 * cfg_.normal_stress) state_.bear_time = t;
+  const double allowed = cfg_.consolidation_time + cfg_.spin_time + cfg_.settle_time_max;
+  if (state_.consolidation_limit <= 0.0) state_.consolidation_limit = allowed;
+  if (t > state_.consolidation_limit && state_.consolidation_limit == allowed && state_.bear_time >= 0.0 &&
+      normal_stress() < 0.5 * cfg_.normal_stress) {
+    state_.consolidation_limit = state_.bear_time + allowed;
+    r.log << "direct_shear: the cap bore on the specimen only " << state_.bear_time << " s into the consolidation and "
+          << "is at sigma_n = " << normal_stress() * 1e-3 << " kPa when its time is up; consolidating up to "
+          << state_.consolidation_limit << " s" << std::endl;
+  }
+  const double t_max = state_.consolidation_limit;
   if (t > t_max && !dense)
     throw SimulationError("the target void ratio " + std::to_string(cfg_.target_void_ratio) +
                           " was not reached: e = " + std::to_string(void_ratio()) +
@@ -249,6 +264,8 @@ void DirectShear::start_consolidation(std::ostream& log) {
   set_cap_tilt();
   state_.phase = kPhaseConsolidate;
   state_.phase_start_time = sim.time();
+  state_.bear_time = -1.0;
+  state_.consolidation_limit = 0.0;
   if (sim.step_count() == 0)
     log << "direct_shear: specimen of " << n_mobile_ << " spheres from " << cfg_.specimen_data << "; cap lowered onto the bed top at "
         << top * 1e3 << " mm, servo to " << cfg_.normal_stress * 1e-3 << " kPa" << std::endl;

@@ -396,6 +396,22 @@ if(TARGET direct_shear)
   # instead of shearing a specimen under no load (exit 3, a simulation error).
   gb_bad_input(ds_cap_not_loading "consolidation ended at sigma_n = 0\\.000 kPa, below half of Preparation/normal stress = 50\\.000 kPa.*the cap did not load the specimen"
                --exit 3 -- ${DS} ${GB_IN}/ds_cap_not_loading.prm)
+  # A cap that bears late and is below half the target when the consolidation's time is up gets
+  # as long again from the moment it bore (the full-size pour under a tall cloud), and shears.
+  add_test(NAME direct_shear.late_bearing_cap COMMAND ${DS} ${GB_IN}/ds_late_cap.prm WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.late_bearing_cap PROPERTIES LABELS scenario
+    PASS_REGULAR_EXPRESSION "the cap bore on the specimen only 0\\.08[0-9]* s into the consolidation and is at sigma_n = 13\\.[0-9]* kPa when its time is up; consolidating up to 0\\.16[0-9]* s.*consolidated at 5[01]\\.[0-9]* kPa.*direct_shear: done;")
+  # Stopped after the extension began (the cap bore 34,000 steps in): the bearing time and the
+  # extended limit travel in the checkpoint, and the chain ends as the uninterrupted run.
+  file(WRITE ${GB_TEST_WORK}/ds_late_cap_chain.prm
+       "include ${GB_IN}/ds_late_cap.prm\nsubsection Output\n  set folder = ds_late_cap_chain\nend\n"
+       "subsection Checkpoint\n  set stop at step = consolidation+36000\nend\n")
+  set_tests_properties(direct_shear.late_bearing_cap PROPERTIES FIXTURES_SETUP ds_late_cap)
+  add_test(NAME direct_shear.late_bearing_cap.restart
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/restart_chain.sh $<TARGET_FILE:direct_shear> ds_late_cap_chain.prm
+                   ds_late_cap_chain ds_late_cap_out 1 0
+           WORKING_DIRECTORY ${GB_TEST_WORK})
+  set_tests_properties(direct_shear.late_bearing_cap.restart PROPERTIES FIXTURES_REQUIRED ds_late_cap LABELS scenario)
   # --restart does not combine with modes that start over.
   gb_bad_input(ds_restart_mohr_coulomb "--restart continues the run in Output/folder from its checkpoint and cannot be combined with --mohr-coulomb"
                -- ${DS} ${GB_IN}/ds_restart.prm --restart --mohr-coulomb)
