@@ -1030,7 +1030,7 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
         }
       }
     lib.effects.push_back(used);
-    lib.emulators.emplace_back(u, stack(rows, p), lib.floor, "the emulator of " + ef.name, e.kriging);
+    lib.emulators.emplace_back(u, stack(rows, p), lib.floor, "the emulator of " + ef.name);
   }
   std::vector<Eigen::Index> all(static_cast<std::size_t>(p));
   for (Eigen::Index k = 0; k < p; ++k) all[static_cast<std::size_t>(k)] = k;

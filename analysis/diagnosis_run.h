@@ -206,9 +206,6 @@ struct EnsembleSettings {
   // Log Bayes factor of the best effect with its partner over the best alone for the answer
   // "a pair" where the best survives (DecisionSettings::pair_threshold; default never).
   double pair_threshold = std::numeric_limits<double>::infinity();
-  // Emulators: the quadratic with a constant lack-of-fit variance (false) or with its residual
-  // at the design means kriged (true; QuadraticEmulator, krige).
-  bool kriging = false;
   // Model discrepancy (Kennedy & O'Hagan 2001) of a model that differs from the laboratory's
   // specimen in a known way (e.g. its size), per curve feature at every stress: the lab value
   // is taken as the model's times (1 + offset) with an independent sd of `sd` times the

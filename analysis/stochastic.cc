@@ -99,7 +99,7 @@ Eigen::MatrixXd comparison_covariance(const Eigen::MatrixXd& lab, std::size_t n,
 // ---------------------------------------------------------------------------------------------
 
 QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::MatrixXd& Y,
-                                     const Eigen::VectorXd& floor, const std::string& what, bool krige) {
+                                     const Eigen::VectorXd& floor, const std::string& what) {
   if (u.size() != static_cast<std::size_t>(Y.rows()))
     throw InputError(what + ": " + std::to_string(u.size()) + " magnitudes for " + std::to_string(Y.rows()) + " runs");
   std::vector<double> distinct = u;
@@ -137,36 +137,6 @@ QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::
     const Eigen::ArrayXd ms_lof = ss_lof.array() / static_cast<double>(M - 3);
     const Eigen::ArrayXd ms_pe = ss_pe.array() / static_cast<double>(static_cast<std::size_t>(n) - M);
     lof_ = ((ms_lof - ms_pe).max(0.0) / s_bar).matrix();
-    if (krige && lof_.maxCoeff() > 0.0) {
-      const Eigen::Index m = static_cast<Eigen::Index>(M);
-      design_ = distinct;
-      length_ = (distinct.back() - distinct.front()) / static_cast<double>(M - 1);
-      Eigen::MatrixXd R(m, Y.cols());
-      Eigen::VectorXd count(m);
-      for (Eigen::Index j = 0; j < m; ++j) {
-        std::vector<Eigen::Index> rows;
-        for (Eigen::Index k = 0; k < n; ++k)
-          if (std::abs(u[k] - distinct[static_cast<std::size_t>(j)]) < 1e-12) rows.push_back(k);
-        const double d = distinct[static_cast<std::size_t>(j)];
-        R.row(j) = Y(rows, Eigen::all).colwise().mean() - Eigen::RowVector3d(1.0, d, d * d) * beta_;
-        count(j) = static_cast<double>(rows.size());
-      }
-      krige_alpha_ = Eigen::MatrixXd::Zero(m, Y.cols());
-      krige_kinv_.assign(static_cast<std::size_t>(Y.cols()), Eigen::MatrixXd::Zero(m, m));
-      for (Eigen::Index i = 0; i < Y.cols(); ++i) {
-        if (!(lof_(i) > 0.0)) continue;
-        Eigen::MatrixXd K(m, m);
-        for (Eigen::Index a = 0; a < m; ++a)
-          for (Eigen::Index b = 0; b < m; ++b) {
-            const double r = (distinct[static_cast<std::size_t>(a)] - distinct[static_cast<std::size_t>(b)]) / length_;
-            K(a, b) = lof_(i) * std::exp(-0.5 * r * r);
-          }
-        K.diagonal() += (sigma_(i, i) * count.cwiseInverse().array()).matrix();
-        const Eigen::MatrixXd kinv = K.ldlt().solve(Eigen::MatrixXd::Identity(m, m));
-        krige_kinv_[static_cast<std::size_t>(i)] = kinv;
-        krige_alpha_.col(i) = kinv * R.col(i);
-      }
-    }
   }
   // The realisation sd over u: log of the sample sd at each magnitude with 2 or more seeds,
   // floored (a feature that does not move with the seed, e.g. a tilt at the gauge floor), and
@@ -220,23 +190,7 @@ EmulatorPrediction QuadraticEmulator::predict(double u) const {
   EmulatorPrediction p;
   p.mean = beta_.transpose() * x;
   p.covariance = (x.dot(xtx_inv_ * x)) * sigma_;  // Var(x^T beta) = h(u) Sigma
-  if (design_.empty()) {
-    p.covariance.diagonal() += lof_;  // plus the lack-of-fit variance delta^2
-    return p;
-  }
-  // Kriged residual: mean + k^T K^-1 r, variance delta^2 - k^T K^-1 k, per feature.
-  const Eigen::Index m = static_cast<Eigen::Index>(design_.size());
-  Eigen::VectorXd rho(m);
-  for (Eigen::Index j = 0; j < m; ++j) {
-    const double r = (u - design_[static_cast<std::size_t>(j)]) / length_;
-    rho(j) = std::exp(-0.5 * r * r);
-  }
-  for (Eigen::Index i = 0; i < p.mean.size(); ++i) {
-    if (!(lof_(i) > 0.0)) continue;
-    const Eigen::VectorXd k = lof_(i) * rho;
-    p.mean(i) += k.dot(krige_alpha_.col(i));
-    p.covariance(i, i) += std::max(0.0, lof_(i) - k.dot(krige_kinv_[static_cast<std::size_t>(i)] * k));
-  }
+  p.covariance.diagonal() += lof_;                  // plus the lack-of-fit variance delta^2
   return p;
 }
 

@@ -75,20 +75,13 @@ struct EmulatorPrediction {
 // h(u) = x(u)^T (X^T X)^{-1} x(u), x(u) = (1, u, u^2) (ordinary least squares, e.g.
 // Montgomery, Introduction to Linear Regression Analysis, eq. 3.49), plus on its diagonal the
 // lack-of-fit variance of the quadratic, estimated against the pure error of the seeds at each
-// magnitude (0 where the quadratic fits within the scatter). Kriged (krige = true), the residual
-// of the quadratic at the design means is interpolated by a Gaussian process of that variance
-// with the seeds' nugget, so that the emulated mean follows the design means where the
-// quadratic misses them and its variance is small near a design magnitude and up to delta^2
-// between them; where delta^2 = 0 it is the quadratic.
-
+// magnitude (0 where the quadratic fits within the scatter).
 class QuadraticEmulator {
  public:
   // Throws InputError with fewer than kMinEmulatorMagnitudes distinct magnitudes or when u and Y
   // disagree in length.
-  // krige: the quadratic's residual at the design means is kriged (below) instead of added to
-  // the variance as a constant lack of fit.
   QuadraticEmulator(const std::vector<double>& u, const Eigen::MatrixXd& Y, const Eigen::VectorXd& floor,
-                    const std::string& what = "an emulator", bool krige = false);
+                    const std::string& what = "an emulator");
   EmulatorPrediction predict(double u) const;
   const Eigen::MatrixXd& residual_covariance() const { return sigma_; }
   const Eigen::MatrixXd& coefficients() const { return beta_; }  // 3 x features
@@ -103,14 +96,6 @@ class QuadraticEmulator {
   Eigen::VectorXd realisation_sd(double u) const;
 
  private:
-  // Stochastic kriging of the quadratic's residual (Ankenman, Nelson and Staum 2010): per
-  // feature i a Gaussian process of variance delta_i^2 (the lack of fit) and squared-exponential
-  // correlation of length the design spacing over the design magnitudes d_j, observed at the
-  // design means with the nugget Sigma_ii / S_j. Empty: not kriged.
-  std::vector<double> design_;             // d_j
-  double length_ = 0.0;                    // correlation length
-  Eigen::MatrixXd krige_alpha_;            // M x features: K_i^-1 (ybar_ij - yhat_ij)
-  std::vector<Eigen::MatrixXd> krige_kinv_;  // per feature: K_i^-1 (M x M)
   Eigen::MatrixXd log_sd_beta_;  // 3 x features; empty: not fitted
   Eigen::MatrixXd beta_, sigma_;
   Eigen::VectorXd lof_;

@@ -63,9 +63,6 @@ void declare_parameters(dealii::ParameterHandler& prm) {
                     "Lab diagnoses: a reference model (a larger specimen of the baseline's physics, relative to this file) "
                     "whose baseline seeds correct the library by their offset from the baseline's (empty: none).");
   prm.declare_entry("reference seeds", "8", P::Integer(2, 100000), "Baseline seeds of the reference model per normal stress.");
-  prm.declare_entry("emulator", "quadratic", P::Selection("quadratic|kriging"),
-                    "quadratic: regression over the magnitude with a constant lack-of-fit variance; kriging: its residual "
-                    "at the design means interpolated by a Gaussian process with the seeds' nugget (docs/diagnosis.md).");
   prm.declare_entry("pair threshold", "none", P::Anything(),
                     "Log Bayes factor (a number >= 0) by which the best effect together with its best partner (additive "
                     "model) must beat the best effect alone for the answer 'a pair'; none: never (the partner is reported).");
@@ -350,7 +347,6 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.components = prm.get_integer("principal components");
   es.realise_seeds = prm.get_integer("realise seeds");
   es.tilt = prm.get_bool("cap tilt");
-  es.kriging = prm.get("emulator") == "kriging";
   {
     const std::string t = prm.get("pair threshold");
     if (t != "none") {
