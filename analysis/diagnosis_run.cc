@@ -1342,7 +1342,7 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
   std::size_t at = 0;
   std::ofstream csvf(folder + "/blind_cases.csv");
   csvf << "case,hidden,magnitude,stresses_kPa,replicates,detectable,largest_shift_replicate_sd,answer,named,best,"
-          "interval_low,interval_high,right,predicted_shrink_sd,predicted_shrink_se,realised_shrink_sd,realised_shrink_se\n";
+          "interval_low,interval_high,right,predicted_shrink_sd,predicted_shrink_se,realised_shrink_sd,realised_shrink_se,top2\n";
   for (std::size_t i = 0; i < cases.size(); ++i) {
     EnsembleBlindCase& c = cases[i];
     char name[32];
@@ -1456,7 +1456,9 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
            << value_text(c.shrink->realised) << "," << value_text(c.shrink->realised_se);
     else
       csvf << ",,,,";
-    csvf << "\n";
+    std::string top2;  // the two best that a pair case is scored on
+    for (const auto& n : c.top2) top2 += (top2.empty() ? "" : " ") + n;
+    csvf << "," << top2 << "\n";
     log << "blind: case " << i + 1 << "/" << cases.size() << ": hidden " << (hidden.empty() ? "none" : hidden) << " ("
         << (c.detectable ? "detectable" : "below detectability") << ", " << fmt(c.shift_sd) << " sd), answer "
         << answer_name(c.answer) << (setn.empty() ? "" : " [" + setn + "]") << std::endl;
