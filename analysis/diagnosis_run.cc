@@ -24,6 +24,12 @@ namespace analysis {
 namespace fs = std::filesystem;
 
 namespace {
+// The names of v separated by sep.
+std::string joined(const std::vector<std::string>& v, const char* sep = " ") {
+  std::string out;
+  for (const auto& n : v) out += (out.empty() ? "" : sep) + n;
+  return out;
+}
 
 std::string fmt(double v, int digits = 3) { return dem::format_number(v, digits); }
 
@@ -1442,11 +1448,11 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
       ++sc.shrink_checked;
       sc.shrink_within += std::abs(c.shrink->realised - c.shrink->predicted) <= kShrinkTolerance * std::abs(c.shrink->predicted);
     }
-    std::string hidden, mags, st, setn;
+    std::string hidden, mags, st;
     for (std::size_t k = 0; k < c.truth.effects.size(); ++k)
       hidden += (k ? "+" : "") + c.truth.effects[k], mags += (k ? "+" : "") + value_text(c.truth.magnitudes[k]);
     for (double s : c.truth.stresses_kPa) st += (st.empty() ? "" : " ") + fmt(s, 4);
-    for (const auto& n : c.set) setn += (setn.empty() ? "" : " ") + n;
+    const std::string setn = joined(c.set);
     csvf << i + 1 << "," << (hidden.empty() ? "none" : hidden) << "," << mags << "," << st << ","
          << c.truth.replicate_seeds.size() << "," << c.detectable << "," << value_text(c.shift_sd) << ","
          << answer_name(c.answer) << "," << setn << "," << c.best << "," << value_text(c.u_low) << ","
@@ -1456,9 +1462,7 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
            << value_text(c.shrink->realised) << "," << value_text(c.shrink->realised_se);
     else
       csvf << ",,,,";
-    std::string top2;  // the two best that a pair case is scored on
-    for (const auto& n : c.top2) top2 += (top2.empty() ? "" : " ") + n;
-    csvf << "," << top2 << "\n";
+    csvf << "," << joined(c.top2) << "\n";  // the two best that a pair case is scored on
     log << "blind: case " << i + 1 << "/" << cases.size() << ": hidden " << (hidden.empty() ? "none" : hidden) << " ("
         << (c.detectable ? "detectable" : "below detectability") << ", " << fmt(c.shift_sd) << " sd), answer "
         << answer_name(c.answer) << (setn.empty() ? "" : " [" + setn + "]") << std::endl;
@@ -1472,11 +1476,11 @@ std::string ensemble_blind_markdown(const std::vector<EnsembleBlindCase>& cases,
        "90 % interval (prior scale) | right | shrink predicted | shrink realised |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const auto& c = cases[i];
-    std::string hidden, mags, st, setn;
+    std::string hidden, mags, st;
     for (std::size_t k = 0; k < c.truth.effects.size(); ++k)
       hidden += (k ? "+" : "") + c.truth.effects[k], mags += (k ? "+" : "") + fmt(c.truth.magnitudes[k]);
     for (double x : c.truth.stresses_kPa) st += (st.empty() ? "" : " ") + fmt(x, 4);
-    for (const auto& n : c.set) setn += (setn.empty() ? "" : ", ") + n;
+    const std::string setn = joined(c.set, ", ");
     o << "| " << i + 1 << " | " << (hidden.empty() ? "none" : hidden) << " | " << (mags.empty() ? "-" : mags) << " | " << st
       << " | " << fmt(c.shift_sd) << " | " << (c.truth.effects.empty() ? "-" : (c.detectable ? "yes" : "no")) << " | "
       << answer_name(c.answer) << " | " << (setn.empty() ? "-" : setn) << " | "

@@ -425,7 +425,12 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
       if (!memo.count(n)) memo.emplace(n, memoised(model(n).emulator));
     return fit_pair(a, b, additive_pair(memo.at(a), memo.at(b), mu0, c0), obs);
   };
-  auto by_evidence = [](const PairFit& x, const PairFit& y) { return x.log_evidence > y.log_evidence; };
+  // d.pairs by evidence, and the best of them that the cutoff does not rule out (end: none).
+  auto best_plausible_pair = [&] {
+    std::sort(d.pairs.begin(), d.pairs.end(), [](const PairFit& x, const PairFit& y) { return x.log_evidence > y.log_evidence; });
+    return std::find_if(d.pairs.begin(), d.pairs.end(),
+                        [&](const PairFit& p) { return p.min_implausibility <= s.implausibility_cutoff; });
+  };
   auto pair_words = [&](const PairFit& p) {
     std::ostringstream w;
     w << p.a << " at " << fmt(magnitude(p.a, p.u_map)) << " (90 % interval " << fmt(magnitude(p.a, p.u_low)) << " to "
@@ -454,9 +459,7 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
         const std::string &a = d.fits[i].effect, &b = d.fits[j].effect;
         d.pairs.push_back(pair_of(a, b));
       }
-    std::sort(d.pairs.begin(), d.pairs.end(), by_evidence);
-    const auto pair = std::find_if(d.pairs.begin(), d.pairs.end(),
-                                   [&](const PairFit& p) { return p.min_implausibility <= s.implausibility_cutoff; });
+    const auto pair = best_plausible_pair();
     if (pair != d.pairs.end()) {
       d.answer = Answer::pair;
       d.set = {pair->a, pair->b};
@@ -488,9 +491,7 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
     if (s.pair_candidates > 0)
       for (const auto& f : d.fits)
         if (std::find(d.set.begin(), d.set.end(), f.effect) == d.set.end()) d.pairs.push_back(pair_of(best, f.effect));
-    std::sort(d.pairs.begin(), d.pairs.end(), by_evidence);
-    const auto partner = std::find_if(d.pairs.begin(), d.pairs.end(),
-                                      [&](const PairFit& p) { return p.min_implausibility <= s.implausibility_cutoff; });
+    const auto partner = best_plausible_pair();
     if (partner != d.pairs.end()) {
       d.partner = partner->b;
       d.partner_log_bayes = partner->log_evidence - fb.log_evidence;

@@ -1,7 +1,6 @@
 #include "scenarios/diagnose/diagnose_app.h"
 
 #include <algorithm>
-#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +8,7 @@
 #include <sstream>
 #include <vector>
 
+#include "analysis/csv_fields.h"
 #include "analysis/lab_data.h"
 #include "dem/errors.h"
 #include "io/number_format.h"
@@ -347,20 +347,11 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.components = prm.get_integer("principal components");
   es.realise_seeds = prm.get_integer("realise seeds");
   es.tilt = prm.get_bool("cap tilt");
-  {
-    const std::string t = prm.get("pair threshold");
-    if (t != "none") {
-      std::size_t used = 0;
-      double v = -1;
-      try {
-        v = std::stod(t, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != t.size() || !(v >= 0) || !std::isfinite(v))
-        throw InputError(file + ": Ensemble/pair threshold = '" + t + "': give a number >= 0 or none");
-      es.pair_threshold = v;
-    }
+  if (const std::string t = prm.get("pair threshold"); t != "none") {
+    double v = -1;
+    if (!csv::parse_double(t, v) || !(v >= 0))
+      throw InputError(file + ": Ensemble/pair threshold = '" + t + "': give a number >= 0 or none");
+    es.pair_threshold = v;
   }
   es.discrepancy = parse_discrepancy(prm.get("discrepancy"), file + ": Ensemble/discrepancy");
   in.reference = resolve(in.dir, prm.get("reference baseline"));
