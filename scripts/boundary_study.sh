@@ -19,7 +19,8 @@
 # --seeds LIST   specimen seeds, positive integers (default: 1,2,3)
 # --size S       quick (default: 2,000 spheres in the 26 mm box, boundary_study.prm) or full
 #                (the laboratory's 63.5 mm box with 29,298 spheres, boundary_study_full.prm)
-# --jobs N       1 (default) or 2 runs at a time
+# --jobs N       1 (default) or 2 runs at a time (a seed's cases start once its baseline has
+#                written the specimen, so two slots are used with one seed too)
 # --record FILE  one CSV row per finished run (default FOLDER/cells.csv): a run with a row
 #                there is not run again, and the report is made from it; a record made with
 #                another base file is refused
@@ -136,33 +137,73 @@ end" || rc=$?
   ) 9>> "$record"
   echo "== $name: recorded in $record"
 }
-# The runs of the seeds given, each seed's baseline first (a case of a seed whose baseline
-# folder is gone, e.g. a fresh checkout with the record alone, runs only if it is recorded).
-queue() {
-  local seed c
-  for seed in "$@"; do
-    for c in "${run_cases[@]}"; do run_one "$c" "$seed" || return $?; done
-  done
+# The runs as a pool of --jobs slots: every seed's baseline first, then the cases seed by
+# seed; a case starts as soon as its baseline has written the specimen (specimen.ckpt, at the
+# end of the consolidation, newer than the baseline's NAME.prm of this call) or has finished
+# earlier, so that both slots stay busy with one seed too. After a run fails or stops, no
+# other starts; the running ones finish and the first failure's exit status is returned.
+tasks=()
+for seed in "${seed_list[@]}"; do tasks+=("rigid-fixed:$seed"); done
+for seed in "${seed_list[@]}"; do
+  for c in "${run_cases[@]:1}"; do tasks+=("$c:$seed"); done
+done
+declare -A running=() launched=()
+# ready TASK: the case may start now (its baseline's specimen is there, or it never will be
+# from this call, and run_one says why).
+ready() {
+  local c=${1%:*} seed=${1#*:} b=rigid-fixed-s${1#*:}
+  [ "$c" = rigid-fixed ] && return 0
+  recorded "$c,$size,$seed" && return 0
+  [ -f "$folder/$b.done" ] && return 0
+  if [ -n "${launched[rigid-fixed:$seed]:-}" ]; then
+    # The baseline runs (or ran) in this call: its specimen counts once written anew.
+    [ -f "$folder/$b/specimen.ckpt" ] && [ "$folder/$b/specimen.ckpt" -nt "$folder/$b.prm" ] && return 0
+    local pid
+    for pid in "${!running[@]}"; do [ "${running[$pid]}" = "rigid-fixed:$seed" ] && return 1; done
+    return 0
+  fi
+  local t
+  for t in "${tasks[@]}"; do [ "$t" = "rigid-fixed:$seed" ] && return 1; done
+  return 0
 }
-echo "== $prog: ${#run_cases[@]} cases x seeds $seeds, size $size, in $folder"
-if [ "$jobs" = 2 ] && [ ${#seed_list[@]} -gt 1 ]; then
-  # Two queues of seeds, one core each; Ctrl-C reaches both (one process group).
-  export GB_STAGE_QUIET=1
-  a=() b=()
-  for ((k = 0; k < ${#seed_list[@]}; ++k)); do
-    if ((k % 2 == 0)); then a+=("${seed_list[$k]}"); else b+=("${seed_list[$k]}"); fi
+[ "$jobs" = 2 ] && export GB_STAGE_QUIET=1
+echo "== $prog: ${#run_cases[@]} cases x seeds $seeds, size $size, in $folder, $jobs at a time"
+rc=0
+while :; do
+  # Start what may start while a slot is free.
+  while [ "$rc" -eq 0 ] && [ ${#running[@]} -lt "$jobs" ]; do
+    next=-1
+    for k in "${!tasks[@]}"; do
+      if ready "${tasks[$k]}"; then next=$k; break; fi
+    done
+    [ "$next" -ge 0 ] || break
+    task=${tasks[$next]}
+    unset "tasks[$next]"
+    tasks=("${tasks[@]}")
+    launched[$task]=1
+    run_one "${task%:*}" "${task#*:}" &
+    running[$!]=$task
   done
-  ( queue "${a[@]}" ) &
-  pid=$!
-  rc_b=0
-  queue "${b[@]}" || rc_b=$?
-  rc_a=0
-  wait "$pid" || rc_a=$?
-  [ "$rc_a" -ne 0 ] && exit "$rc_a"
-  [ "$rc_b" -ne 0 ] && exit "$rc_b"
-else
-  queue "${seed_list[@]}" || exit $?
-fi
+  [ ${#running[@]} -gt 0 ] || break
+  # Wait for a run to end, or (with a slot free and a case waiting for its specimen) poll.
+  if [ "$rc" -eq 0 ] && [ ${#running[@]} -lt "$jobs" ] && [ ${#tasks[@]} -gt 0 ]; then
+    sleep 1
+    for pid in "${!running[@]}"; do
+      kill -0 "$pid" 2>/dev/null && continue
+      r=0
+      wait "$pid" || r=$?
+      unset "running[$pid]"
+      [ "$r" -ne 0 ] && [ "$rc" -eq 0 ] && rc=$r
+    done
+  else
+    r=0
+    ended=""
+    wait -n -p ended "${!running[@]}" || r=$?
+    [ -n "$ended" ] && unset "running[$ended]"
+    [ "$r" -ne 0 ] && [ "$rc" -eq 0 ] && rc=$r
+  fi
+done
+[ "$rc" -eq 0 ] || exit "$rc"
 extra=()
 [ -n "$compare" ] && extra=(--compare "$compare")
 /usr/bin/python3 "$GB_ROOT/scripts/boundary_table.py" "$record" --size "$size" --out "$folder/boundary_study.md" \

@@ -11,6 +11,15 @@ gb_stage() {
   local name=$1 base=$2 extra=${3:-}
   local folder=$GB_STAGE_FOLDER
   [ -f "$folder/$name.done" ] && { echo "== $name: done earlier ($folder/$name.log)"; return 0; }
+  # One process at a time on a stage: NAME.lock is held (flock) while the run goes on, by
+  # the run too, so that a second call of the study on the same folder leaves it alone.
+  local lock
+  exec {lock}>> "$folder/$name.lock"
+  if ! flock -n "$lock"; then
+    exec {lock}>&-
+    echo "stage $name: another process is running it ($folder/$name.lock is held); not started here" >&2
+    return 75
+  fi
   cat > "$folder/$name.prm" <<EOF
 include $base
 $extra
@@ -42,6 +51,7 @@ EOF
   fi
   set -e
   trap - TERM INT
+  exec {lock}>&-
   echo $((SECONDS - t0)) >> "$folder/$name.wall"
   if [ "$rc" -ne 0 ]; then
     echo "stage $name stopped with exit status $rc; run the command again to continue" >&2

@@ -225,6 +225,10 @@ if(TARGET direct_shear)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_boundary_study_resume.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/boundary_study_resume)
   set_tests_properties(boundary_study.resumes PROPERTIES LABELS scenario TIMEOUT 900)
+  add_test(NAME boundary_study.resumes.jobs2
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_boundary_study_resume.sh ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/boundary_study_resume_jobs2 2)
+  set_tests_properties(boundary_study.resumes.jobs2 PROPERTIES LABELS scenario TIMEOUT 900)
   # plate_table.py --compare: a record against itself differs by nothing, cell by cell (the
   # N-50 row of the shipped dense record: 28.39 +- 0.28 kPa over 3 seeds on both sides).
   add_test(NAME plate_table.compare
