@@ -138,8 +138,11 @@ def main():
         plt = plot_common.pyplot(PROG)
         if plt is None:
             return 1
-        fig, ax = plt.subplots(figsize=(6.4, 3.8))
+        # Left: each case's effect on the peak at each size; right: the cap's largest tilt of
+        # the cases whose cap may tilt (log scale), both with their sd over the seeds.
+        fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(9.6, 3.8), gridspec_kw={"width_ratios": [3, 2]})
         shown = cases[1:]
+        tilting = [c for c in shown if not c.endswith("-fixed")]
         for rec, size, dx, colour in ((runs, args.size, 0.0, "C0"), (other, other_size, 0.15, "C1")):
             if not rec or BASELINE not in rec:
                 continue
@@ -150,10 +153,24 @@ def main():
                     continue
                 ax.errorbar(k + dx, 100.0 * e[0] / ref, yerr=100.0 * e[1] / ref if e[2] > 1 else None, fmt="o",
                             color=colour, capsize=3, label=f"{size} size (mean +- sd over seeds)" if k == 0 else None)
+            for k, c in enumerate(tilting):
+                if c not in rec:
+                    continue
+                tl, tl_sd, n = plate_table.mean_sd([v[4] for v in rec[c].values()])
+                ax_t.errorbar(k + dx, tl, yerr=tl_sd if n > 1 else None, fmt="s", color=colour, capsize=3,
+                              label=f"{size} size (n {n})" if k == 0 else None)
         ax.axhline(0.0, color="0.5", lw=0.8)
         ax.set_xticks(range(len(shown)), shown, rotation=20)
         ax.set_ylabel(f"peak against {BASELINE} (%)")
         ax.legend(fontsize=8)
+        if tilting:
+            ax_t.set_yscale("log")
+            ax_t.set_xticks(range(len(tilting)), tilting, rotation=20)
+            ax_t.set_xlim(-0.5, len(tilting) - 0.35)
+            ax_t.set_ylabel("largest cap tilt (rad)")
+            ax_t.legend(fontsize=8)
+        else:
+            ax_t.set_axis_off()
         fig.tight_layout()
         return plot_common.save(fig, args.plot, PROG, 120)
     return 0

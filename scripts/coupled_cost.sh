@@ -75,5 +75,13 @@ for k in "${intervals[@]}"; do
   solves=$(grep -o 'compliant plates: .*' "$work/compliant_$k.log" | head -1)
   awk -v r="$rigid" -v c="$compliant" -v k="$k" -v s="$solves" \
     'BEGIN { printf "compliant gypsum plates, interval %s: %s steps/s, cost ratio %.2f (%s)\n", k, c, r / c, s }'
+  # The plates' response over the shear (means of shear.csv's rows): what a change of the FE
+  # mesh (GB_COST_CELL) changes in the coupled result.
+  awk -F, 'NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
+    { n++; e += $col["plate_strain_energy_J"]; b += $col["bottom_plate_deflection_um"]
+      t += $col["cap_plate_deflection_um"]; if ($col["plate_max_displacement_um"] > m) m = $col["plate_max_displacement_um"]
+      s += $col["shear_stress_kPa"] }
+    END { printf "  over %d rows: strain energy %.4e J, deflection bottom %.5f um, cap %.5f um, largest plate displacement %.5f um, shear stress %.3f kPa\n",
+          n, e / n, b / n, t / n, m, s / n }' "$work/compliant_$k/shear.csv"
 done
 grep -h "plate: .* DoFs" "$work"/compliant_*.log | sort -u
