@@ -756,8 +756,8 @@ std::vector<EffectModel> models(const EnsembleLibrary& lib, const std::vector<Ei
     const QuadraticEmulator* em = &lib.emulators[k];
     const Effect* e = lib.effects[k];
     out.push_back({e->name,
-                   [em, idx, n, sigma0](double u) {
-                     const EmulatorPrediction p = em->predict(u);
+                   [&lib, k, em, idx, n, sigma0](double u) {
+                     const EmulatorPrediction p = lib.predict(k, u);
                      EmulatorPrediction q{p.mean(idx), p.covariance(idx, idx)};
                      if (n > 0) {
                        const Eigen::VectorXd sd = em->realisation_sd(u);
@@ -958,6 +958,16 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
   lib.floor.resize(p);
   for (Eigen::Index k = 0; k < p; ++k)
     lib.floor(k) = noise_floor(feature_of_key(lib.keys[static_cast<std::size_t>(k)]), noise, feat);
+  for (const auto& key : lib.keys) {
+    std::size_t j = 0;
+    while (j < stresses.size() && key_of(stresses[j], feature_of_key(key)) != key) ++j;
+    lib.key_stress.push_back(j);  // stresses.size(): a key of no stress (none in practice)
+  }
+  for (const Effect& ef : effects) {
+    lib.design_magnitudes.emplace_back();
+    for (std::size_t j = 0; j < e.magnitudes; ++j)
+      lib.design_magnitudes.back().push_back(ef.from_unit(double(j) / double(e.magnitudes - 1)));
+  }
   std::vector<Eigen::VectorXd> noise_rows, held_rows;
   for (std::size_t s = 0; s < base_seeds; ++s) {
     if (!base[s]) continue;
@@ -1046,26 +1056,74 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
   return lib;
 }
 
+EmulatorPrediction EnsembleLibrary::predict(std::size_t k, double u) const {
+  EmulatorPrediction q = emulators[k].predict(u);
+  if (reference_scale.empty()) return q;
+  const ReferenceScale& r = reference_scale[k];
+  const Eigen::Index p = q.mean.size();
+  const Eigen::VectorXd shift = q.mean - noise.mean;
+  Eigen::VectorXd rho(p), var(p);
+  for (Eigen::Index i = 0; i < p; ++i) {
+    const std::size_t j = key_stress[static_cast<std::size_t>(i)];
+    rho(i) = j < r.rho.size() ? r.rho[j] : 1.0;
+    var(i) = j < r.rho.size() ? r.rho_sd[j] * r.rho_sd[j] : 0.0;
+  }
+  q.mean = noise.mean + rho.cwiseProduct(shift);
+  q.covariance = rho.asDiagonal() * q.covariance * rho.asDiagonal();
+  for (Eigen::Index a = 0; a < p; ++a)
+    for (Eigen::Index b = 0; b < p; ++b)
+      if (key_stress[static_cast<std::size_t>(a)] == key_stress[static_cast<std::size_t>(b)])
+        q.covariance(a, b) += var(a) * shift(a) * shift(b);
+  return q;
+}
+
 void correct_to_reference(EnsembleLibrary& lib, const std::string& name, std::size_t seeds, SimulationRunner& runner,
-                          std::ostream& log) {
+                          std::ostream& log, std::size_t effect_seeds) {
   const auto& st = lib.normal_stresses_kPa;
+  if (effect_seeds > seeds)
+    throw InputError("the reference model " + name + ": " + std::to_string(effect_seeds) + " effect seeds, more than its " +
+                     std::to_string(seeds) + " baseline seeds (the effect runs pair with the baseline runs of their seeds)");
+  const auto p = static_cast<Eigen::Index>(lib.keys.size());
   std::vector<RunSpec> specs;
   for (std::size_t s = 0; s < seeds; ++s)
     for (double x : st) specs.push_back(effect_run(nullptr, 0, x, lib.first_seed + s));
+  // Each effect at the design magnitude whose emulated shift, whitened by the seed sd, is largest.
+  std::vector<std::size_t> chosen;
+  if (effect_seeds > 0)
+    for (std::size_t k = 0; k < lib.effects.size(); ++k) {
+      const auto& design = lib.design_magnitudes.at(k);
+      std::size_t best = 0;
+      double best_size = -1.0;
+      for (std::size_t j = 0; j < design.size(); ++j) {
+        const Eigen::VectorXd z = (lib.emulators[k].predict(lib.effects[k]->to_unit(design[j])).mean - lib.noise.mean)
+                                      .cwiseQuotient(lib.noise.sd());
+        if (z.squaredNorm() > best_size) best_size = z.squaredNorm(), best = j;
+      }
+      chosen.push_back(best);
+      for (std::size_t s = 0; s < effect_seeds; ++s)
+        for (double x : st) specs.push_back(effect_run(lib.effects[k], design[best], x, lib.first_seed + s));
+    }
   log << "diagnose: reference model " << name << ": " << seeds << " baseline seeds x " << st.size() << " normal stress"
-      << (st.size() > 1 ? "es" : "") << std::endl;
+      << (st.size() > 1 ? "es" : "");
+  if (effect_seeds > 0) log << ", each of " << lib.effects.size() << " effects at one magnitude on " << effect_seeds << " of them";
+  log << std::endl;
   const auto curves = runner.run(specs);
+  // Seed s's observables (nullopt if its runs failed), with the instrument noise stream of the
+  // library's baseline seed s; `at` is the index of its first run in specs.
+  auto observed = [&](std::size_t at, std::size_t s) -> std::optional<Eigen::VectorXd> {
+    const auto c = noisy_curves(curves, at, st, lib.instrument, kNoiseStream + s * st.size());
+    if (!c) return std::nullopt;
+    return observe(*c, lib.keys, lib.features, lib.bases, lib.span_mm);
+  };
+  std::vector<std::optional<Eigen::VectorXd>> base(seeds);
   std::vector<Eigen::VectorXd> rows;
   for (std::size_t s = 0; s < seeds; ++s) {
-    // The instrument noise stream of the library's baseline seed s.
-    const auto c = noisy_curves(curves, s * st.size(), st, lib.instrument, kNoiseStream + s * st.size());
-    if (!c) continue;
-    if (auto v = observe(*c, lib.keys, lib.features, lib.bases, lib.span_mm)) rows.push_back(*v);
+    base[s] = observed(s * st.size(), s);
+    if (base[s]) rows.push_back(*base[s]);
   }
   if (rows.size() < 2)
     throw InputError("the reference model " + name + ": " + std::to_string(rows.size()) + " of " + std::to_string(seeds) +
                      " baseline seeds ran; its offset needs at least 2");
-  const auto p = static_cast<Eigen::Index>(lib.keys.size());
   const Eigen::MatrixXd R = stack(rows, p);
   const Eigen::VectorXd mean = R.colwise().mean().transpose();
   const Eigen::MatrixXd centred = R.rowwise() - mean.transpose();
@@ -1075,6 +1133,58 @@ void correct_to_reference(EnsembleLibrary& lib, const std::string& name, std::si
                            lib.noise.covariance.diagonal() / static_cast<double>(lib.noise.ensemble);
   lib.reference_model = name;
   lib.reference_seeds = static_cast<std::size_t>(R.rows());
+  lib.reference_scale.clear();
+  if (effect_seeds == 0) return;
+  // The library's noise correlation (the paired differences are assumed to share it).
+  const Eigen::VectorXd sd0 = lib.noise.sd();
+  const Eigen::MatrixXd corr = sd0.cwiseInverse().asDiagonal() * lib.noise.covariance * sd0.cwiseInverse().asDiagonal();
+  std::vector<EnsembleLibrary::ReferenceScale> scales;
+  for (std::size_t k = 0; k < lib.effects.size(); ++k) {
+    EnsembleLibrary::ReferenceScale sc;
+    sc.magnitude = lib.design_magnitudes[k][chosen[k]];
+    std::vector<Eigen::VectorXd> diffs;
+    for (std::size_t s = 0; s < effect_seeds; ++s) {
+      if (!base[s]) continue;
+      const std::size_t at = (seeds + k * effect_seeds + s) * st.size();
+      if (const auto v = observed(at, s)) diffs.push_back(*v - *base[s]);
+    }
+    if (diffs.size() < 2)
+      throw InputError("the reference model " + name + ": effect " + lib.effects[k]->name + ": " +
+                       std::to_string(diffs.size()) + " of " + std::to_string(effect_seeds) +
+                       " paired seeds ran; its scale needs at least 2");
+    sc.pairs = diffs.size();
+    const Eigen::MatrixXd D = stack(diffs, p);
+    const Eigen::VectorXd d_ref = D.colwise().mean().transpose();
+    const Eigen::MatrixXd dc = D.rowwise() - d_ref.transpose();
+    // Variance of the mean paired difference, floored at two instrument floors' worth.
+    const Eigen::VectorXd v_ref =
+        (dc.colwise().squaredNorm().transpose() / static_cast<double>(D.rows() - 1)).cwiseMax(2.0 * lib.floor.cwiseAbs2()) /
+        static_cast<double>(D.rows());
+    const EmulatorPrediction lp = lib.emulators[k].predict(lib.effects[k]->to_unit(sc.magnitude));
+    const Eigen::VectorXd d_lib = lp.mean - lib.noise.mean;
+    for (std::size_t j = 0; j < st.size(); ++j) {
+      std::vector<Eigen::Index> idx;
+      for (Eigen::Index i = 0; i < p; ++i)
+        if (lib.key_stress[static_cast<std::size_t>(i)] == j) idx.push_back(i);
+      const Eigen::VectorXd a = d_lib(idx), b = d_ref(idx), sv = v_ref(idx).cwiseSqrt();
+      const Eigen::MatrixXd V = sv.asDiagonal() * corr(idx, idx) * sv.asDiagonal() + lp.covariance(idx, idx);
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(V);
+      const Eigen::VectorXd Va = ldlt.solve(a);
+      const double info = a.dot(Va) + 1.0, rho = (b.dot(Va) + 1.0) / info;  // prior N(1, 1)
+      const Eigen::VectorXd res = b - rho * a;
+      sc.rho.push_back(rho);
+      sc.rho_sd.push_back(std::sqrt(1.0 / info));
+      sc.chi2.push_back(res.dot(ldlt.solve(res)));
+      sc.observables.push_back(idx.size());
+    }
+    log << "diagnose: reference model " << name << ": " << lib.effects[k]->name << " at " << fmt(sc.magnitude, 4) << " ("
+        << sc.pairs << " paired seeds): rho";
+    for (std::size_t j = 0; j < st.size(); ++j)
+      log << (j ? "," : "") << " " << fmt(sc.rho[j], 3) << " +- " << fmt(sc.rho_sd[j], 2) << " at " << fmt(st[j]) << " kPa";
+    log << std::endl;
+    scales.push_back(std::move(sc));
+  }
+  lib.reference_scale = std::move(scales);
 }
 
 std::vector<Target> pc_targets(const EnsembleLibrary& lib, const std::vector<LabGroup>& groups) {
@@ -1201,12 +1311,12 @@ std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const
     return std::nullopt;
   }
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
-  EmulatorPrediction full = lib.emulators[realised[0].first].predict(realised[0].second);
+  EmulatorPrediction full = lib.predict(realised[0].first, realised[0].second);
   if (realised.size() == 2) {
     // The additive pair model of decide().
     const Eigen::MatrixXd c0 = lib.noise.covariance / static_cast<double>(lib.noise.ensemble);
-    full = additive_pair([&](double u) { return lib.emulators[realised[0].first].predict(u); },
-                         [&](double v) { return lib.emulators[realised[1].first].predict(v); }, lib.noise.mean, c0)(
+    full = additive_pair([&](double u) { return lib.predict(realised[0].first, u); },
+                         [&](double v) { return lib.predict(realised[1].first, v); }, lib.noise.mean, c0)(
         realised[0].second, realised[1].second);
   }
   const EmulatorPrediction pred{full.mean(idx), full.covariance(idx, idx)};
@@ -1388,7 +1498,7 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
     for (std::size_t k = 0; k < c.truth.effects.size(); ++k) {
       const std::size_t j = effect_index(lib, c.truth.effects[k]);
       const Effect* ef = lib.effects[j];
-      shift += lib.emulators[j].predict(ef->to_unit(c.truth.magnitudes[k])).mean(idx) - lib.noise.mean(idx);
+      shift += lib.predict(j, ef->to_unit(c.truth.magnitudes[k])).mean(idx) - lib.noise.mean(idx);
     }
     c.shift_sd = c.truth.effects.empty() ? 0.0 : shift.cwiseAbs().cwiseQuotient(lib.noise.sd()(idx)).maxCoeff();
     c.detectable = c.shift_sd > 2.0;

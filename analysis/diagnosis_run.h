@@ -266,6 +266,24 @@ struct EnsembleLibrary {
   Eigen::VectorXd reference_offset, reference_variance;
   std::string reference_model;
   std::size_t reference_seeds = 0;
+  // Each effect's design magnitudes in its own units (the runs' parameter values).
+  std::vector<std::vector<double>> design_magnitudes;
+  // A scale per effect and stress on the effects' shifts (issue 13, item 10: multi-fidelity
+  // beyond a constant offset, Kennedy & O'Hagan 2000's rho), measured by paired reference runs
+  // of each effect at one design magnitude (correct_to_reference with effect seeds); empty:
+  // none (rho = 1). Then every emulator predicts mean + rho (prediction - mean), its
+  // covariance scaled by rho^2, plus the variance of rho times the shift's outer product.
+  struct ReferenceScale {
+    double magnitude = 0.0;             // the design magnitude run at the reference (effect units)
+    std::size_t pairs = 0;              // paired seeds that ran
+    std::vector<double> rho, rho_sd;    // per stress (normal_stresses_kPa)
+    std::vector<double> chi2;           // per stress: misfit of the scaled shift, over its observables
+    std::vector<std::size_t> observables;  // per stress: how many
+  };
+  std::vector<ReferenceScale> reference_scale;  // per effect
+  std::vector<std::size_t> key_stress;          // per observable: its stress's index
+  // Effect k's emulator at u, with the reference scale where there is one.
+  EmulatorPrediction predict(std::size_t k, double u) const;
   std::vector<Detectability> detectability;  // per effect, 2 replicate sd
   std::size_t seeds = 0;                     // S
   std::size_t simulations = 0;
@@ -285,9 +303,17 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
 // baseline is observed (same instrument noise streams and curve bases), and sets the
 // library's reference offset to their mean minus the library's baseline mean, with variance
 // s^2 / seeds + Sigma_ii / N (an additive multi-fidelity correction with a constant offset,
-// Kennedy & O'Hagan 2000, rho = 1). Throws InputError with fewer than 2 reference seeds run.
+// Kennedy & O'Hagan 2000, rho = 1). With effect_seeds > 0 each effect also runs at the
+// reference on the first effect_seeds of those seeds at the design magnitude where the library
+// shows it most (the largest whitened shift), paired with the reference baseline of the same
+// seed (same instrument noise stream), and the library's reference_scale gets per stress the
+// rho that maps the library's shift onto the reference's: generalised least squares over that
+// stress's observables (the library's noise correlation with the paired differences' variances,
+// plus the emulator's covariance) with a prior rho ~ N(1, 1), so an effect that neither model
+// shows keeps rho near 1 with sd near 1. Throws InputError with fewer than 2 reference seeds
+// run, effect_seeds above seeds, or an effect with fewer than 2 paired seeds run.
 void correct_to_reference(EnsembleLibrary& lib, const std::string& name, std::size_t seeds, SimulationRunner& runner,
-                          std::ostream& log);
+                          std::ostream& log, std::size_t effect_seeds = 0);
 
 struct EnsembleDiagnosis {
   Decision decision;

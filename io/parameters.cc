@@ -126,9 +126,9 @@ bool names_an_input_file(const std::string& entry) {
                                          "shape file", "lab table",
                                          // diagnose: the baseline and reference models, the effect
                                          // library, the case list, the lab table and curves, the
-                                         // result store.
+                                         // result stores.
                                          "baseline", "reference baseline", "effect library", "case list",
-                                         "table", "curves", "result store"};
+                                         "table", "curves", "result store", "reference result store"};
   for (const char* e : kEntries)
     if (entry == e) return true;
   return false;

@@ -12,6 +12,15 @@ of one specimen). Peak: the largest shear stress after a 0.1 mm centred moving a
 plate study's tables. Where two baselines are given, a second table sets their shifts side by
 side at the magnitudes both ran: the check that an effect shifts both sizes alike, which the
 reference-model correction of docs/diagnosis.md assumes.
+
+--stress takes a comma-separated list (the tables of each stress in turn). With --scales
+REPORT.md (a diagnose report whose library was carried to the reference model by a scale per
+effect, Ensemble/reference effect seeds), a last table compares, at every magnitude other than
+the one the scale was measured at (held out), the reference model's shift with the library's
+shift alone (rho = 1, the constant offset) and scaled by the report's rho of that effect and
+stress, each as z = (prediction - reference) / its standard error, with the root mean square
+of z and the count of |z| > 2 over all the stresses, and over the comparisons whose reference
+shift exceeds 2 standard errors.
 """
 import argparse
 import gzip
@@ -107,31 +116,115 @@ def mean_sd(v):
     return m, (math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else float("nan"))
 
 
+def read_scales(path):
+    """(reference model, {effect: (magnitude run, {stress: (rho, sd)})}) of a diagnose report."""
+    try:
+        text = open(path).read()
+    except OSError as err:
+        fail(f"{path}: {err.strerror}")
+    m = re.search(r"The library is corrected to `([^`]+)`", text)
+    head = re.search(r"^\| effect \| magnitude run \| paired seeds \|(.*)$", text, re.M)
+    if not m or not head:
+        fail(f"{path}: no reference scale table (a report of a diagnosis with Ensemble/reference effect seeds > 0)")
+    stresses = [float(x) for x in re.findall(r"rho at ([0-9.]+) kPa", head.group(1))]
+    scales = {}
+    for line in text[head.end():].splitlines()[2:]:
+        if not line.startswith("| "):
+            break
+        c = [x.strip() for x in line.strip().strip("|").split("|")]
+        rho = {}
+        for st, cell in zip(stresses, c[3:]):
+            r = re.match(r"([-0-9.e+]+) \+- ([0-9.e+]+)", cell)
+            rho[st] = (float(r.group(1)), float(r.group(2)))
+        scales[c[0]] = (float(c[1]), rho)
+    return m.group(1), scales
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("stores", nargs="+")
     ap.add_argument("--library", required=True)
-    ap.add_argument("--stress", type=float, default=50.0, help="normal stress (kPa)")
+    ap.add_argument("--stress", default="50", help="normal stress (kPa), or a comma-separated list")
+    ap.add_argument("--scales", metavar="REPORT", help="a diagnose report with the reference scale per effect")
     ap.add_argument("--out", help="markdown file (default: standard output)")
     a = ap.parse_args()
+    try:
+        stresses = [float(x) for x in a.stress.split(",")]
+    except ValueError:
+        fail(f"--stress: '{a.stress}' is not a number or a comma-separated list of numbers")
     effects = read_library(a.library)
+    scales = read_scales(a.scales) if a.scales else None
+    runs = [r for path in a.stores for r in read_store(path)]
+    out, held = [], []
+    for stress in stresses:
+        text, table = shift_tables(runs, effects, stress, a.stores)
+        out += text
+        if scales:
+            held += held_out(table, scales, stress)
+    if scales:
+        ref = scales[0]
+        out += ["", f"Held out (every magnitude but the one each scale was measured at): the shift of {ref} against "
+                "the library's alone (rho = 1) and scaled by the report's rho; z = (prediction - reference) / standard "
+                "error.", "", "| stress (kPa) | effect | magnitude | reference shift (kPa) | library shift (kPa) | rho | "
+                "z, rho = 1 | z, scaled |", "|---|---|---|---|---|---|---|---|"]
+        for h in held:
+            out.append(f"| {h[0]:g} | {h[1]} | {h[2]} | {h[3]:+.2f} +- {h[4]:.2f} | {h[5]:+.2f} +- {h[6]:.2f} | "
+                       f"{h[7]:.3g} | {h[8]:+.2f} | {h[9]:+.2f} |")
+        big = [h for h in held if abs(h[3]) > 2 * h[4]]
+        for what, rows in (("all", held), ("where the reference shift exceeds 2 standard errors", big)):
+            if rows:
+                out.append("")
+                for col, name in ((8, "rho = 1"), (9, "scaled")):
+                    zs = [h[col] for h in rows]
+                    out.append(f"{what} ({len(rows)}), {name}: rms z {math.sqrt(sum(z * z for z in zs) / len(zs)):.2f}, "
+                               f"|z| > 2 in {sum(abs(z) > 2 for z in zs)}")
+    text = "\n".join(out) + "\n"
+    if a.out:
+        open(a.out, "w").write(text)
+        print(f"wrote {a.out}")
+    else:
+        print(text, end="")
+
+
+def held_out(table, scales, stress):
+    """Rows (stress, effect, magnitude, ref shift, se, library shift, se, rho, z at rho 1, z scaled)."""
+    ref, eff_scales = scales
+    rows = []
+    for (b, eff, mag), (d_ref, se_ref, _) in sorted(table.items(), key=lambda kv: (kv[0][1], float(kv[0][2]))):
+        if b != ref or eff not in eff_scales:
+            continue
+        lib = [v for (b2, e2, m2), v in table.items() if b2 != ref and e2 == eff and m2 == mag]
+        run_at, rho = eff_scales[eff]
+        if not lib or abs(float(mag) - run_at) <= 1e-9 * max(1.0, abs(run_at)) or stress not in rho:
+            continue
+        d_lib, se_lib, _ = lib[0]
+        r, r_sd = rho[stress]
+        if math.hypot(se_ref, se_lib) == 0:
+            continue
+        z1 = (d_lib - d_ref) / math.hypot(se_lib, se_ref)
+        zs = (r * d_lib - d_ref) / math.sqrt((r * se_lib) ** 2 + (d_lib * r_sd) ** 2 + se_ref ** 2)
+        rows.append((stress, eff, mag, d_ref, se_ref, d_lib, se_lib, r, z1, zs))
+    return rows
+
+
+def shift_tables(runs, effects, stress, stores):
+    """The markdown lines of one stress's tables and its {(baseline, effect, magnitude): (shift, se, seed sd)}."""
     plain = {"Particles/seed", "Preparation/normal stress", "Shear/frame interval", "Checkpoint/specimen"}
     base_peak = defaultdict(dict)  # baseline -> seed -> peak
     shifted = defaultdict(lambda: defaultdict(dict))  # (baseline, effect) -> magnitude -> seed -> peak
-    for path in a.stores:
-        for base, s, p in read_store(path):
-            if abs(float(s.get("Preparation/normal stress", "nan")) - a.stress * 1e3) > 1e-6:
-                continue
-            seed = int(s["Particles/seed"])
-            extra = {k: v for k, v in s.items() if k not in plain}
-            hits = [k for k in extra if k in effects]
-            if not extra:
-                base_peak[base][seed] = p
-            elif len(hits) == 1:
-                shifted[(base, effects[hits[0]])][extra[hits[0]]][seed] = p
+    for base, s, p in runs:
+        if abs(float(s.get("Preparation/normal stress", "nan")) - stress * 1e3) > 1e-6:
+            continue
+        seed = int(s["Particles/seed"])
+        extra = {k: v for k, v in s.items() if k not in plain}
+        hits = [k for k in extra if k in effects]
+        if not extra:
+            base_peak[base][seed] = p
+        elif len(hits) == 1:
+            shifted[(base, effects[hits[0]])][extra[hits[0]]][seed] = p
     if not base_peak:
-        fail(f"no baseline run at {a.stress:g} kPa in {', '.join(a.stores)}")
-    out = [f"Paired shifts of the peak at {a.stress:g} kPa (effect run minus the baseline run of the same seed; "
+        fail(f"no baseline run at {stress:g} kPa in {', '.join(stores)}")
+    out = [f"Paired shifts of the peak at {stress:g} kPa (effect run minus the baseline run of the same seed; "
            f"mean +- standard error over the seeds; peak after a {SMOOTHING_MM} mm moving average).", ""]
     table = {}
     for base in sorted(base_peak):
@@ -163,12 +256,8 @@ def main():
                 continue
             z = (d2 - d1) / math.hypot(s1, s2)
             out.append(f"| {eff} | {mag} | {d1:+.2f} +- {s1:.2f} | {d2:+.2f} +- {s2:.2f} | {d2 - d1:+.2f} | {z:+.1f} |")
-    text = "\n".join(out) + "\n"
-    if a.out:
-        open(a.out, "w").write(text)
-        print(f"wrote {a.out}")
-    else:
-        print(text, end="")
+        out.append("")
+    return out, table
 
 
 if __name__ == "__main__":

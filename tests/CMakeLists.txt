@@ -670,6 +670,11 @@ if(TARGET diagnose)
   # A negative pair threshold (a number >= 0 or none).
   gb_bad_input(diag_pair_threshold "bad_pair_threshold\\.prm: Ensemble/pair threshold = '-1': give a number >= 0 or none"
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_pair_threshold.prm)
+  # The reference model's effect seeds: more than its baseline seeds, or with no reference model.
+  gb_bad_input(diag_reference_effect_seeds "bad_reference_effect_seeds\\.prm: Ensemble/reference effect seeds = 9: must be 0 or 2 to Ensemble/reference seeds \\(8\\)"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_reference_effect_seeds.prm)
+  gb_bad_input(diag_reference_effect_seeds_alone "bad_reference_effect_seeds_alone\\.prm: Ensemble/reference effect seeds = 4: no Ensemble/reference baseline is given"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_reference_effect_seeds_alone.prm)
   # A lab cap-tilt column in mrad (values above 0.2 rad) or under another name (degrees).
   gb_bad_input(diag_tilt_mrad "tilt_mrad\\.csv: cap_tilt_rad = 0\\.4 at data row 2 is not a tilt in radians \\(\\|tilt\\| <= 0\\.2 rad expected\\). if it was recorded in mrad divide by 1000, in degrees multiply by pi/180"
                --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_mrad.prm)
@@ -771,6 +776,20 @@ if(TARGET diagnose)
   # the documented one (docs/diagnosis.md, "Real data with the ensemble method").
   gb_diagnose_from_store(table36_quick_from_store table36_quick.prm 990
                          "Not detectable at this specimen size: the best effect, particle_stiffness" 120)
+  # The blind-size library carried to the quick size by a scale per effect and stress
+  # (table36_multifidelity.prm: its 1,074 runs in blind_tiny.csv.gz, the reference's 180 effect
+  # runs in blind_quick.csv.gz): nothing is simulated, the scales are reported, and the answer
+  # is the documented one (docs/diagnosis.md, "Multi-fidelity: a scale per effect").
+  gb_diagnose_from_store(table36_multifidelity_from_store table36_multifidelity.prm 1254
+                         "Not detectable at this specimen size: the best effect, void_ratio_offset" 180)
+  # The scales held out (scripts/ensemble_shifts.py --scales on that report): at the 116
+  # magnitude x stress pairs other than the ones the scales were measured at, the scaled
+  # blind-size peak shift meets the quick-size one with the rms z and the count of |z| > 2 that
+  # docs/diagnosis.md gives (0.72 and 1; 0.88 and 4 with the constant offset alone).
+  add_test(NAME ensemble_shifts.scales_held_out
+           COMMAND sh -c "out=$(${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/ensemble_shifts.py --library ${DGS}/effects_blind_study.lib --stress 50,100,150 --scales ${GB_TEST_WORK}/diagnose_table36_multifidelity_from_store/report.md ${PROJECT_SOURCE_DIR}/data/diagnosis_store/blind_tiny.csv.gz ${PROJECT_SOURCE_DIR}/data/diagnosis_store/blind_quick.csv.gz) && echo \"$out\" | tail -n 5 && echo \"$out\" | grep -q '^all (116), scaled: rms z 0.72, |z| > 2 in 1$' && echo \"$out\" | grep -q '^all (116), rho = 1: rms z 0.88, |z| > 2 in 4$'")
+  set_tests_properties(ensemble_shifts.scales_held_out PROPERTIES LABELS scenario TIMEOUT 120
+                       DEPENDS diagnose.table36_multifidelity_from_store)
   # A prior on the void ratio reached (effects.lib's void_ratio, Delta e -0.05 to +0.05) on the
   # peak of N-50-D at the blind size, from the result store (its 30 design runs recorded with
   # the ensemble's): nothing is simulated, the map is built, the prior, the mode, the interval

@@ -63,6 +63,12 @@ void declare_parameters(dealii::ParameterHandler& prm) {
                     "Lab diagnoses: a reference model (a larger specimen of the baseline's physics, relative to this file) "
                     "whose baseline seeds correct the library by their offset from the baseline's (empty: none).");
   prm.declare_entry("reference seeds", "8", P::Integer(2, 100000), "Baseline seeds of the reference model per normal stress.");
+  prm.declare_entry("reference result store", "", P::Anything(),
+                    "The reference model's result store (relative to this file; empty: Diagnosis/result store).");
+  prm.declare_entry("reference effect seeds", "0", P::Integer(0, 100000),
+                    "Seeds (the first of the reference seeds, paired with them) on which each effect also runs at the "
+                    "reference model, at one design magnitude, to scale its shift per stress (multi-fidelity rho); 0: the "
+                    "constant offset alone (the effects shift both models alike).");
   prm.declare_entry("pair threshold", "none", P::Anything(),
                     "Log Bayes factor (a number >= 0) by which the best effect together with its best partner (additive "
                     "model) must beat the best effect alone for the answer 'a pair'; none: never (the partner is reported).");
@@ -296,8 +302,9 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
   std::size_t started = 0, cached = 0, stored = 0;  // the reference model's runs
   if (!in.reference.empty()) {
     ProcessRunner reference(in.exe, in.reference, in.cache, in.jobs, std::cout, in.ranks);
-    reference.use_result_store(in.store, in.record);
-    correct_to_reference(lib, fs::path(in.reference).filename().string(), in.reference_seeds, reference, std::cout);
+    reference.use_result_store(in.reference_store.empty() ? in.store : in.reference_store, in.record);
+    correct_to_reference(lib, fs::path(in.reference).filename().string(), in.reference_seeds, reference, std::cout,
+                         in.reference_effect_seeds);
     started = reference.runs_started(), cached = reference.runs_cached(), stored = reference.runs_from_store();
   }
   const auto pcs = pc_targets(lib, groups);
@@ -356,8 +363,19 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.discrepancy = parse_discrepancy(prm.get("discrepancy"), file + ": Ensemble/discrepancy");
   in.reference = resolve(in.dir, prm.get("reference baseline"));
   in.reference_seeds = static_cast<std::size_t>(prm.get_integer("reference seeds"));
+  in.reference_effect_seeds = static_cast<std::size_t>(prm.get_integer("reference effect seeds"));
+  in.reference_store = resolve(in.dir, prm.get("reference result store"));
+  if (!in.reference_store.empty() && !in.record && !fs::exists(in.reference_store))
+    throw InputError(file + ": Ensemble/reference result store = '" + in.reference_store + "': no such file");
   if (!in.reference.empty() && !fs::exists(in.reference))
     throw InputError(file + ": Ensemble/reference baseline = '" + in.reference + "': no such file");
+  if (in.reference_effect_seeds > 0 && in.reference.empty())
+    throw InputError(file + ": Ensemble/reference effect seeds = " + std::to_string(in.reference_effect_seeds) +
+                     ": no Ensemble/reference baseline is given (the effect runs are the reference model's)");
+  if (in.reference_effect_seeds == 1 || in.reference_effect_seeds > in.reference_seeds)
+    throw InputError(file + ": Ensemble/reference effect seeds = " + std::to_string(in.reference_effect_seeds) +
+                     ": must be 0 or 2 to Ensemble/reference seeds (" + std::to_string(in.reference_seeds) +
+                     "): the effect runs pair with the reference baseline's seeds");
   prm.leave_subsection();
   if (in.baseline.empty()) throw InputError(file + ": Diagnosis/baseline is empty; give the baseline direct_shear .prm");
   if (!fs::exists(in.baseline)) throw InputError(file + ": Diagnosis/baseline = '" + in.baseline + "': no such file");

@@ -30,6 +30,8 @@ struct Inputs {
   bool ensemble = false;  // Diagnosis/method = ensemble
   std::string reference;  // Ensemble/reference baseline (empty: none)
   std::size_t reference_seeds = 8;
+  std::size_t reference_effect_seeds = 0;  // Ensemble/reference effect seeds (0: the offset alone)
+  std::string reference_store;             // Ensemble/reference result store (empty: the result store)
   analysis::DiagnosisSetup setup;
   analysis::EnsembleSettings es;
   analysis::MeasurementNoise noise;

@@ -245,6 +245,24 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
     r << "\n## Reference model\n\nThe library is corrected to `" << lib.reference_model << "` by the offset of its "
       << lib.reference_seeds << " baseline seeds per stress from the baseline's mean (added to every emulator; its "
          "variance, the two means' standard errors, added to the lab mean's). Columns below.\n";
+  if (ref && !lib.reference_scale.empty()) {
+    r << "\nEach effect's shift is scaled per stress by rho, from paired runs of the effect at the reference model (one "
+         "design magnitude, paired with the reference baseline of the same seed): rho = 1 when the effect shifts both "
+         "models alike; chi2 is the misfit of the scaled shift over that stress's observables (about their number when "
+         "one scale fits them all).\n\n| effect | magnitude run | paired seeds |";
+    for (double x : lib.normal_stresses_kPa) r << " rho at " << f3(x, 4) << " kPa (chi2 / observables) |";
+    r << "\n|---|---|---|";
+    for (std::size_t j = 0; j < lib.normal_stresses_kPa.size(); ++j) r << "---|";
+    r << "\n";
+    for (std::size_t k = 0; k < lib.reference_scale.size(); ++k) {
+      const auto& sc = lib.reference_scale[k];
+      r << "| " << lib.effects[k]->name << " | " << f3(sc.magnitude, 4) << " | " << sc.pairs << " |";
+      for (std::size_t j = 0; j < sc.rho.size(); ++j)
+        r << " " << f3(sc.rho[j], 3) << " +- " << f3(sc.rho_sd[j], 2) << " (" << f3(sc.chi2[j], 3) << " / "
+          << sc.observables[j] << ") |";
+      r << "\n";
+    }
+  }
   r << "\n## Observables\n\n| observable | lab mean | baseline ensemble mean | replicate sd (noise model) | gap (replicate sd) |"
     << (ref ? " reference offset (sd) | gap after the offset (replicate sd) |" : "") << "\n|---|---|---|---|---|"
     << (ref ? "---|---|" : "") << "\n";

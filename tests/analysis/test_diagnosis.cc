@@ -233,6 +233,7 @@ TEST(DiagnosisCache, KeyIgnoresWhereCacheAndBaselineLie) {
 class AnalyticRunner : public SimulationRunner {
  public:
   double peak_shift = 0.0;  // kPa on the peak and the residual (a "reference model": 2 in one test)
+  double plate_scale = 1.0;  // strength of the plate friction's effect (a reference model's: 0.5)
   std::vector<std::optional<SimCurve>> run(const std::vector<RunSpec>& runs) override {
     std::vector<std::optional<SimCurve>> out;
     for (const RunSpec& r : runs) {
@@ -246,7 +247,7 @@ class AnalyticRunner : public SimulationRunner {
       for (const auto& [p, v] : r.settings) {
         const double m = std::stod(v);
         if (p == "Cap/tilt stiffness") s.r -= 0.1 * (1 - std::log10(m));  // 0.1 .. 10 -> r 0.2 .. 0.0
-        if (p == "Material plate/friction") s.P += 10 * m, s.R += 10 * m;
+        if (p == "Material plate/friction") s.P += 10 * m * plate_scale, s.R += 10 * m * plate_scale;
         if (p == "Box/lateral") s.k /= (1 + 3 * m);
         if (p == "Preparation/friction") s.c += 0.1 * m, s.P -= 4 * m;
         if (p == "Cap/eccentricity") theta += 0.002 * m;  // moves the tilt only
@@ -521,6 +522,65 @@ TEST(DiagnosisEnsemble, AReferenceModelCorrectsTheLibraryByItsBaselineOffset) {
   const EnsembleDiagnosis uncorrected = diagnose_ensemble(plain, lab, es);
   EXPECT_TRUE(uncorrected.decision.answer == Answer::one_effect || uncorrected.decision.answer == Answer::set)
       << uncorrected.decision.text;
+}
+
+// Multi-fidelity beyond a constant offset (issue 13, item 10): a reference model in which the
+// plate friction shifts the peak and the residual half as far (5 kPa per unit, the library 10)
+// and the lateral compliance as in the library. Paired reference runs of each effect on 6 of
+// the 8 reference seeds give rho: the plate's within 3 sd of 0.5 (sd below 0.15), the lateral's
+// within 3 sd of 1. Lab data at the reference's plate friction 0.4 (the reference ensemble's own
+// emulator there): with the scale the diagnosis names the plate friction with 0.4 inside its
+// 90 % interval; with the constant offset alone the interval lies below 0.4 (it reads the half
+// shift as half the friction).
+TEST(DiagnosisEnsemble, AReferenceScalePerEffectCarriesTheLibraryToAModelWhereAnEffectIsWeaker) {
+  EnsembleSettings es;
+  EnsembleLibrary lib = plate_and_lateral_library(es);
+  EnsembleLibrary offset_only = lib;
+  AnalyticRunner reference;
+  reference.plate_scale = 0.5;
+  std::ostringstream log;
+  correct_to_reference(lib, "larger.prm", 8, reference, log, 6);
+  correct_to_reference(offset_only, "larger.prm", 8, reference, log, 0);
+  ASSERT_EQ(lib.reference_scale.size(), 2u) << log.str();
+  EXPECT_TRUE(offset_only.reference_scale.empty());
+  const auto& plate = lib.reference_scale[0];
+  const auto& lateral = lib.reference_scale[1];
+  EXPECT_EQ(plate.pairs, 6u);
+  EXPECT_NEAR(plate.magnitude, 0.5, 1e-12) << log.str();  // the largest shift: the top of the prior
+  EXPECT_LT(plate.rho_sd.at(0), 0.15) << log.str();
+  EXPECT_NEAR(plate.rho.at(0), 0.5, 3 * plate.rho_sd.at(0)) << log.str();
+  EXPECT_NEAR(lateral.rho.at(0), 1.0, 3 * lateral.rho_sd.at(0)) << log.str();
+  // Lab data: the reference model's own ensemble at plate friction 0.4.
+  const std::vector<Effect> effects = {make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                                       make_effect("lateral", "Box/lateral", 0.1, 1.0, false)};
+  const EnsembleLibrary truth = build_ensemble_library(all_feature_keys({50}), {50}, effects, analytic_features(),
+                                                       analytic_noise(), es, reference, log);
+  const Eigen::VectorXd at = truth.predict(0, truth.effects[0]->to_unit(0.4)).mean;
+  std::vector<Target> lab;
+  for (std::size_t k = 0; k < truth.keys.size(); ++k) {
+    Target t;
+    t.normal_stress_kPa = 50;
+    t.feature = truth.keys[k].substr(0, truth.keys[k].find(" @ "));
+    t.mean = at(static_cast<Eigen::Index>(k));
+    t.n = 3;
+    lab.push_back(t);
+  }
+  auto interval = [&](const EnsembleDiagnosis& d) {
+    const auto& f = d.decision.fits.at(0);
+    return std::make_pair(lib.effects[0]->from_unit(f.u_low), lib.effects[0]->from_unit(f.u_high));
+  };
+  const EnsembleDiagnosis scaled = diagnose_ensemble(lib, lab, es);
+  ASSERT_EQ(scaled.decision.answer, Answer::one_effect) << scaled.decision.text;
+  EXPECT_EQ(scaled.decision.set, std::vector<std::string>{"plate_friction"}) << scaled.decision.text;
+  const auto [lo, hi] = interval(scaled);
+  EXPECT_LE(lo, 0.4) << scaled.decision.text;
+  EXPECT_GE(hi, 0.4) << scaled.decision.text;
+  const EnsembleDiagnosis plain = diagnose_ensemble(offset_only, lab, es);
+  ASSERT_EQ(plain.decision.fits.at(0).effect, "plate_friction") << plain.decision.text;
+  EXPECT_LT(interval(plain).second, 0.4) << plain.decision.text;
+  // More effect seeds than baseline seeds: refused.
+  gb_test::expect_input_error([&] { correct_to_reference(offset_only, "larger.prm", 4, reference, log, 5); },
+                              {"the reference model larger.prm: 5 effect seeds, more than its 4 baseline seeds"});
 }
 
 // Cap tilt and whole-curve components as observables, and the realised shrink, on the analytic
