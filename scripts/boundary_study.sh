@@ -187,7 +187,7 @@ while :; do
   [ ${#running[@]} -gt 0 ] || break
   # Wait for a run to end, or (with a slot free and a case waiting for its specimen) poll.
   if [ "$rc" -eq 0 ] && [ ${#running[@]} -lt "$jobs" ] && [ ${#tasks[@]} -gt 0 ]; then
-    sleep 1
+    sleep 0.25
     for pid in "${!running[@]}"; do
       kill -0 "$pid" 2>/dev/null && continue
       r=0

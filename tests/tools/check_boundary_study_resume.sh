@@ -30,7 +30,7 @@ $out"
   [ -f "$(ls "$work"/*/checkpoint.ckpt 2>/dev/null | head -n1)" ] || { echo "$log"; echo "call $call stopped without a checkpoint"; exit 1; }
   if [ "$call" = 1 ]; then
     if [ "$jobs" = 2 ]; then
-      echo "$out" | grep -q "gypsum-spring-s1: starting" ||
+      grep -q "gypsum-spring-s1: starting" <<< "$out" ||
         { echo "$log"; echo "with --jobs 2 the case did not start beside its baseline"; exit 1; }
     fi
     # A run whose lock another process holds is left alone.
@@ -41,14 +41,14 @@ $out"
     log="$log
 == call $call, the baseline locked (exit $lrc)
 $out"
-    [ "$lrc" -eq 75 ] && echo "$out" | grep -q "stage rigid-fixed-s1: another process is running it" ||
+    [ "$lrc" -eq 75 ] && grep -q "stage rigid-fixed-s1: another process is running it" <<< "$out" ||
       { echo "$out"; echo "a locked run: exit status $lrc, expected 75 and the reason"; exit 1; }
-    echo "$out" | grep -q "rigid-fixed-s1: continuing" && { echo "$out"; echo "the locked run was continued"; exit 1; }
+    grep -q "rigid-fixed-s1: continuing" <<< "$out" && { echo "$out"; echo "the locked run was continued"; exit 1; }
   fi
 done
 [ "$rc" -eq 0 ] || { echo "$log"; echo "the study did not finish (last exit status $rc)"; exit 1; }
 for name in rigid-fixed-s1 gypsum-spring-s1; do
-  echo "$log" | grep -q "$name: continuing from" || { echo "$log"; echo "$name was never continued from a checkpoint"; exit 1; }
+  grep -q "$name: continuing from" <<< "$log" || { echo "$log"; echo "$name was never continued from a checkpoint"; exit 1; }
 done
 for c in rigid-fixed gypsum-spring; do
   [ "$(grep -c "^$c,quick,1," "$work/cells.csv")" -eq 1 ] || { cat "$work/cells.csv"; echo "$c is not recorded once"; exit 1; }
@@ -56,7 +56,7 @@ done
 grep -q '^| gypsum-spring | 1 |' "$work/boundary_study.md" || { cat "$work/boundary_study.md"; echo "no gypsum-spring row in the report"; exit 1; }
 # Another call finds both recorded.
 out=$(run 2>&1) || { echo "$out"; exit 1; }
-echo "$out" | grep -q "gypsum-spring-s1: recorded earlier" || { echo "$out"; echo "the last call did not skip the runs"; exit 1; }
+grep -q "gypsum-spring-s1: recorded earlier" <<< "$out" || { echo "$out"; echo "the last call did not skip the runs"; exit 1; }
 # The record alone (the run folders deleted, as in a fresh checkout) makes the report.
 mv "$work/cells.csv" "$work.cells.csv"
 rm -rf "$work"
@@ -66,7 +66,7 @@ grep -q '^| rigid-fixed | 1 |' "$work/boundary_study.md" || { cat "$work/boundar
 sed -i '1s/sha256 [0-9a-f]*/sha256 0000000000000000/' "$work.cells.csv"
 out=$(run --record "$work.cells.csv" 2>&1)
 rc=$?
-[ "$rc" -eq 2 ] && echo "$out" | grep -q "holds runs of another base file" ||
+[ "$rc" -eq 2 ] && grep -q "holds runs of another base file" <<< "$out" ||
   { echo "$out"; echo "a record of another base: exit status $rc, expected 2 and the reason"; exit 1; }
 rm -f "$work.cells.csv"
 echo "check_boundary_study_resume (jobs $jobs): stopped, continued, recorded, skipped, reported from the record, other base refused, locked run left alone"
