@@ -77,8 +77,15 @@ def fmt_effect(e, base_peak):
     if e is None:
         return "-", "-"
     m, sd, n, se = e
+    if n < 2:  # one seed: no scatter to give
+        return f"{m:+.2f} ({100.0 * m / base_peak:+.1f} %, n 1, no scatter)", "-"
     z = f"{m / se:+.2f}" if se > 0 else "-"
     return f"{m:+.2f} +- {sd:.2f} ({100.0 * m / base_peak:+.1f} %, n {n})", z
+
+
+def pm(mean, sd, n, fmt, sd_fmt=None):
+    """'mean +- sd', or the mean alone with "(n 1)" for one seed."""
+    return f"{mean:{fmt}} +- {sd:{sd_fmt or fmt}}" if n > 1 else f"{mean:{fmt}} (n 1)"
 
 
 def main():
@@ -118,8 +125,8 @@ def main():
         dil, dil_sd, _ = plate_table.mean_sd([v[3] for v in vals])
         tl, tl_sd, _ = plate_table.mean_sd([v[4] for v in vals])
         eff, z = fmt_effect(effect(runs, c), base_peak) if c != BASELINE else ("-", "-")
-        out.append(f"| {c} | {n} | {e0:.3f} +- {e0_sd:.3f} | {pk:.2f} +- {pk_sd:.2f} | {eff} | {z} | "
-                   f"{dil:.3f} +- {dil_sd:.3f} | {tl:.2e} +- {tl_sd:.1e} |")
+        out.append(f"| {c} | {n} | {pm(e0, e0_sd, n, '.3f')} | {pm(pk, pk_sd, n, '.2f')} | {eff} | {z} | "
+                   f"{pm(dil, dil_sd, n, '.3f')} | {pm(tl, tl_sd, n, '.2e', '.1e')} |")
     if other:
         out += ["", f"| case | effect, {args.size} (kPa) | effect, {other_size} (kPa) | difference (kPa) | z of the difference |",
                 "|---|---|---|---|---|"]
@@ -128,7 +135,8 @@ def main():
             a, b = effect(runs, c), effect(other, c)
             if a is None or b is None:
                 continue
-            se = math.sqrt((a[3] ** 2 if a[2] > 1 else 0.0) + (b[3] ** 2 if b[2] > 1 else 0.0))
+            # z only where both sizes have a scatter (2 or more seeds each).
+            se = math.sqrt(a[3] ** 2 + b[3] ** 2) if a[2] > 1 and b[2] > 1 else 0.0
             z = f"{(a[0] - b[0]) / se:+.2f}" if se > 0 else "-"
             out.append(f"| {c} | {fmt_effect(a, base_peak)[0]} | {fmt_effect(b, other_peak)[0]} | {a[0] - b[0]:+.2f} | {z} |")
     with open(args.out, "w") as f:
