@@ -131,7 +131,8 @@ const std::vector<Entry<coupling::CompliantSettings>>& boundary_table() {
   static const std::vector<Entry<S>> t = {
       {"Boundary", "thickness", member(&S::thickness), real(-1, 1), "Plate thickness below the particle face (m, > 0)."},
       {"Boundary", "cell size", member(&S::cell_size), real(0, 1),
-       "Target FE cell size in the plate plane (m; 0: automatic)."},
+       "Largest FE cell edge in the plate plane (m; a flat disc is refined until no edge exceeds it; 0: "
+       "automatic, the plate diameter / 20)."},
       {"Boundary", "layers", member(&S::layers), integer(1, 64), "FE cells through the thickness."},
       {"Boundary", "degree", member(&S::degree), integer(1, 2), "FE polynomial degree."},
       {"Boundary", "coupling interval", member(&S::interval), integer(1, 100000),
