@@ -913,11 +913,15 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
   const std::size_t base_seeds = e.noise_seeds + e.heldout_seeds;
   for (std::size_t s = 0; s < base_seeds; ++s)
     for (double st : stresses) specs.push_back(effect_run(nullptr, 0, st, e.first_seed + s));
-  for (const Effect& ef : effects)
+  for (const Effect& ef : effects) {
+    lib.design_magnitudes.emplace_back();
     for (std::size_t j = 0; j < e.magnitudes; ++j)
+      lib.design_magnitudes.back().push_back(ef.from_unit(double(j) / double(e.magnitudes - 1)));
+  }
+  for (std::size_t k = 0; k < effects.size(); ++k)
+    for (double m : lib.design_magnitudes[k])
       for (std::size_t s = 0; s < e.seeds; ++s)
-        for (double st : stresses)
-          specs.push_back(effect_run(&ef, ef.from_unit(double(j) / double(e.magnitudes - 1)), st, e.first_seed + s));
+        for (double st : stresses) specs.push_back(effect_run(&effects[k], m, st, e.first_seed + s));
   log << "diagnose: ensemble of " << specs.size() << " simulations (" << base_seeds << " baseline seeds, "
       << effects.size() << " effects x " << e.magnitudes << " magnitudes x " << e.seeds << " seeds, x "
       << stresses.size() << " normal stress" << (stresses.size() > 1 ? "es" : "") << ")" << std::endl;
@@ -963,11 +967,6 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
     while (j < stresses.size() && key_of(stresses[j], feature_of_key(key)) != key) ++j;
     lib.key_stress.push_back(j);  // stresses.size(): a key of no stress (none in practice)
   }
-  for (const Effect& ef : effects) {
-    lib.design_magnitudes.emplace_back();
-    for (std::size_t j = 0; j < e.magnitudes; ++j)
-      lib.design_magnitudes.back().push_back(ef.from_unit(double(j) / double(e.magnitudes - 1)));
-  }
   std::vector<Eigen::VectorXd> noise_rows, held_rows;
   for (std::size_t s = 0; s < base_seeds; ++s) {
     if (!base[s]) continue;
@@ -996,7 +995,8 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
                                                : std::numeric_limits<double>::quiet_NaN());
   }
   std::size_t at = base_seeds * stresses.size();
-  for (const Effect& ef : effects) {
+  for (std::size_t k = 0; k < effects.size(); ++k) {
+    const Effect& ef = effects[k];
     std::vector<EnsembleLibrary::VoidRatioReached> reached;
     for (std::size_t j = 0; j < e.magnitudes; ++j) {
       EnsembleLibrary::VoidRatioReached v;
@@ -1041,7 +1041,7 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
         const auto c = noisy_curves(curves, at, stresses, noise, kNoiseStream + at);
         if (!c) continue;
         if (auto v = observe(*c, lib.keys, feat, lib.bases, lib.span_mm)) {
-          u.push_back(used->to_unit(ef.from_unit(double(j) / double(e.magnitudes - 1))));
+          u.push_back(used->to_unit(lib.design_magnitudes[k][j]));
           rows.push_back(*v);
         }
       }

@@ -675,6 +675,9 @@ if(TARGET diagnose)
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_reference_effect_seeds.prm)
   gb_bad_input(diag_reference_effect_seeds_alone "bad_reference_effect_seeds_alone\\.prm: Ensemble/reference effect seeds = 4: no Ensemble/reference baseline is given"
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_reference_effect_seeds_alone.prm)
+  # A reference result store that is not there.
+  gb_bad_input(diag_reference_store "bad_reference_store\\.prm: Ensemble/reference result store = '.*no_such_store\\.csv\\.gz': no such file"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_reference_store.prm)
   # A lab cap-tilt column in mrad (values above 0.2 rad) or under another name (degrees).
   gb_bad_input(diag_tilt_mrad "tilt_mrad\\.csv: cap_tilt_rad = 0\\.4 at data row 2 is not a tilt in radians \\(\\|tilt\\| <= 0\\.2 rad expected\\). if it was recorded in mrad divide by 1000, in degrees multiply by pi/180"
                --no-folder diag_bad_out -- ${DG} ${DGI}/tilt_mrad.prm)
