@@ -882,6 +882,9 @@ void check_ensemble_settings(const EnsembleSettings& e, const std::string& where
                      std::to_string(e.replicates) + " give " + std::to_string(static_cast<long>(sets)) +
                      " null data sets; the false-attribution rate " + fmt(e.false_rate) + " needs at least " +
                      std::to_string(static_cast<long>(std::ceil(1.0 / e.false_rate - 1.0 - 1e-9))));
+  if (e.pair_test_realised && e.realise_seeds < 2)
+    throw InputError(where + "/pair threshold = realised: needs realise seeds >= 2 (the best effect and the pair are run "
+                     "at their modes on those seeds), got " + std::to_string(e.realise_seeds));
 }
 
 std::vector<std::string> all_feature_keys(const std::vector<double>& stresses, bool tilt) {
@@ -1256,6 +1259,100 @@ EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vecto
   return out;
 }
 
+RealisedRuns realised_runs(const EnsembleLibrary& lib, const std::vector<std::pair<std::size_t, double>>& realised,
+                           std::size_t seeds, SimulationRunner& runner, std::ostream& log, const std::string& why) {
+  RealisedRuns out;
+  // The first `seeds` noise seeds that ran: their baseline rows are the pairs.
+  out.seeds = std::min(seeds, lib.noise_row_seed.size());
+  const auto& st = lib.normal_stresses_kPa;
+  std::vector<RunSpec> specs;
+  std::string what;
+  for (const auto& [k, u] : realised)
+    what += (what.empty() ? "" : " with ") + lib.effects[k]->name + " at " + lib.effects[k]->format(lib.effects[k]->from_unit(u));
+  std::vector<std::pair<const Effect*, double>> at_mode;
+  for (const auto& [k, u] : realised) at_mode.emplace_back(lib.effects[k], lib.effects[k]->from_unit(u));
+  for (std::size_t r = 0; r < out.seeds; ++r)
+    for (double x : st) specs.push_back(combined_run(at_mode, x, lib.first_seed + lib.noise_row_seed[r]));
+  log << "diagnose: " << why << ": " << what << " on " << out.seeds << " seeds x " << st.size() << " normal stress"
+      << (st.size() > 1 ? "es" : "") << std::endl;
+  const auto curves = runner.run(specs);
+  for (std::size_t r = 0; r < out.seeds; ++r) {
+    // The instrument noise of the paired baseline run (common random numbers).
+    const std::size_t s = lib.noise_row_seed[r];
+    const auto c = noisy_curves(curves, r * st.size(), st, lib.instrument, kNoiseStream + s * st.size());
+    if (!c) continue;
+    const auto v = observe(*c, lib.keys, lib.features, lib.bases, lib.span_mm);
+    if (!v) continue;
+    out.effect.push_back(*v);
+    out.baseline.push_back(lib.noise_rows.row(static_cast<Eigen::Index>(r)).transpose());
+  }
+  return out;
+}
+
+void realised_pair_test(const EnsembleLibrary& lib, const std::vector<Target>& targets, const EnsembleSettings& e,
+                        EnsembleDiagnosis& d, SimulationRunner& runner, std::ostream& log) {
+  const Answer a = d.decision.answer;
+  if (!e.pair_test_realised || d.decision.partner.empty() || d.decision.partner_log_bayes <= 0 ||
+      (a != Answer::one_effect && a != Answer::set))
+    return;
+  const std::string best = d.decision.set.front();
+  const auto fit = std::find_if(d.decision.fits.begin(), d.decision.fits.end(), [&](const EffectFit& f) { return f.effect == best; });
+  const auto pair = std::find_if(d.decision.pairs.begin(), d.decision.pairs.end(),
+                                 [&](const PairFit& p) { return p.a == best && p.b == d.decision.partner; });
+  const std::size_t k = effect_index(lib, best), kb = effect_index(lib, d.decision.partner);
+  if (fit == d.decision.fits.end() || pair == d.decision.pairs.end() || k >= lib.effects.size() || kb >= lib.effects.size())
+    return;
+  const RealisedRuns alone = realised_runs(lib, {{k, fit->u_map}}, e.realise_seeds, runner, log, "pair test, " + best + " alone");
+  const RealisedRuns both =
+      realised_runs(lib, {{k, pair->u_map}, {kb, pair->v_map}}, e.realise_seeds, runner, log, "pair test, the pair");
+  if (alone.effect.size() < 2 || both.effect.size() < 2) {
+    log << "diagnose: pair test: fewer than 2 seeds ran; " << best << " alone stands" << std::endl;
+    return;
+  }
+  std::vector<std::string> keys;
+  for (const auto& t : targets) keys.push_back(t.key());
+  const auto idx = key_indices(lib, keys);
+  const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
+  const Eigen::MatrixXd c0 = sigma / static_cast<double>(lib.noise.ensemble);
+  const Eigen::MatrixXd D = discrepancy_terms(lib, idx, e).second;
+  const Eigen::VectorXd y = d.offset.size() == d.y.size() ? Eigen::VectorXd(d.y - d.offset) : d.y;
+  // log N(y; realised mean, lab mean's covariance + the realised mean's): the realised mean is
+  // the baseline mean plus the seeds' mean paired shift, its covariance the baseline mean's plus
+  // the paired shifts' variances / S.
+  auto log_likelihood = [&](const RealisedRuns& r) {
+    const auto S = static_cast<Eigen::Index>(r.effect.size());
+    Eigen::MatrixXd shifts(S, static_cast<Eigen::Index>(idx.size()));
+    for (Eigen::Index j = 0; j < S; ++j) shifts.row(j) = (r.effect[static_cast<std::size_t>(j)] - r.baseline[static_cast<std::size_t>(j)])(idx).transpose();
+    const Eigen::VectorXd mean = shifts.colwise().mean().transpose();
+    const Eigen::VectorXd var = (shifts.rowwise() - mean.transpose()).array().square().colwise().sum().transpose() /
+                                static_cast<double>(S - 1);
+    Eigen::MatrixXd V = sigma / static_cast<double>(d.replicates) + D + c0;
+    V.diagonal() += var / static_cast<double>(S);
+    return log_normal_density(y, lib.noise.mean(idx) + mean, V);
+  };
+  d.pair_test = true;
+  d.pair_test_seeds = std::min(alone.effect.size(), both.effect.size());
+  d.pair_test_log_ratio = log_likelihood(both) - log_likelihood(alone);
+  d.pair_test_cutoff = 0.5 * chi2_one_quantile(1.0 - e.false_rate);
+  const bool pair_wins = d.pair_test_log_ratio > d.pair_test_cutoff;
+  if (pair_wins) {
+    // Decided again with the pair answered: its emulated gain is above 0.
+    EnsembleSettings fixed = e;
+    fixed.pair_test_realised = false;
+    fixed.pair_threshold = 0.0;
+    EnsembleDiagnosis again = diagnose_ensemble(lib, targets, fixed);
+    again.pair_test = d.pair_test, again.pair_test_seeds = d.pair_test_seeds;
+    again.pair_test_log_ratio = d.pair_test_log_ratio, again.pair_test_cutoff = d.pair_test_cutoff;
+    d = std::move(again);
+  }
+  std::ostringstream w;
+  w << " Tested by runs at the modes (" << d.pair_test_seeds << " seeds): the pair's runs fit the data "
+    << (d.pair_test_log_ratio > 0 ? "better" : "worse") << " than " << best << "'s alone by a log likelihood ratio of "
+    << fmt(d.pair_test_log_ratio) << ", " << (pair_wins ? "above" : "not above") << " the cutoff " << fmt(d.pair_test_cutoff)
+    << " (chi-squared, 1 degree of freedom, at the false-attribution rate)" << (pair_wins ? "." : ": " + best + " alone stands.");
+  d.decision.text += w.str();
+}
+
 std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const EnsembleDiagnosis& d,
                                                const std::vector<Target>& targets, const EnsembleSettings& e,
                                                SimulationRunner& runner, std::ostream& log) {
@@ -1278,36 +1375,15 @@ std::optional<ShrinkEstimate> realise_ensemble(const EnsembleLibrary& lib, const
   }
   for (const auto& [k, u] : realised)
     if (k >= lib.effects.size()) return std::nullopt;
-  // The first realise_seeds noise seeds that ran: their baseline rows are the pairs.
-  const std::size_t S = std::min(e.realise_seeds, lib.noise_row_seed.size());
-  const auto& st = lib.normal_stresses_kPa;
-  std::vector<RunSpec> specs;
-  std::string what;
-  for (const auto& [k, u] : realised)
-    what += (what.empty() ? "" : " with ") + lib.effects[k]->name + " at " + lib.effects[k]->format(lib.effects[k]->from_unit(u));
-  std::vector<std::pair<const Effect*, double>> at_mode;
-  for (const auto& [k, u] : realised) at_mode.emplace_back(lib.effects[k], lib.effects[k]->from_unit(u));
-  for (std::size_t r = 0; r < S; ++r)
-    for (double x : st) specs.push_back(combined_run(at_mode, x, lib.first_seed + lib.noise_row_seed[r]));
-  log << "diagnose: realised shrink: " << what << " on " << S << " seeds x " << st.size() << " normal stress"
-      << (st.size() > 1 ? "es" : "") << std::endl;
-  const auto curves = runner.run(specs);
   std::vector<std::string> keys;
   for (const auto& t : targets) keys.push_back(t.key());
   const auto idx = key_indices(lib, keys);
+  const RealisedRuns runs = realised_runs(lib, realised, e.realise_seeds, runner, log, "realised shrink");
   std::vector<Eigen::VectorXd> base_rows, eff_rows;
-  for (std::size_t r = 0; r < S; ++r) {
-    // The instrument noise of the paired baseline run (common random numbers).
-    const std::size_t s = lib.noise_row_seed[r];
-    const auto c = noisy_curves(curves, r * st.size(), st, lib.instrument, kNoiseStream + s * st.size());
-    if (!c) continue;
-    const auto v = observe(*c, lib.keys, lib.features, lib.bases, lib.span_mm);
-    if (!v) continue;
-    eff_rows.push_back((*v)(idx));
-    base_rows.push_back(lib.noise_rows.row(static_cast<Eigen::Index>(r)).transpose()(idx));
-  }
+  for (std::size_t r = 0; r < runs.effect.size(); ++r)
+    eff_rows.push_back(runs.effect[r](idx)), base_rows.push_back(runs.baseline[r](idx));
   if (eff_rows.size() < 2) {
-    log << "diagnose: realised shrink: fewer than 2 of the " << S << " seeds ran; not realised" << std::endl;
+    log << "diagnose: realised shrink: fewer than 2 of the " << runs.seeds << " seeds ran; not realised" << std::endl;
     return std::nullopt;
   }
   const Eigen::MatrixXd sigma = lib.noise.covariance(idx, idx);
@@ -1507,7 +1583,8 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
       auto targets = targets_from_curves(groups, feat, c.truth.noise);
       const auto pcs = pc_targets(lib, groups);
       targets.insert(targets.end(), pcs.begin(), pcs.end());
-      const EnsembleDiagnosis d = diagnose_ensemble(lib, targets, e);
+      EnsembleDiagnosis d = diagnose_ensemble(lib, targets, e);
+      realised_pair_test(lib, targets, e, d, runner, log);
       c.shrink = realise_ensemble(lib, d, targets, e, runner, log);
       c.answer = d.decision.answer;
       c.set = d.decision.set;
@@ -1575,7 +1652,8 @@ EnsembleBlindScores run_blind_ensemble(std::vector<EnsembleBlindCase>& cases, co
     csvf << "," << joined(c.top2) << "\n";  // the two best that a pair case is scored on
     log << "blind: case " << i + 1 << "/" << cases.size() << ": hidden " << (hidden.empty() ? "none" : hidden) << " ("
         << (c.detectable ? "detectable" : "below detectability") << ", " << fmt(c.shift_sd) << " sd), answer "
-        << answer_name(c.answer) << (setn.empty() ? "" : " [" + setn + "]") << std::endl;
+        << answer_name(c.answer) << (setn.empty() ? "" : " [" + setn + "]") << std::endl
+        << "blind: case " << i + 1 << " verdict: " << c.text << std::endl;
   }
   return sc;
 }

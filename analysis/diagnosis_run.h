@@ -206,6 +206,9 @@ struct EnsembleSettings {
   // Log Bayes factor of the best effect with its partner over the best alone for the answer
   // "a pair" where the best survives (DecisionSettings::pair_threshold; default never).
   double pair_threshold = std::numeric_limits<double>::infinity();
+  // Instead: the pair answered by the realised pair test (realised_pair_test) at the
+  // false-attribution rate false_rate; needs realise_seeds >= 2.
+  bool pair_test_realised = false;
   // Model discrepancy (Kennedy & O'Hagan 2001) of a model that differs from the laboratory's
   // specimen in a known way (e.g. its size), per curve feature at every stress: the lab value
   // is taken as the model's times (1 + offset) with an independent sd of `sd` times the
@@ -318,6 +321,11 @@ void correct_to_reference(EnsembleLibrary& lib, const std::string& name, std::si
 struct EnsembleDiagnosis {
   Decision decision;
   double threshold = 0.0;  // of the statistic T, from the held-out baseline seeds
+  // The realised pair test (realised_pair_test), where it ran: the seeds run at each mode, the
+  // log likelihood ratio of the pair's runs over the best effect's alone, and its cutoff.
+  bool pair_test = false;
+  std::size_t pair_test_seeds = 0;
+  double pair_test_log_ratio = 0.0, pair_test_cutoff = 0.0;
   Eigen::VectorXd y;       // lab means of the observables
   Eigen::VectorXd offset;  // the discrepancy's offset, taken off y in the comparison (zero: none)
   std::size_t replicates = 0;
@@ -329,6 +337,30 @@ struct EnsembleDiagnosis {
 // sets of n at the stated false-attribution rate.
 EnsembleDiagnosis diagnose_ensemble(const EnsembleLibrary& lib, const std::vector<Target>& targets,
                                     const EnsembleSettings& e);
+
+// The realised pair test (issue 13, item 3; EnsembleSettings::pair_test_realised): where the
+// best effect survives and its best partner's pair has the larger evidence (emulated log Bayes
+// factor above 0), the best effect alone at its mode and the pair at the pair's mode are run on
+// the first realise_seeds noise seeds, and their realised means (the baseline mean plus the
+// paired shifts' mean, with its variance) are compared with the lab data by the likelihood
+// ratio: the pair is the answer when log L(pair) - log L(best) exceeds half the chi-squared
+// quantile with one degree of freedom (the pair's second magnitude) at 1 - false_rate. The runs,
+// not the emulators, decide: an emulator's lack of fit between its design magnitudes, which a
+// partner's free magnitude takes up, does not enter (docs/diagnosis.md, "The realised pair
+// test"). d is decided again when the pair wins; the verdict states the test either way. Leaves
+// d unchanged where the setting is off or no partner's pair has the larger evidence.
+void realised_pair_test(const EnsembleLibrary& lib, const std::vector<Target>& targets, const EnsembleSettings& e,
+                        EnsembleDiagnosis& d, SimulationRunner& runner, std::ostream& log);
+
+// Runs of effects at unit magnitudes together on the first `seeds` noise seeds (at most those
+// that ran), observed as the library observes its runs with the instrument noise of the paired
+// baseline run: rows of all observables of the effect runs and of the paired baseline runs.
+struct RealisedRuns {
+  std::size_t seeds = 0;  // seeds run
+  std::vector<Eigen::VectorXd> effect, baseline;
+};
+RealisedRuns realised_runs(const EnsembleLibrary& lib, const std::vector<std::pair<std::size_t, double>>& realised,
+                           std::size_t seeds, SimulationRunner& runner, std::ostream& log, const std::string& why);
 
 // The observables of all curve features (and the tilt features if tilt) at every stress (keys
 // for a blind set).

@@ -208,6 +208,17 @@ double implausibility_cutoff(std::size_t p) {
   return 0.5 * (lo + hi);
 }
 
+double chi2_one_quantile(double level) {
+  if (!(level > 0 && level < 1)) throw InputError("a chi-squared quantile needs a level in (0, 1), got " + fmt(level));
+  double lo = 0.0, hi = 40.0;  // sqrt(c): erf(hi / sqrt 2) is 1 to double precision
+  for (int k = 0; k < 200 && hi - lo > 1e-12; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erf(mid / std::sqrt(2.0)) < level ? lo : hi) = mid;
+  }
+  const double z = 0.5 * (lo + hi);
+  return z * z;
+}
+
 double implausibility(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V) {
   return ((y - mu).array().abs() / V.diagonal().array().sqrt()).maxCoeff();
 }

@@ -129,6 +129,10 @@ constexpr double kImplausibilityCutoff = 3.0;
 // chance alone in 19 % of data sets.
 double implausibility_cutoff(std::size_t p);
 
+// The quantile of the chi-squared distribution with one degree of freedom at `level` in (0, 1):
+// c with P(Z^2 <= c) = level, i.e. erf(sqrt(c / 2)) = level (3.84 at 0.95).
+double chi2_one_quantile(double level);
+
 // Maximum univariate implausibility max_i |y_i - mu_i| / sqrt(V_ii) (Vernon et al. 2010, eq. 5).
 double implausibility(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const Eigen::MatrixXd& V);
 

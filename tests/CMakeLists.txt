@@ -667,9 +667,12 @@ if(TARGET diagnose)
   # A model discrepancy without its sd.
   gb_bad_input(diag_discrepancy "bad_discrepancy\\.prm: Ensemble/discrepancy: 'peak -0\\.05' is not 'feature offset sd'"
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_discrepancy.prm)
-  # A negative pair threshold (a number >= 0 or none).
-  gb_bad_input(diag_pair_threshold "bad_pair_threshold\\.prm: Ensemble/pair threshold = '-1': give a number >= 0 or none"
+  # A negative pair threshold (a number >= 0, realised or none).
+  gb_bad_input(diag_pair_threshold "bad_pair_threshold\\.prm: Ensemble/pair threshold = '-1': give a number >= 0, realised or none"
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_pair_threshold.prm)
+  # The realised pair test without realised runs.
+  gb_bad_input(diag_pair_test_realise "bad_pair_test_realise\\.prm: Ensemble/pair threshold = realised: needs realise seeds >= 2"
+               --no-folder diag_bad_out -- ${DG} ${DGI}/bad_pair_test_realise.prm)
   # The reference model's effect seeds: more than its baseline seeds, or with no reference model.
   gb_bad_input(diag_reference_effect_seeds "bad_reference_effect_seeds\\.prm: Ensemble/reference effect seeds = 9: must be 0 or 2 to Ensemble/reference seeds \\(8\\)"
                --no-folder diag_bad_out -- ${DG} ${DGI}/bad_reference_effect_seeds.prm)

@@ -71,7 +71,10 @@ void declare_parameters(dealii::ParameterHandler& prm) {
                     "constant offset alone (the effects shift both models alike).");
   prm.declare_entry("pair threshold", "none", P::Anything(),
                     "Log Bayes factor (a number >= 0) by which the best effect together with its best partner (additive "
-                    "model) must beat the best effect alone for the answer 'a pair'; none: never (the partner is reported).");
+                    "model) must beat the best effect alone for the answer 'a pair'; realised: where the pair has the "
+                    "larger evidence, the best effect alone and the pair are run at their modes on the realise seeds "
+                    "and the pair is the answer when its runs fit the data better by a likelihood ratio test at the "
+                    "false attribution rate; none: never (the partner is reported).");
   prm.declare_entry("cap tilt", "false", P::Bool(), "Blind cases: the synthetic lab records the cap tilt (cap_tilt_rad) and the tilt features are observables.");
   prm.leave_subsection();
   prm.enter_subsection("Lab");
@@ -309,7 +312,8 @@ int run_ensemble_lab(const std::vector<LabGroup>& groups, Inputs& in) {
   }
   const auto pcs = pc_targets(lib, groups);
   setup.targets.insert(setup.targets.end(), pcs.begin(), pcs.end());
-  const EnsembleDiagnosis d = diagnose_ensemble(lib, setup.targets, es);
+  EnsembleDiagnosis d = diagnose_ensemble(lib, setup.targets, es);
+  realised_pair_test(lib, setup.targets, es, d, runner, std::cout);
   const auto shrink = realise_ensemble(lib, d, setup.targets, es, runner, std::cout);
   ensemble_report(in.out, lib, d, setup.targets, in.baseline, shrink, es.discrepancy);
   std::cout << "\n" << d.decision.text << "\ndiagnose: report " << in.out << "/report.md ("
@@ -354,10 +358,12 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.components = prm.get_integer("principal components");
   es.realise_seeds = prm.get_integer("realise seeds");
   es.tilt = prm.get_bool("cap tilt");
-  if (const std::string t = prm.get("pair threshold"); t != "none") {
+  if (const std::string t = prm.get("pair threshold"); t == "realised") {
+    es.pair_test_realised = true;
+  } else if (t != "none") {
     double v = -1;
     if (!csv::parse_double(t, v) || !(v >= 0))
-      throw InputError(file + ": Ensemble/pair threshold = '" + t + "': give a number >= 0 or none");
+      throw InputError(file + ": Ensemble/pair threshold = '" + t + "': give a number >= 0, realised or none");
     es.pair_threshold = v;
   }
   es.discrepancy = parse_discrepancy(prm.get("discrepancy"), file + ": Ensemble/discrepancy");
@@ -376,6 +382,10 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
     throw InputError(file + ": Ensemble/reference effect seeds = " + std::to_string(in.reference_effect_seeds) +
                      ": must be 0 or 2 to Ensemble/reference seeds (" + std::to_string(in.reference_seeds) +
                      "): the effect runs pair with the reference baseline's seeds");
+  if (es.pair_test_realised && in.reference_effect_seeds > 0)
+    throw InputError(file + ": Ensemble/pair threshold = realised with Ensemble/reference effect seeds = " +
+                     std::to_string(in.reference_effect_seeds) +
+                     ": the test runs the library's model, the scaled emulators stand for the reference's; use one of them");
   prm.leave_subsection();
   if (in.baseline.empty()) throw InputError(file + ": Diagnosis/baseline is empty; give the baseline direct_shear .prm");
   if (!fs::exists(in.baseline)) throw InputError(file + ": Diagnosis/baseline = '" + in.baseline + "': no such file");

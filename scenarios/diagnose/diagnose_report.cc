@@ -239,6 +239,11 @@ void ensemble_report(const std::string& folder, const EnsembleLibrary& lib, cons
         << " - " << unit_magnitude(*a, p.u_high) << ", " << unit_magnitude(*b, p.v_low) << " - "
         << unit_magnitude(*b, p.v_high) << " |\n";
     }
+    if (d.pair_test)
+      r << "\nRealised pair test: " << dc.set.front() << " alone and the pair with "
+        << (dc.answer == Answer::pair ? dc.set.back() : dc.partner) << " run at their modes on " << d.pair_test_seeds
+        << " seeds; log likelihood ratio of the pair's runs over " << dc.set.front() << "'s "
+        << f3(d.pair_test_log_ratio) << " against the cutoff " << f3(d.pair_test_cutoff) << ".\n";
   }
   const bool ref = lib.reference_offset.size() == static_cast<Eigen::Index>(lib.keys.size());
   if (ref)

@@ -369,6 +369,92 @@ TEST(DiagnosisEnsemble, AnalyticModelCaseListIsScoredOnDetectability) {
   EXPECT_TRUE(fs::exists(d + "/out/blind_cases.csv"));
 }
 
+// The realised pair test (issue 13, item 3) on the analytic model with an effect whose
+// quadratic emulator misses between its design magnitudes: the lateral compliance over two
+// decades ("wide": k / (1 + 3 m), m from 0.03 to 30 on a log scale). Where the emulator misses,
+// a partner's free magnitude takes up the miss and the pair beats the effect alone in emulated
+// evidence; runs of the effect alone and of the pair at their modes decide instead.
+TEST(DiagnosisEnsemble, TheRealisedPairTestKeepsALackOfFitPairOutAndAWeakPartnerIn) {
+  const std::vector<Effect> effects = {make_effect("tilt", "Cap/tilt stiffness", 0.1, 1.0, true),
+                                       make_effect("plate_friction", "Material plate/friction", 0.05, 0.5, false),
+                                       make_effect("looser", "Preparation/friction", 0.2, 1.0, false),
+                                       make_effect("wide", "Box/lateral", 0.03, 30.0, true)};
+  const FeatureSettings fs = analytic_features();
+  const MeasurementNoise noise = analytic_noise();
+  EnsembleSettings es;
+  es.components = 0;
+  AnalyticRunner runner;
+  std::ostringstream log;
+  const EnsembleLibrary lib = build_ensemble_library(all_feature_keys({50}), {50}, effects, fs, noise, es, runner, log);
+  const std::string d = temp_dir("pair_test");
+  std::string text = "# effect, magnitude, replicate seeds, stresses, noise kPa, noise mm\n";
+  int seed = 1001;
+  auto add = [&](const std::string& c) {
+    text += c + ", " + std::to_string(seed) + " " + std::to_string(seed + 1) + " " + std::to_string(seed + 2) + ", 50, 0.1, 0.001\n";
+    seed += 3;
+  };
+  const std::vector<std::string> singles = {"wide, 3", "wide, 10", "tilt, 0.3", "looser, 0.5", "plate_friction, 0.3"};
+  const std::vector<std::string> pairs = {"tilt+plate_friction, 0.3+0.05", "looser+plate_friction, 0.5+0.05", "tilt+wide, 0.3+0.06", "plate_friction+wide, 0.3+0.05"};
+  for (int rep = 0; rep < 3; ++rep) {
+    for (const auto& c : singles) add(c);
+    for (const auto& c : pairs) add(c);
+  }
+  const std::string list = write(d, "cases.csv", text);
+  auto run = [&](bool realised) {
+    EnsembleSettings e = es;
+    if (realised) e.pair_test_realised = true;
+    else e.pair_threshold = 0.0;  // the emulated evidence alone decides
+    std::vector<EnsembleBlindCase> cases;
+    for (const auto& c : read_blind_case_list(list, effects, {50})) {
+      cases.emplace_back();
+      cases.back().truth = c;
+    }
+    run_blind_ensemble(cases, lib, effects, fs, e, runner, d + (realised ? "/realised" : "/emulated"), log);
+    return cases;
+  };
+  auto count = [](const std::vector<EnsembleBlindCase>& cases, std::size_t members, bool want_pair) {
+    std::size_t k = 0;
+    for (const auto& c : cases)
+      if (c.truth.effects.size() == members) k += want_pair ? c.answer == Answer::pair && c.set.size() == 2 &&
+                                                                 std::is_permutation(c.set.begin(), c.set.end(), c.truth.effects.begin())
+                                                            : c.answer != Answer::pair;
+    return k;
+  };
+  const auto emulated = run(false), realised = run(true);
+  std::string table;
+  for (std::size_t i = 0; i < realised.size(); ++i)
+    table += std::to_string(i + 1) + ": " + emulated[i].text + "\n   " + realised[i].text + "\n";
+  // By the emulated evidence alone the lack of fit makes pairs of single effects: "wide" at 3
+  // (between its design magnitudes 1.9 and 7.5) with plate friction at the top of its prior.
+  std::size_t lack_of_fit_pairs = 0, tested = 0, tested_pairs = 0;
+  for (std::size_t i = 0; i < emulated.size(); ++i)
+    if (emulated[i].truth.effects == std::vector<std::string>{"wide"} && emulated[i].truth.magnitudes[0] == 3.0)
+      lack_of_fit_pairs += emulated[i].answer == Answer::pair;
+  EXPECT_GE(lack_of_fit_pairs, 2u) << table;
+  EXPECT_LT(count(emulated, 1, false), 15u) << table;
+  // The runs at the modes keep every single effect single (the pair's runs miss the data by
+  // thousands in log likelihood there) ...
+  EXPECT_EQ(count(realised, 1, false), 15u) << table;
+  for (const auto& c : realised)
+    if (c.truth.effects == std::vector<std::string>{"wide"} && c.truth.magnitudes[0] == 3.0)
+      EXPECT_EQ(c.set, std::vector<std::string>{"wide"}) << table;
+  // ... and answer the true pairs as often as the emulated evidence does, among them a weak
+  // partner beside a surviving best effect (tilt 0.3 with plate friction 0.05, 0.5 kPa on the
+  // peak), which the runs confirm.
+  EXPECT_EQ(count(realised, 2, true), count(emulated, 2, true)) << table;
+  EXPECT_GE(count(realised, 2, true), 6u) << table;
+  for (const auto& c : realised)
+    if (c.text.find("Tested by runs") != std::string::npos) ++tested, tested_pairs += c.answer == Answer::pair;
+  EXPECT_GE(tested, 4u) << table;
+  EXPECT_GE(tested_pairs, 1u) << table;
+  // Bad settings: the test needs realised runs.
+  EnsembleSettings bad = es;
+  bad.pair_test_realised = true;
+  bad.realise_seeds = 0;
+  gb_test::expect_input_error([&] { check_ensemble_settings(bad, "run.prm: Ensemble"); },
+                              {"run.prm: Ensemble/pair threshold = realised: needs realise seeds >= 2"});
+}
+
 TEST(DiagnosisEnsemble, BadCaseListsAndSettingsNameFileLineAndCount) {
   const std::vector<Effect> effects = {make_effect("tilt", "Cap/tilt stiffness", 0.1, 1.0, true)};
   const std::string d = temp_dir("case_list");

@@ -346,6 +346,15 @@ TEST(StochasticImplausibility, KnownValuesAndRulingOut) {
   EXPECT_NEAR(fit_effect("second", second, obs).min_implausibility, 0.0, 0.02);  // u = 0.75 on the grid
 }
 
+TEST(StochasticImplausibility, ChiSquaredQuantileOfOneDegreeOfFreedomMatchesTables) {
+  // Tabulated quantiles of chi-squared with 1 degree of freedom (e.g. Abramowitz & Stegun,
+  // Table 26.8): 2.705543 at 0.90, 3.841459 at 0.95, 6.634897 at 0.99.
+  EXPECT_NEAR(chi2_one_quantile(0.90), 2.705543, 1e-6);
+  EXPECT_NEAR(chi2_one_quantile(0.95), 3.841459, 1e-6);
+  EXPECT_NEAR(chi2_one_quantile(0.99), 6.634897, 1e-6);
+  EXPECT_THROW(chi2_one_quantile(1.0), InputError);
+}
+
 TEST(StochasticImplausibility, CutoffForTheLargestOfManyObservablesKeepsTheThreeSigmaRate) {
   // Known values of Sidak's cutoff: (erf(c / sqrt 2))^p = erf(3 / sqrt 2).
   EXPECT_DOUBLE_EQ(implausibility_cutoff(1), 3.0);
