@@ -435,9 +435,11 @@ TEST(DiagnosisEnsemble, TheRealisedPairTestKeepsALackOfFitPairOutAndAWeakPartner
   // The runs at the modes keep every single effect single (the pair's runs miss the data by
   // thousands in log likelihood there) ...
   EXPECT_EQ(count(realised, 1, false), 15u) << table;
-  for (const auto& c : realised)
-    if (c.truth.effects == std::vector<std::string>{"wide"} && c.truth.magnitudes[0] == 3.0)
+  for (const auto& c : realised) {
+    if (c.truth.effects == std::vector<std::string>{"wide"} && c.truth.magnitudes[0] == 3.0) {
       EXPECT_EQ(c.set, std::vector<std::string>{"wide"}) << table;
+    }
+  }
   // ... and answer the true pairs as often as the emulated evidence does, among them a weak
   // partner beside a surviving best effect (tilt 0.3 with plate friction 0.05, 0.5 kPa on the
   // peak), which the runs confirm.
