@@ -1340,10 +1340,7 @@ void realised_pair_test(const EnsembleLibrary& lib, const std::vector<Target>& t
     EnsembleSettings fixed = e;
     fixed.pair_test_realised = false;
     fixed.pair_threshold = 0.0;
-    EnsembleDiagnosis again = diagnose_ensemble(lib, targets, fixed);
-    again.pair_test = d.pair_test, again.pair_test_seeds = d.pair_test_seeds;
-    again.pair_test_log_ratio = d.pair_test_log_ratio, again.pair_test_cutoff = d.pair_test_cutoff;
-    d = std::move(again);
+    d.decision = diagnose_ensemble(lib, targets, fixed).decision;  // the rest of d is the same
   }
   std::ostringstream w;
   w << " Tested by runs at the modes (" << d.pair_test_seeds << " seeds): the pair's runs fit the data "

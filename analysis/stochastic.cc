@@ -196,26 +196,29 @@ EmulatorPrediction QuadraticEmulator::predict(double u) const {
 
 // ---------------------------------------------------------------------------------------------
 
-double implausibility_cutoff(std::size_t p) {
-  if (p <= 1) return kImplausibilityCutoff;
-  // P(|Z| <= c) = erf(c / sqrt 2) must be (erf(3 / sqrt 2))^(1 / p); solved by bisection.
-  const double target = std::pow(std::erf(kImplausibilityCutoff / std::sqrt(2.0)), 1.0 / static_cast<double>(p));
-  double lo = kImplausibilityCutoff, hi = 40.0;
-  for (int k = 0; k < 200 && hi - lo > 1e-12; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (std::erf(mid / std::sqrt(2.0)) < target ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
-double chi2_one_quantile(double level) {
-  if (!(level > 0 && level < 1)) throw InputError("a chi-squared quantile needs a level in (0, 1), got " + fmt(level));
-  double lo = 0.0, hi = 40.0;  // sqrt(c): erf(hi / sqrt 2) is 1 to double precision
+namespace {
+// The c >= lo with P(|Z| <= c) = erf(c / sqrt 2) = level for a standard normal Z, by bisection
+// (erf(40 / sqrt 2) is 1 to double precision).
+double two_sided_normal_quantile(double level, double lo = 0.0) {
+  double hi = 40.0;
   for (int k = 0; k < 200 && hi - lo > 1e-12; ++k) {
     const double mid = 0.5 * (lo + hi);
     (std::erf(mid / std::sqrt(2.0)) < level ? lo : hi) = mid;
   }
-  const double z = 0.5 * (lo + hi);
+  return 0.5 * (lo + hi);
+}
+}  // namespace
+
+double implausibility_cutoff(std::size_t p) {
+  if (p <= 1) return kImplausibilityCutoff;
+  // erf(c / sqrt 2) must be (erf(3 / sqrt 2))^(1 / p).
+  return two_sided_normal_quantile(
+      std::pow(std::erf(kImplausibilityCutoff / std::sqrt(2.0)), 1.0 / static_cast<double>(p)), kImplausibilityCutoff);
+}
+
+double chi2_one_quantile(double level) {
+  if (!(level > 0 && level < 1)) throw InputError("a chi-squared quantile needs a level in (0, 1), got " + fmt(level));
+  const double z = two_sided_normal_quantile(level);
   return z * z;
 }
 
