@@ -529,8 +529,11 @@ Decision decide(const std::vector<EffectModel>& effects, const Eigen::VectorXd& 
         << " against no effect).";
     }
     if (d.answer != Answer::pair && !d.partner.empty())
+      // An infinite threshold answers no pair from the emulators (none, or realised: runs decide).
       v << " Best second effect: " << d.partner << " (log Bayes factor " << fmt(d.partner_log_bayes) << " of the pair over "
-        << best << " alone, not above the pair threshold " << fmt(s.pair_threshold) << ").";
+        << best << " alone"
+        << (std::isfinite(s.pair_threshold) ? ", not above the pair threshold " + fmt(s.pair_threshold) : std::string(", emulated"))
+        << ").";
   }
   d.text = v.str();
   return d;
