@@ -27,7 +27,9 @@ diagnosis seed on the same case list (copy F/cases.csv into another folder G and
 continued with a rebuilt one.
 
 score reads every finished chunk's blind_cases.csv and prints the study's scores so far (the
-counts of docs/diagnosis.md, "Blind harness"). compare reads the recorded cases of F and G (the
+counts of docs/diagnosis.md, "Blind harness"), and what the counts can show: the chance that a
+calibrated 90 % interval covers as few cases, and how many shrinks an unbiased prediction with
+the recorded standard errors (predicted and realised) would bring within +-15 %. compare reads the recorded cases of F and G (the
 same case list diagnosed twice, e.g. with another diagnosis seed) and prints in how many of the
 cases both recorded the answer is the same: the same verdict naming the same effects. table
 prints the recorded cases as a Markdown table.
@@ -253,7 +255,9 @@ def cmd_score(a):
     a.chunk = chunk_size(a)
     n_chunks = (len(lines) + a.chunk - 1) // a.chunk
     c = dict(det=0, det_right=0, undet=0, undet_right=0, pairs=0, pairs_right=0, pairs_det=0, pairs_det_right=0,
-             none=0, false=0, intervals=0, covered=0, shrink=0, shrink_within=0)
+             none=0, false=0, intervals=0, covered=0, shrink=0, shrink_within=0, shrink_ideal=0.0, shrink_z=[])
+    bands = [(0.0, 1.0), (1.0, 2.0), (2.0, 2.5), (2.5, 3.0), (3.0, 5.0), (5.0, math.inf)]
+    by_shift = {b: [0, 0] for b in bands}  # single-effect cases, named (alone or in a set) of all
     done = 0
     for k, rows in recorded_chunks(a.folder, n_chunks):
         done += 1
@@ -265,6 +269,9 @@ def cmd_score(a):
                 if pred > 2.0 * se:
                     c['shrink'] += 1
                     c['shrink_within'] += abs(float(row['realised_shrink_sd']) - pred) <= 0.15 * abs(pred)
+                    se_real = float(row['realised_shrink_se'])
+                    c['shrink_ideal'] += within_chance(pred, se, se_real)
+                    c['shrink_z'].append((float(row['realised_shrink_sd']) - pred) / max(math.hypot(se, se_real), 1e-300))
             if hidden == 'none':
                 c['none'] += 1
                 c['false'] += not right
@@ -276,6 +283,10 @@ def cmd_score(a):
                     c['pairs_det_right'] += right
             else:
                 det = row['detectable'] == '1'
+                shift = float(row['largest_shift_replicate_sd'] or 0.0)
+                band = next(b for b in bands if b[0] <= shift < b[1])
+                by_shift[band][0] += 1
+                by_shift[band][1] += row['answer'] in ('one effect', 'a set') and hidden in row['named'].split()
                 c['det' if det else 'undet'] += 1
                 c['det_right' if det else 'undet_right'] += right
                 if attributed and row['answer'] != 'a pair' and hidden in row['named'].split():
@@ -292,6 +303,31 @@ def cmd_score(a):
     print(f"true magnitude inside the 90 % interval: {pct(c['covered'], c['intervals'])} (target >= 80 %)")
     print(f"realised shrink within +-15 % of the predicted (predicted > 2 se): {pct(c['shrink_within'], c['shrink'])}"
           " (target >= 80 %)")
+    print('  single-effect cases named, by the largest shift (replicate sd): ' +
+          ', '.join(f"{lo:g}-{hi:g}: {v[1]} / {v[0]}" for (lo, hi), v in by_shift.items() if v[0]).replace('-inf', '+'))
+    # What the counts can show: a calibrated 90 % interval misses as often as the binomial says,
+    # and a prediction right on average still lands outside +-15 % when the two standard errors
+    # are not small against 15 % of it.
+    if c['intervals']:
+        print(f"  a calibrated 90 % interval covers {c['covered']} or fewer of {c['intervals']} with probability "
+              f"{binomial_cdf(c['covered'], c['intervals'], 0.9):.2f}")
+    if c['shrink']:
+        print(f"  an unbiased prediction with these standard errors lands within +-15 % in {c['shrink_ideal']:.1f}"
+              f" of {c['shrink']} on average ({100.0 * c['shrink_ideal'] / c['shrink']:.0f} %)")
+        z = c['shrink_z']
+        print(f"  (realised - predicted) / both standard errors: mean {sum(z) / len(z):+.2f}, rms "
+              f"{math.sqrt(sum(x * x for x in z) / len(z)):.2f} (an unbiased, calibrated prediction: 0 and 1)")
+
+
+def within_chance(pred, se_pred, se_real):
+    """P(|realised - predicted| <= 15 % of the predicted) when both scatter, unbiased, about one true shrink."""
+    s = math.hypot(se_pred, se_real)
+    return 1.0 if s == 0 else math.erf(0.15 * abs(pred) / (s * math.sqrt(2.0)))
+
+
+def binomial_cdf(k, n, p):
+    """P(X <= k), X ~ Binomial(n, p)."""
+    return sum(math.comb(n, j) * p ** j * (1.0 - p) ** (n - j) for j in range(k + 1))
 
 
 def recorded_chunks(folder, n_chunks):

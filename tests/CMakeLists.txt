@@ -241,6 +241,13 @@ if(TARGET direct_shear)
   add_test(NAME ensemble_shifts.blind_store
            COMMAND sh -c "${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/ensemble_shifts.py --library ${PROJECT_SOURCE_DIR}/scenarios/diagnose/effects_blind_study.lib --stress 50 ${PROJECT_SOURCE_DIR}/data/diagnosis_store/blind_tiny.csv.gz | grep -q '^| particle_friction | 0.3 | 6 | +10.85 +- 0.97 | +3.48 |'")
   set_tests_properties(ensemble_shifts.blind_store PROPERTIES LABELS scenario TIMEOUT 120)
+  # diagnose_blind_study.py score on the recorded second blind study (data/diagnosis_study_2):
+  # the scores docs/diagnosis.md gives, and what the counts can show (a calibrated 90 % interval
+  # covers 9 or fewer of 12 with probability 0.11; an unbiased shrink prediction with the
+  # recorded standard errors lands within +-15 % in 9.4 of 17 on average).
+  add_test(NAME diagnose_blind_study.score
+           COMMAND sh -c "out=$(${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/diagnose_blind_study.py score ${PROJECT_SOURCE_DIR}/scenarios/diagnose/blind_ensemble_study.prm --folder ${PROJECT_SOURCE_DIR}/data/diagnosis_study_2) && echo \"$out\" && echo \"$out\" | grep -q '^detectable single-effect cases named: 12 / 14 = 85.7 %' && echo \"$out\" | grep -q '^false attributions on no-effect cases: 2 / 60 = 3.3 %' && echo \"$out\" | grep -q 'covers 9 or fewer of 12 with probability 0.11$' && echo \"$out\" | grep -q 'lands within +-15 % in 9.4 of 17 on average (55 %)$'")
+  set_tests_properties(diagnose_blind_study.score PROPERTIES LABELS scenario TIMEOUT 120)
   add_test(NAME plate_study.resumes
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/tools/check_plate_study_resume.sh ${PROJECT_SOURCE_DIR}
                    $<TARGET_FILE:direct_shear> ${GB_TEST_WORK}/plate_study_resume)
