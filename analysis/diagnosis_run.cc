@@ -983,6 +983,12 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
                                   std::to_string(e.noise_seeds) + " baseline seeds ran)");
   lib.noise_rows = stack(noise_rows, p);
   lib.heldout = stack(held_rows, p);
+  if (lib.heldout.rows() > 0) {
+    const HeldoutCalibration hc = heldout_calibration(lib.noise, lib.heldout);
+    log << "diagnose: the noise model on " << hc.rows << " held-out seeds: squared whitened distance / p (1 + 1/N) = "
+        << fmt(hc.whole) << " over the " << hc.observables << " observables, " << fmt(hc.marginal)
+        << " one at a time (about 1 where its covariance is right)" << std::endl;
+  }
   // The void ratio reached: the baseline's per stress over the noise seeds, and each design run's
   // shift from it.
   for (std::size_t j = 0; j < stresses.size(); ++j) {
@@ -1038,6 +1044,7 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
     }
     lib.void_ratio_reached.push_back(std::move(reached));
     std::vector<double> u;
+    std::vector<std::size_t> seed_of;  // the design's seeds share their specimens over the magnitudes
     std::vector<Eigen::VectorXd> rows;
     for (std::size_t j = 0; j < e.magnitudes; ++j)
       for (std::size_t s = 0; s < e.seeds; ++s, at += stresses.size()) {
@@ -1045,11 +1052,28 @@ EnsembleLibrary build_ensemble_library(const std::vector<std::string>& keys, con
         if (!c) continue;
         if (auto v = observe(*c, lib.keys, feat, lib.bases, lib.span_mm)) {
           u.push_back(used->to_unit(lib.design_magnitudes[k][j]));
+          seed_of.push_back(s);
           rows.push_back(*v);
         }
       }
     lib.effects.push_back(used);
-    lib.emulators.emplace_back(u, stack(rows, p), lib.floor, "the emulator of " + ef.name);
+    lib.emulators.emplace_back(u, stack(rows, p), lib.floor, "the emulator of " + ef.name,
+                               e.seed_blocks ? seed_of : std::vector<std::size_t>{});
+    if (e.seed_blocks) {
+      // How much of the emulator's error the shared specimens make: the median over the
+      // observables of Sigma_a's share of one run's variance.
+      const QuadraticEmulator& em = lib.emulators.back();
+      std::vector<double> share;
+      for (Eigen::Index i = 0; i < p; ++i) {
+        const double a = em.block_covariance()(i, i), w = em.residual_covariance()(i, i);
+        if (a + w > 0) share.push_back(a / (a + w));
+      }
+      if (!share.empty()) {
+        std::nth_element(share.begin(), share.begin() + static_cast<std::ptrdiff_t>(share.size() / 2), share.end());
+        log << "diagnose: " << ef.name << ": the seeds' shared specimens carry " << fmt(100.0 * share[share.size() / 2], 2)
+            << " % of a run's variance (median over the observables)" << std::endl;
+      }
+    }
   }
   std::vector<Eigen::Index> all(static_cast<std::size_t>(p));
   for (Eigen::Index k = 0; k < p; ++k) all[static_cast<std::size_t>(k)] = k;

@@ -209,6 +209,10 @@ struct EnsembleSettings {
   // Instead: the pair answered by the realised pair test (realised_pair_test) at the
   // false-attribution rate false_rate; needs realise_seeds >= 2.
   bool pair_test_realised = false;
+  // The design's seeds as blocks of the emulators (QuadraticEmulator, "Blocks"): the runs of one
+  // seed share a specimen at every magnitude, so the emulated mean carries the seeds' mean
+  // offset and its lack of fit is judged against the within-seed error.
+  bool seed_blocks = false;
   // Model discrepancy (Kennedy & O'Hagan 2001) of a model that differs from the laboratory's
   // specimen in a known way (e.g. its size), per curve feature at every stress: the lab value
   // is taken as the model's times (1 + offset) with an independent sd of `sd` times the

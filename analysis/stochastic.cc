@@ -89,6 +89,20 @@ NoiseModel fit_noise_model(const Eigen::MatrixXd& X, const Eigen::VectorXd& floo
   return m;
 }
 
+HeldoutCalibration heldout_calibration(const NoiseModel& m, const Eigen::MatrixXd& heldout) {
+  HeldoutCalibration c;
+  c.rows = static_cast<std::size_t>(heldout.rows());
+  c.observables = static_cast<std::size_t>(m.mean.size());
+  if (heldout.rows() == 0 || heldout.cols() != m.mean.size() || m.ensemble == 0) return c;
+  const auto llt = factor(m.covariance);
+  const Eigen::MatrixXd d = (heldout.rowwise() - m.mean.transpose()).transpose();  // p x R
+  const double inflation = 1.0 + 1.0 / static_cast<double>(m.ensemble);            // the mean is estimated
+  const double R = static_cast<double>(heldout.rows()), p = static_cast<double>(m.mean.size());
+  c.whole = llt.matrixL().solve(d).colwise().squaredNorm().sum() / (R * p * inflation);
+  c.marginal = (d.array().square().colwise() / m.covariance.diagonal().array()).sum() / (R * p * inflation);
+  return c;
+}
+
 Eigen::MatrixXd comparison_covariance(const Eigen::MatrixXd& lab, std::size_t n, const Eigen::MatrixXd& simulator,
                                       std::size_t S, const Eigen::MatrixXd& emulator) {
   if (n == 0 || S == 0) throw InputError("a comparison needs at least one lab replicate and one simulated seed");
@@ -98,10 +112,23 @@ Eigen::MatrixXd comparison_covariance(const Eigen::MatrixXd& lab, std::size_t n,
 
 // ---------------------------------------------------------------------------------------------
 
+namespace {
+// Residual sum of squares per column of Y after least squares on the columns of A, and the
+// residuals; rank: A's numerical rank.
+Eigen::MatrixXd least_squares_residuals(const Eigen::MatrixXd& A, const Eigen::MatrixXd& Y, Eigen::Index& rank) {
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
+  rank = qr.rank();
+  return Y - A * qr.solve(Y);
+}
+}  // namespace
+
 QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::MatrixXd& Y,
-                                     const Eigen::VectorXd& floor, const std::string& what) {
+                                     const Eigen::VectorXd& floor, const std::string& what,
+                                     const std::vector<std::size_t>& blocks) {
   if (u.size() != static_cast<std::size_t>(Y.rows()))
     throw InputError(what + ": " + std::to_string(u.size()) + " magnitudes for " + std::to_string(Y.rows()) + " runs");
+  if (!blocks.empty() && blocks.size() != u.size())
+    throw InputError(what + ": " + std::to_string(blocks.size()) + " seeds for " + std::to_string(u.size()) + " runs");
   std::vector<double> distinct = u;
   std::sort(distinct.begin(), distinct.end());
   distinct.erase(std::unique(distinct.begin(), distinct.end(), [](double a, double b) { return std::abs(a - b) < 1e-12; }),
@@ -114,15 +141,74 @@ QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::
   for (Eigen::Index k = 0; k < n; ++k) X.row(k) << 1.0, u[k], u[k] * u[k];
   xtx_inv_ = (X.transpose() * X).inverse();
   beta_ = xtx_inv_ * X.transpose() * Y;  // normal equations: beta = (X^T X)^{-1} X^T Y
-  sigma_ = shrunk_covariance(Y - X * beta_, floor, 3);
+  design_ = X;
   runs_ = static_cast<std::size_t>(n);
+  // The blocks, numbered 0 .. B - 1 in order of appearance; one block is no blocking.
+  std::vector<std::size_t> ids;
+  for (std::size_t b : blocks) {
+    const auto it = std::find(ids.begin(), ids.end(), b);
+    block_of_.push_back(static_cast<std::size_t>(it - ids.begin()));
+    if (it == ids.end()) ids.push_back(b);
+  }
+  blocks_ = ids.size();
+  if (blocks_ < 2 || static_cast<Eigen::Index>(blocks_ + 3 + 2) > n) block_of_.clear(), blocks_ = 0;
+  const std::size_t M = distinct.size();
+  auto magnitude_of = [&](Eigen::Index k) {
+    return static_cast<std::size_t>(std::find_if(distinct.begin(), distinct.end(),
+                                                 [&](double d) { return std::abs(u[k] - d) < 1e-12; }) - distinct.begin());
+  };
+  lof_ = Eigen::VectorXd::Zero(Y.cols());
+  if (blocks_ > 0) {
+    // Quadratic plus seed offsets (the first seed's offset is the intercept's).
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(3 + blocks_ - 1));
+    Eigen::MatrixXd P = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(M + blocks_ - 1));
+    for (Eigen::Index k = 0; k < n; ++k) {
+      A.block(k, 0, 1, 3) = X.row(k);
+      P(k, static_cast<Eigen::Index>(magnitude_of(k))) = 1.0;
+      if (const std::size_t b = block_of_[static_cast<std::size_t>(k)]; b > 0) {
+        A(k, static_cast<Eigen::Index>(3 + b - 1)) = 1.0;
+        P(k, static_cast<Eigen::Index>(M + b - 1)) = 1.0;
+      }
+    }
+    Eigen::Index rank_a = 0, rank_p = 0;
+    const Eigen::MatrixXd Ra = least_squares_residuals(A, Y, rank_a);
+    const Eigen::MatrixXd Rp = least_squares_residuals(P, Y, rank_p);
+    sigma_ = shrunk_covariance(Ra, floor, static_cast<std::size_t>(rank_a));
+    // The seeds' mean residuals about the quadratic: Var = Sigma_a + Sigma_e / J_s (J_s runs).
+    const Eigen::MatrixXd R = Y - X * beta_;
+    Eigen::MatrixXd rbar = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(blocks_), Y.cols());
+    std::vector<double> count(blocks_, 0.0);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      rbar.row(static_cast<Eigen::Index>(block_of_[static_cast<std::size_t>(k)])) += R.row(k);
+      count[block_of_[static_cast<std::size_t>(k)]] += 1.0;
+    }
+    double inv_j = 0.0;
+    for (std::size_t b = 0; b < blocks_; ++b) rbar.row(static_cast<Eigen::Index>(b)) /= count[b], inv_j += 1.0 / count[b];
+    inv_j /= static_cast<double>(blocks_);
+    const Eigen::MatrixXd Sr = shrunk_covariance(rbar, Eigen::VectorXd(), 1);
+    Eigen::VectorXd sd_a(Y.cols());
+    for (Eigen::Index i = 0; i < Y.cols(); ++i) sd_a(i) = std::sqrt(std::max(0.0, Sr(i, i) - inv_j * sigma_(i, i)));
+    const Eigen::VectorXd sd_r = Sr.diagonal().cwiseSqrt();
+    sigma_block_ = Sr;
+    for (Eigen::Index i = 0; i < Y.cols(); ++i)
+      for (Eigen::Index j = 0; j < Y.cols(); ++j)
+        sigma_block_(i, j) = sd_r(i) > 0 && sd_r(j) > 0 ? Sr(i, j) / (sd_r(i) * sd_r(j)) * sd_a(i) * sd_a(j) : 0.0;
+    // Lack of fit against the pure error of the magnitude-plus-seed model.
+    const double dof_pe = static_cast<double>(n - rank_p), dof_lof = static_cast<double>(rank_p - rank_a);
+    if (dof_pe > 0 && dof_lof > 0) {
+      const Eigen::ArrayXd ss_pe = Rp.array().square().colwise().sum().transpose();
+      const Eigen::ArrayXd ss_lof = Ra.array().square().colwise().sum().transpose() - ss_pe;
+      const double s_bar = static_cast<double>(n) / static_cast<double>(M);
+      lof_ = ((ss_lof / dof_lof - ss_pe / dof_pe).max(0.0) / s_bar).matrix();
+    }
+  } else {
+    sigma_ = shrunk_covariance(Y - X * beta_, floor, 3);
+  }
   // Lack of fit against pure error (e.g. Montgomery, eq. 4.19): with M distinct magnitudes,
   // MS_LOF = sum_j S_j (ybar_j - yhat_j)^2 / (M - 3) and MS_PE = sum (y - ybar_j)^2 / (N - M);
   // E[MS_LOF] = sigma^2 + Sbar delta^2 for a discrepancy delta of the quadratic at the design
   // means, so delta^2 = max(0, MS_LOF - MS_PE) / Sbar is added to the prediction variance.
-  const std::size_t M = distinct.size();
-  lof_ = Eigen::VectorXd::Zero(Y.cols());
-  if (static_cast<std::size_t>(n) > M) {
+  if (blocks_ == 0 && static_cast<std::size_t>(n) > M) {
     Eigen::VectorXd ss_lof = Eigen::VectorXd::Zero(Y.cols()), ss_pe = Eigen::VectorXd::Zero(Y.cols());
     for (double d : distinct) {
       std::vector<Eigen::Index> rows;
@@ -189,8 +275,18 @@ EmulatorPrediction QuadraticEmulator::predict(double u) const {
   const Eigen::Vector3d x(1.0, u, u * u);
   EmulatorPrediction p;
   p.mean = beta_.transpose() * x;
-  p.covariance = (x.dot(xtx_inv_ * x)) * sigma_;  // Var(x^T beta) = h(u) Sigma
-  p.covariance.diagonal() += lof_;                  // plus the lack-of-fit variance delta^2
+  const Eigen::Vector3d a = xtx_inv_ * x;
+  p.covariance = (x.dot(a)) * sigma_;  // Var(x^T beta) = h(u) Sigma
+  if (blocks_ > 0) {
+    // The seeds' summed weights w_s in x^T beta = sum_k c_k y_k, c = X (X^T X)^{-1} x.
+    const Eigen::VectorXd c = design_ * a;
+    std::vector<double> w(blocks_, 0.0);
+    for (Eigen::Index k = 0; k < c.size(); ++k) w[block_of_[static_cast<std::size_t>(k)]] += c(k);
+    double ww = 0.0;
+    for (double v : w) ww += v * v;
+    p.covariance += ww * sigma_block_;
+  }
+  p.covariance.diagonal() += lof_;  // plus the lack-of-fit variance delta^2
   return p;
 }
 

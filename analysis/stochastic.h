@@ -50,6 +50,22 @@ Eigen::MatrixXd shrunk_covariance(const Eigen::MatrixXd& X, const Eigen::VectorX
 NoiseModel fit_noise_model(const Eigen::MatrixXd& X, const Eigen::VectorXd& floor,
                            std::size_t min_ensemble = kMinNoiseEnsemble, const std::string& what = "the noise model");
 
+// How well a noise model describes realisations it was not fitted to (rows of `heldout`): the
+// mean over the rows of the squared whitened distance (h - mean)^T C^-1 (h - mean), divided by its
+// expectation p (1 + 1/N) under a model whose covariance is the true one (p observables, N the
+// model's seeds); and the same for the observables one at a time (mean of (h_k - mean_k)^2 /
+// C_kk over rows and observables, over 1 + 1/N). Both are about 1 for a right covariance (over R
+// rows the whole-vector ratio scatters by about sqrt(2 / (R p)), the per-observable one by
+// sqrt(2 / (R p)) to sqrt(2 / R), independent to fully correlated observables); a whole-vector
+// ratio above the per-observable one says the correlations, not the variances, make the
+// covariance too narrow in some directions.
+struct HeldoutCalibration {
+  double whole = 0.0;       // whole-vector ratio
+  double marginal = 0.0;    // per-observable ratio
+  std::size_t rows = 0, observables = 0;
+};
+HeldoutCalibration heldout_calibration(const NoiseModel& m, const Eigen::MatrixXd& heldout);
+
 // Covariance of a comparison of a lab mean of n replicates with a simulated mean of S seeds
 // and an emulator prediction: lab / n + simulator / S + emulator (issue 13, item 1).
 Eigen::MatrixXd comparison_covariance(const Eigen::MatrixXd& lab, std::size_t n, const Eigen::MatrixXd& simulator,
@@ -76,14 +92,30 @@ struct EmulatorPrediction {
 // Montgomery, Introduction to Linear Regression Analysis, eq. 3.49), plus on its diagonal the
 // lack-of-fit variance of the quadratic, estimated against the pure error of the seeds at each
 // magnitude (0 where the quadratic fits within the scatter).
+//
+// Blocks (common random numbers): where the runs of one seed share a specimen at every
+// magnitude, `blocks` gives each run's seed. The runs are then a randomised complete block
+// design (Montgomery, Design and Analysis of Experiments, ch. 4): y = f(u) + a_s + e, a_s the
+// specimen's offset, common to its runs. The fitted mean carries the seeds' mean offset, which
+// no number of magnitudes averages away, so the prediction covariance is
+// h(u) Sigma_e + (sum_s w_s(u)^2) Sigma_a, with w_s(u) the summed least-squares weights of seed
+// s's runs in the prediction (1 / B for B seeds that ran at every magnitude), Sigma_e the
+// covariance of the residuals about the quadratic plus seed offsets (shrunk, 3 + B - 1 degrees
+// of freedom lost) and Sigma_a the seeds' offset covariance (the variance of their mean
+// residuals less Sigma_e's share, floored at 0, with their shrunk correlation). The lack of fit
+// is judged against the pure error of the magnitude-plus-seed model, which the seed offsets do
+// not inflate. Without blocks every run is independent (Sigma_a = 0), as above.
 class QuadraticEmulator {
  public:
-  // Throws InputError with fewer than kMinEmulatorMagnitudes distinct magnitudes or when u and Y
-  // disagree in length.
+  // Throws InputError with fewer than kMinEmulatorMagnitudes distinct magnitudes or when u, Y
+  // and a non-empty `blocks` disagree in length.
   QuadraticEmulator(const std::vector<double>& u, const Eigen::MatrixXd& Y, const Eigen::VectorXd& floor,
-                    const std::string& what = "an emulator");
+                    const std::string& what = "an emulator", const std::vector<std::size_t>& blocks = {});
   EmulatorPrediction predict(double u) const;
+  // Sigma_e (with blocks) or the residual covariance about the quadratic (without).
   const Eigen::MatrixXd& residual_covariance() const { return sigma_; }
+  // Sigma_a: the seeds' offset covariance (empty without blocks).
+  const Eigen::MatrixXd& block_covariance() const { return sigma_block_; }
   const Eigen::MatrixXd& coefficients() const { return beta_; }  // 3 x features
   const Eigen::VectorXd& lack_of_fit() const { return lof_; }     // delta^2 per feature
   std::size_t runs() const { return runs_; }
@@ -97,9 +129,12 @@ class QuadraticEmulator {
 
  private:
   Eigen::MatrixXd log_sd_beta_;  // 3 x features; empty: not fitted
-  Eigen::MatrixXd beta_, sigma_;
+  Eigen::MatrixXd beta_, sigma_, sigma_block_;
   Eigen::VectorXd lof_;
   Eigen::Matrix3d xtx_inv_;
+  Eigen::MatrixXd design_;              // N x 3: (1, u, u^2) of each run
+  std::vector<std::size_t> block_of_;   // each run's block, 0 .. B - 1 (empty: no blocks)
+  std::size_t blocks_ = 0;
   std::size_t runs_ = 0;
 };
 

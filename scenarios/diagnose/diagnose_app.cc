@@ -76,6 +76,10 @@ void declare_parameters(dealii::ParameterHandler& prm) {
                     "and the pair is the answer when its runs fit the data better by a likelihood ratio test at the "
                     "false attribution rate; none: never (the partner is reported).");
   prm.declare_entry("cap tilt", "false", P::Bool(), "Blind cases: the synthetic lab records the cap tilt (cap_tilt_rad) and the tilt features are observables.");
+  prm.declare_entry("seed blocks", "false", P::Bool(),
+                    "The emulators take the design's seeds as blocks: a seed's runs share one specimen at every magnitude, "
+                    "so the emulated mean carries the seeds' mean offset (added to its covariance) and its lack of fit is "
+                    "judged against the within-seed error; false: every design run independent.");
   prm.leave_subsection();
   prm.enter_subsection("Lab");
   prm.declare_entry("curves", "", P::Anything(), "Comma-separated lab curve CSV files, one per replicate (relative to this file).");
@@ -358,6 +362,7 @@ Inputs read_inputs(dealii::ParameterHandler& prm, const std::string& file) {
   es.components = prm.get_integer("principal components");
   es.realise_seeds = prm.get_integer("realise seeds");
   es.tilt = prm.get_bool("cap tilt");
+  es.seed_blocks = prm.get_bool("seed blocks");
   if (const std::string t = prm.get("pair threshold"); t == "realised") {
     es.pair_test_realised = true;
   } else if (t != "none") {

@@ -209,6 +209,98 @@ TEST(StochasticEmulator, LackOfFitKeepsTheIntervalHonestWhenTheMeanIsNotQuadrati
   EXPECT_LT(double(inside_without) / fits, double(inside) / fits);
 }
 
+// Common random numbers: 5 magnitudes x 6 seeds whose runs share a specimen, y = f(u) + a_s +
+// e with the specimen's offset a_s (sd 0.4) common to its 5 runs and e (sd 0.2) drawn per run.
+// The fitted mean carries the six specimens' mean offset (sd 0.4 / sqrt 6 = 0.16) at every u;
+// taken as 30 independent runs the emulator states a prediction sd of about
+// sqrt(0.2 (0.16 + 0.04)) = 0.14 at the centre (h ~ 0.1) and less away from it.
+struct BlockedDesign {
+  std::vector<double> u;
+  std::vector<std::size_t> seed;
+  MatrixXd Y;
+};
+BlockedDesign blocked_design(std::mt19937_64& g, double (*f)(double), double sd_specimen, double sd_run) {
+  std::normal_distribution<double> z(0.0, 1.0);
+  BlockedDesign d;
+  d.Y.resize(30, 1);
+  std::vector<double> a(6);
+  for (double& x : a) x = sd_specimen * z(g);
+  for (int k = 0; k < 30; ++k) {
+    d.u.push_back(0.25 * (k / 6));
+    d.seed.push_back(static_cast<std::size_t>(k % 6));
+    d.Y(k, 0) = f(d.u.back()) + a[static_cast<std::size_t>(k % 6)] + sd_run * z(g);
+  }
+  return d;
+}
+double blocked_quadratic(double u) { return 1.0 + 2.0 * u - u * u; }
+double blocked_cubic(double u) { return 8.0 * u * u * u; }
+
+TEST(StochasticEmulator, SeedBlocksKeepTheIntervalHonestWhenTheDesignSharesItsSpecimens) {
+  // 1000 designs, the truth at a random u against the 90 % interval: without blocks the stated
+  // sd misses the specimens' common offset and covers about 72 % (measured); with the seeds as
+  // blocks about 86 % (the offsets' variance comes from 6 seeds, 5 degrees of freedom, against
+  // a normal quantile: a t quantile would give 90 %). Required: plain below 80 %, blocked
+  // 82-95 % and at least 8 points above plain (the binomial sd of each is about 1.2 points).
+  // The blocked offset covariance recovers 0.4^2 = 0.16 on average (shrinkage on 6 seed means
+  // and the subtraction of Sigma_e / 5: within 15 %), the within-seed one 0.2^2 = 0.04.
+  std::mt19937_64 g(23);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const int fits = 1000;
+  int inside = 0, inside_plain = 0;
+  double block_var = 0.0, run_var = 0.0;
+  for (int t = 0; t < fits; ++t) {
+    const BlockedDesign d = blocked_design(g, blocked_quadratic, 0.4, 0.2);
+    const QuadraticEmulator plain(d.u, d.Y, VectorXd()), blocked(d.u, d.Y, VectorXd(), "an emulator", d.seed);
+    const double x = U(g), truth = blocked_quadratic(x);
+    const EmulatorPrediction p = plain.predict(x), q = blocked.predict(x);
+    inside_plain += std::abs(p.mean(0) - truth) <= 1.6449 * std::sqrt(p.covariance(0, 0));
+    inside += std::abs(q.mean(0) - truth) <= 1.6449 * std::sqrt(q.covariance(0, 0));
+    EXPECT_NEAR(p.mean(0), q.mean(0), 1e-12);  // the same least-squares mean
+    block_var += blocked.block_covariance()(0, 0) / fits;
+    run_var += blocked.residual_covariance()(0, 0) / fits;
+  }
+  EXPECT_LT(double(inside_plain) / fits, 0.80);
+  EXPECT_GE(double(inside) / fits, 0.82);
+  EXPECT_LE(double(inside) / fits, 0.95);
+  EXPECT_GE(inside - inside_plain, 80);
+  EXPECT_NEAR(block_var, 0.16, 0.15 * 0.16);
+  EXPECT_NEAR(run_var, 0.04, 0.15 * 0.04);
+}
+
+TEST(StochasticEmulator, SeedBlocksSeeALackOfFitThatTheSpecimensHideFromThePureError) {
+  // The cubic 8 u^3 with the specimens' offsets: across seeds at one magnitude the runs scatter
+  // by sqrt(0.4^2 + 0.1^2) = 0.41, so the plain pure error holds the offsets' variance 0.16 and
+  // the plain lack of fit, (MS_LOF - MS_PE) / 6, is short of the blocked one by 0.16 / 6 = 0.027
+  // on average (the magnitude means are alike in both: the offsets fall into the intercept).
+  // With blocks the interval covers >= 85 % of 1000 truths (98 % measured), and more than
+  // without (94 %).
+  std::mt19937_64 g(29);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  const int fits = 1000;
+  int inside = 0, inside_plain = 0;
+  double lof = 0.0, lof_plain = 0.0;
+  for (int t = 0; t < fits; ++t) {
+    const BlockedDesign d = blocked_design(g, blocked_cubic, 0.4, 0.1);
+    const QuadraticEmulator plain(d.u, d.Y, VectorXd()), blocked(d.u, d.Y, VectorXd(), "an emulator", d.seed);
+    const double x = U(g);
+    const EmulatorPrediction p = plain.predict(x), q = blocked.predict(x);
+    inside += std::abs(q.mean(0) - blocked_cubic(x)) <= 1.6449 * std::sqrt(q.covariance(0, 0));
+    inside_plain += std::abs(p.mean(0) - blocked_cubic(x)) <= 1.6449 * std::sqrt(p.covariance(0, 0));
+    lof += blocked.lack_of_fit()(0) / fits;
+    lof_plain += plain.lack_of_fit()(0) / fits;
+  }
+  EXPECT_GE(double(inside) / fits, 0.85);
+  EXPECT_GT(inside, inside_plain);
+  EXPECT_NEAR(lof - lof_plain, 0.16 / 6, 0.3 * 0.16 / 6);
+}
+
+TEST(StochasticEmulator, SeedBlocksOfTheWrongLengthAreRefused) {
+  std::mt19937_64 g(31);
+  const BlockedDesign d = blocked_design(g, blocked_quadratic, 0.4, 0.2);
+  std::vector<std::size_t> short_seeds(d.seed.begin(), d.seed.end() - 1);
+  EXPECT_THROW(QuadraticEmulator(d.u, d.Y, VectorXd(), "an emulator", short_seeds), InputError);
+}
+
 // A tilt-like feature: at the baseline it sits at its floor (sd 1), an effect moves it by
 // 40 u^2 sd and widens its scatter to sd exp(2.5 u) (12.2 at u = 1: the cap tilts by a
 // different amount in each specimen); a second feature moves by 40 u with sd 1 throughout, so
