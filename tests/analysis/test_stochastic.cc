@@ -235,36 +235,49 @@ BlockedDesign blocked_design(std::mt19937_64& g, double (*f)(double), double sd_
 double blocked_quadratic(double u) { return 1.0 + 2.0 * u - u * u; }
 double blocked_cubic(double u) { return 8.0 * u * u * u; }
 
-TEST(StochasticEmulator, SeedBlocksKeepTheIntervalHonestWhenTheDesignSharesItsSpecimens) {
-  // 1000 designs, the truth at a random u against the 90 % interval: without blocks the stated
-  // sd misses the specimens' common offset and covers about 72 % (measured); with the seeds as
-  // blocks about 86 % (the offsets' variance comes from 6 seeds, 5 degrees of freedom, against
-  // a normal quantile: a t quantile would give 90 %). Required: plain below 80 %, blocked
-  // 82-95 % and at least 8 points above plain (the binomial sd of each is about 1.2 points).
-  // The blocked offset covariance recovers 0.4^2 = 0.16 on average (shrinkage on 6 seed means
-  // and the subtraction of Sigma_e / 5: within 15 %), the within-seed one 0.2^2 = 0.04.
-  std::mt19937_64 g(23);
+// 1000 designs of blocked_design, each emulated plain and with the seeds as blocks, the truth
+// f at a random u against each one's 90 % interval; the blocked offset and run variances and
+// both lack-of-fit terms averaged over the designs.
+struct BlockedFits {
+  double inside = 0.0, inside_plain = 0.0;  // fractions of the designs
+  double block_var = 0.0, run_var = 0.0, lof = 0.0, lof_plain = 0.0;
+};
+BlockedFits blocked_fits(std::uint64_t seed, double (*f)(double), double sd_specimen, double sd_run) {
+  std::mt19937_64 g(seed);
   std::uniform_real_distribution<double> U(0.0, 1.0);
   const int fits = 1000;
-  int inside = 0, inside_plain = 0;
-  double block_var = 0.0, run_var = 0.0;
+  BlockedFits r;
   for (int t = 0; t < fits; ++t) {
-    const BlockedDesign d = blocked_design(g, blocked_quadratic, 0.4, 0.2);
+    const BlockedDesign d = blocked_design(g, f, sd_specimen, sd_run);
     const QuadraticEmulator plain(d.u, d.Y, VectorXd()), blocked(d.u, d.Y, VectorXd(), "an emulator", d.seed);
-    const double x = U(g), truth = blocked_quadratic(x);
+    const double x = U(g), truth = f(x);
     const EmulatorPrediction p = plain.predict(x), q = blocked.predict(x);
-    inside_plain += std::abs(p.mean(0) - truth) <= 1.6449 * std::sqrt(p.covariance(0, 0));
-    inside += std::abs(q.mean(0) - truth) <= 1.6449 * std::sqrt(q.covariance(0, 0));
     EXPECT_NEAR(p.mean(0), q.mean(0), 1e-12);  // the same least-squares mean
-    block_var += blocked.block_covariance()(0, 0) / fits;
-    run_var += blocked.residual_covariance()(0, 0) / fits;
+    r.inside_plain += (std::abs(p.mean(0) - truth) <= 1.6449 * std::sqrt(p.covariance(0, 0))) / double(fits);
+    r.inside += (std::abs(q.mean(0) - truth) <= 1.6449 * std::sqrt(q.covariance(0, 0))) / double(fits);
+    r.block_var += blocked.block_covariance()(0, 0) / fits;
+    r.run_var += blocked.residual_covariance()(0, 0) / fits;
+    r.lof += blocked.lack_of_fit()(0) / fits;
+    r.lof_plain += plain.lack_of_fit()(0) / fits;
   }
-  EXPECT_LT(double(inside_plain) / fits, 0.80);
-  EXPECT_GE(double(inside) / fits, 0.82);
-  EXPECT_LE(double(inside) / fits, 0.95);
-  EXPECT_GE(inside - inside_plain, 80);
-  EXPECT_NEAR(block_var, 0.16, 0.15 * 0.16);
-  EXPECT_NEAR(run_var, 0.04, 0.15 * 0.04);
+  return r;
+}
+
+TEST(StochasticEmulator, SeedBlocksKeepTheIntervalHonestWhenTheDesignSharesItsSpecimens) {
+  // The truth at a random u against the 90 % interval: without blocks the stated sd misses the
+  // specimens' common offset and covers about 72 % (measured); with the seeds as blocks about
+  // 86 % (the offsets' variance comes from 6 seeds, 5 degrees of freedom, against a normal
+  // quantile: a t quantile would give 90 %). Required: plain below 80 %, blocked 82-95 % and at
+  // least 8 points above plain (the binomial sd of each is about 1.2 points). The blocked offset
+  // covariance recovers 0.4^2 = 0.16 on average (shrinkage on 6 seed means and the subtraction
+  // of Sigma_e / 5: within 15 %), the within-seed one 0.2^2 = 0.04.
+  const BlockedFits r = blocked_fits(23, blocked_quadratic, 0.4, 0.2);
+  EXPECT_LT(r.inside_plain, 0.80);
+  EXPECT_GE(r.inside, 0.82);
+  EXPECT_LE(r.inside, 0.95);
+  EXPECT_GE(r.inside - r.inside_plain, 0.08 - 1e-9);
+  EXPECT_NEAR(r.block_var, 0.16, 0.15 * 0.16);
+  EXPECT_NEAR(r.run_var, 0.04, 0.15 * 0.04);
 }
 
 TEST(StochasticEmulator, SeedBlocksSeeALackOfFitThatTheSpecimensHideFromThePureError) {
@@ -272,26 +285,12 @@ TEST(StochasticEmulator, SeedBlocksSeeALackOfFitThatTheSpecimensHideFromThePureE
   // by sqrt(0.4^2 + 0.1^2) = 0.41, so the plain pure error holds the offsets' variance 0.16 and
   // the plain lack of fit, (MS_LOF - MS_PE) / 6, is short of the blocked one by 0.16 / 6 = 0.027
   // on average (the magnitude means are alike in both: the offsets fall into the intercept).
-  // With blocks the interval covers >= 85 % of 1000 truths (98 % measured), and more than
-  // without (94 %).
-  std::mt19937_64 g(29);
-  std::uniform_real_distribution<double> U(0.0, 1.0);
-  const int fits = 1000;
-  int inside = 0, inside_plain = 0;
-  double lof = 0.0, lof_plain = 0.0;
-  for (int t = 0; t < fits; ++t) {
-    const BlockedDesign d = blocked_design(g, blocked_cubic, 0.4, 0.1);
-    const QuadraticEmulator plain(d.u, d.Y, VectorXd()), blocked(d.u, d.Y, VectorXd(), "an emulator", d.seed);
-    const double x = U(g);
-    const EmulatorPrediction p = plain.predict(x), q = blocked.predict(x);
-    inside += std::abs(q.mean(0) - blocked_cubic(x)) <= 1.6449 * std::sqrt(q.covariance(0, 0));
-    inside_plain += std::abs(p.mean(0) - blocked_cubic(x)) <= 1.6449 * std::sqrt(p.covariance(0, 0));
-    lof += blocked.lack_of_fit()(0) / fits;
-    lof_plain += plain.lack_of_fit()(0) / fits;
-  }
-  EXPECT_GE(double(inside) / fits, 0.85);
-  EXPECT_GT(inside, inside_plain);
-  EXPECT_NEAR(lof - lof_plain, 0.16 / 6, 0.3 * 0.16 / 6);
+  // With blocks the interval covers >= 85 % of 1000 truths (about 98 %, plain about 94 %), and
+  // more than without.
+  const BlockedFits r = blocked_fits(29, blocked_cubic, 0.4, 0.1);
+  EXPECT_GE(r.inside, 0.85);
+  EXPECT_GT(r.inside, r.inside_plain);
+  EXPECT_NEAR(r.lof - r.lof_plain, 0.16 / 6, 0.3 * 0.16 / 6);
 }
 
 TEST(StochasticEmulator, SeedBlocksOfTheWrongLengthAreRefused) {
