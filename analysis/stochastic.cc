@@ -157,23 +157,36 @@ QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::
     return static_cast<std::size_t>(std::find_if(distinct.begin(), distinct.end(),
                                                  [&](double d) { return std::abs(u[k] - d) < 1e-12; }) - distinct.begin());
   };
-  lof_ = Eigen::VectorXd::Zero(Y.cols());
-  if (blocks_ > 0) {
-    // Quadratic plus seed offsets (the first seed's offset is the intercept's).
-    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(3 + blocks_ - 1));
-    Eigen::MatrixXd P = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(M + blocks_ - 1));
-    for (Eigen::Index k = 0; k < n; ++k) {
-      A.block(k, 0, 1, 3) = X.row(k);
-      P(k, static_cast<Eigen::Index>(magnitude_of(k))) = 1.0;
+  // Lack of fit against pure error (e.g. Montgomery, eq. 4.19): the quadratic (plus seed offsets
+  // with blocks) against one mean per magnitude (plus the same offsets), by least squares. With M
+  // distinct magnitudes MS_LOF = (SS_quadratic - SS_PE) / (M - 3) and MS_PE = SS_PE / (N - M - B + 1);
+  // E[MS_LOF] = sigma^2 + Sbar delta^2 for a discrepancy delta of the quadratic at the design
+  // means, so delta^2 = max(0, MS_LOF - MS_PE) / Sbar is added to the prediction variance.
+  // Without blocks SS_quadratic - SS_PE = sum_j S_j (ybar_j - yhat_j)^2.
+  const Eigen::Index offsets = blocks_ > 0 ? static_cast<Eigen::Index>(blocks_ - 1) : 0;  // the first seed's is the intercept's
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, 3 + offsets), P = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(M) + offsets);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    A.block(k, 0, 1, 3) = X.row(k);
+    P(k, static_cast<Eigen::Index>(magnitude_of(k))) = 1.0;
+    if (blocks_ > 0)
       if (const std::size_t b = block_of_[static_cast<std::size_t>(k)]; b > 0) {
         A(k, static_cast<Eigen::Index>(3 + b - 1)) = 1.0;
         P(k, static_cast<Eigen::Index>(M + b - 1)) = 1.0;
       }
-    }
-    Eigen::Index rank_a = 0, rank_p = 0;
-    const Eigen::MatrixXd Ra = least_squares_residuals(A, Y, rank_a);
-    const Eigen::MatrixXd Rp = least_squares_residuals(P, Y, rank_p);
-    sigma_ = shrunk_covariance(Ra, floor, static_cast<std::size_t>(rank_a));
+  }
+  Eigen::Index rank_a = 0, rank_p = 0;
+  const Eigen::MatrixXd Ra = least_squares_residuals(A, Y, rank_a);
+  const Eigen::MatrixXd Rp = least_squares_residuals(P, Y, rank_p);
+  sigma_ = shrunk_covariance(Ra, floor, static_cast<std::size_t>(rank_a));
+  lof_ = Eigen::VectorXd::Zero(Y.cols());
+  const double dof_pe = static_cast<double>(n - rank_p), dof_lof = static_cast<double>(rank_p - rank_a);
+  if (dof_pe > 0 && dof_lof > 0) {
+    const Eigen::ArrayXd ss_pe = Rp.array().square().colwise().sum().transpose();
+    const Eigen::ArrayXd ss_lof = Ra.array().square().colwise().sum().transpose() - ss_pe;
+    const double s_bar = static_cast<double>(n) / static_cast<double>(M);
+    lof_ = ((ss_lof / dof_lof - ss_pe / dof_pe).max(0.0) / s_bar).matrix();
+  }
+  if (blocks_ > 0) {
     // The seeds' mean residuals about the quadratic: Var = Sigma_a + Sigma_e / J_s (J_s runs).
     const Eigen::MatrixXd R = Y - X * beta_;
     Eigen::MatrixXd rbar = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(blocks_), Y.cols());
@@ -193,36 +206,6 @@ QuadraticEmulator::QuadraticEmulator(const std::vector<double>& u, const Eigen::
     for (Eigen::Index i = 0; i < Y.cols(); ++i)
       for (Eigen::Index j = 0; j < Y.cols(); ++j)
         sigma_block_(i, j) = sd_r(i) > 0 && sd_r(j) > 0 ? Sr(i, j) / (sd_r(i) * sd_r(j)) * sd_a(i) * sd_a(j) : 0.0;
-    // Lack of fit against the pure error of the magnitude-plus-seed model.
-    const double dof_pe = static_cast<double>(n - rank_p), dof_lof = static_cast<double>(rank_p - rank_a);
-    if (dof_pe > 0 && dof_lof > 0) {
-      const Eigen::ArrayXd ss_pe = Rp.array().square().colwise().sum().transpose();
-      const Eigen::ArrayXd ss_lof = Ra.array().square().colwise().sum().transpose() - ss_pe;
-      const double s_bar = static_cast<double>(n) / static_cast<double>(M);
-      lof_ = ((ss_lof / dof_lof - ss_pe / dof_pe).max(0.0) / s_bar).matrix();
-    }
-  } else {
-    sigma_ = shrunk_covariance(Y - X * beta_, floor, 3);
-  }
-  // Lack of fit against pure error (e.g. Montgomery, eq. 4.19): with M distinct magnitudes,
-  // MS_LOF = sum_j S_j (ybar_j - yhat_j)^2 / (M - 3) and MS_PE = sum (y - ybar_j)^2 / (N - M);
-  // E[MS_LOF] = sigma^2 + Sbar delta^2 for a discrepancy delta of the quadratic at the design
-  // means, so delta^2 = max(0, MS_LOF - MS_PE) / Sbar is added to the prediction variance.
-  if (blocks_ == 0 && static_cast<std::size_t>(n) > M) {
-    Eigen::VectorXd ss_lof = Eigen::VectorXd::Zero(Y.cols()), ss_pe = Eigen::VectorXd::Zero(Y.cols());
-    for (double d : distinct) {
-      std::vector<Eigen::Index> rows;
-      for (Eigen::Index k = 0; k < n; ++k)
-        if (std::abs(u[k] - d) < 1e-12) rows.push_back(k);
-      const Eigen::RowVectorXd ybar = Y(rows, Eigen::all).colwise().mean();
-      const Eigen::RowVectorXd yhat = (Eigen::RowVector3d(1.0, d, d * d) * beta_);
-      ss_lof += static_cast<double>(rows.size()) * (ybar - yhat).array().square().matrix().transpose();
-      for (Eigen::Index k : rows) ss_pe += (Y.row(k) - ybar).array().square().matrix().transpose();
-    }
-    const double s_bar = static_cast<double>(n) / static_cast<double>(M);
-    const Eigen::ArrayXd ms_lof = ss_lof.array() / static_cast<double>(M - 3);
-    const Eigen::ArrayXd ms_pe = ss_pe.array() / static_cast<double>(static_cast<std::size_t>(n) - M);
-    lof_ = ((ms_lof - ms_pe).max(0.0) / s_bar).matrix();
   }
   // The realisation sd over u: log of the sample sd at each magnitude with 2 or more seeds,
   // floored (a feature that does not move with the seed, e.g. a tilt at the gauge floor), and
