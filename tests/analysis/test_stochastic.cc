@@ -98,6 +98,39 @@ TEST(StochasticNoise, VarianceFloorAppliesToAConstantFeature) {
   EXPECT_NEAR(m.covariance(0, 1), 0.0, 1e-12);
 }
 
+TEST(StochasticNoise, HeldoutCalibrationIsOneForARightModelAndShowsAModelTooNarrow) {
+  // A noise model of 400 draws of known_covariance, checked on 2000 fresh ones: both ratios
+  // near 1 (their sampling sd here is about 0.02-0.03; the model's own estimation error adds a
+  // few per cent): within 0.1. The same rows against the model with its covariance halved: twice
+  // both. Against a model whose correlations have the wrong sign (-0.7 and +0.4): the
+  // per-observable ratio is unchanged, the whole-vector one is tr(R'^-1 R) / 4 =
+  // (2 (1 + 0.49) / 0.51 + 2 (1 + 0.16) / 0.84) / 4 = 2.15 (within 0.2): the correlations, not the
+  // variances, make it too narrow.
+  std::mt19937_64 g(41);
+  const VectorXd mu = VectorXd::Constant(4, 5.0);
+  const NoiseModel m = fit_noise_model(draw(g, mu, known_covariance(), 400), VectorXd());
+  const MatrixXd held = draw(g, mu, known_covariance(), 2000);
+  const HeldoutCalibration right = heldout_calibration(m, held);
+  EXPECT_EQ(right.rows, 2000u);
+  EXPECT_EQ(right.observables, 4u);
+  EXPECT_NEAR(right.whole, 1.0, 0.1);
+  EXPECT_NEAR(right.marginal, 1.0, 0.1);
+  NoiseModel narrow = m;
+  narrow.covariance *= 0.5;
+  const HeldoutCalibration half = heldout_calibration(narrow, held);
+  EXPECT_NEAR(half.whole, 2.0 * right.whole, 1e-9);
+  EXPECT_NEAR(half.marginal, 2.0 * right.marginal, 1e-9);
+  NoiseModel flipped = m;
+  const VectorXd sd = m.covariance.diagonal().cwiseSqrt();
+  MatrixXd R = MatrixXd::Identity(4, 4);
+  R(0, 1) = R(1, 0) = -0.7;
+  R(2, 3) = R(3, 2) = 0.4;
+  flipped.covariance = sd.asDiagonal() * R * sd.asDiagonal();
+  const HeldoutCalibration wrong = heldout_calibration(flipped, held);
+  EXPECT_NEAR(wrong.marginal, right.marginal, 1e-9);
+  EXPECT_NEAR(wrong.whole, 2.15, 0.2);
+}
+
 TEST(StochasticComparison, CovarianceOfTwoMeansMatchesMonteCarlo) {
   // lab mean of n = 3 replicates minus a simulated mean of S = 6 seeds.
   std::mt19937_64 g(14);
